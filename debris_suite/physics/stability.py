@@ -1,0 +1,389 @@
+"""Numerical-stability stress test: runs one capture scenario and classifies it.
+
+A *cell* is one net material with a few settings moved away from the paper's defaults (see
+`PARAMETERS`). Its scenario: the net starts 5 m above Envisat moving towards it at the impact
+speed, the satellites fly the open-loop 'wrap' pattern at their thrust limit for `wrap_s`
+(long enough to hit Envisat and wrap it), then coast with no thrust for `coast_s`. After every
+physics step four cheap checks run; the first to fail stops the cell and names the reason:
+
+* ``diverged``: a non-finite qpos / qvel or a fatal MuJoCo warning (`health.divergence_cause`,
+  raised as `SimulationDivergedError` or dm_control's `PhysicsError`);
+* ``mujoco error``: MuJoCo itself raised (`mujoco.FatalError`, `mujoco.UnexpectedError`);
+* ``excessive stretch``: an edge longer than (1 + `max_strain`) times its rest length;
+* ``penetration``: a net-Envisat contact deeper than `penetration_radii` node radii;
+* ``energy growth``: in the coast phase, with no input, the kinetic energy grew by more than
+  `energy_growth_factor` (plus `energy_floor_j`) over its reference.
+
+Kinetic energy is measured in the barycentric frame of the whole scene (point masses plus
+Envisat's rotation). Without thrust the only external forces are the orbital ones, whose
+tidal part is about n^2 r ~ 1e-6 m/s^2 here, so this frame is inertial over the coast and
+contact, damping and the solver can only take energy out. Energy relative to Envisat is not
+bounded that way: Envisat accelerates while the net pushes it, and its frame with it.
+
+The coast phase starts with `settle_s` in which the reference is the largest energy seen: when
+the thrust stops, the tension the satellites held in the net (the soft edge constraints of
+`edges` and `shell`, the membrane of `elasticity`) is released into motion, which raises the
+kinetic energy by up to ~70 % within about 2 s in the default scenes. A numerical
+instability keeps growing past that window; the release does not.
+
+`run_cell('shell', {'timestep_s': 0.04})` runs one cell and returns a `CellResult`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Callable, Mapping
+
+import mujoco
+import numpy as np
+from dm_control.rl import control
+
+from debris_suite import validation
+from debris_suite.entities.net import MATERIALS
+from debris_suite.physics import contacts, health
+from debris_suite.physics.dynamics import SpacecraftDynamics
+from debris_suite.suite import maneuvers
+from debris_suite.suite.scene import SceneSettings, build_scene
+
+STABLE, UNSTABLE = 'stable', 'unstable'
+DIVERGED = 'diverged'
+MUJOCO_ERROR = 'mujoco error'
+EXCESSIVE_STRETCH = 'excessive stretch'
+PENETRATION = 'penetration'
+ENERGY_GROWTH = 'energy growth'
+REASONS = (DIVERGED, MUJOCO_ERROR, EXCESSIVE_STRETCH, PENETRATION, ENERGY_GROWTH)
+
+# Settings a cell can move, with their units and which materials they affect.
+PARAMETERS = {
+    'young_pa': "net Young's modulus, Pa (shell and elasticity only)",
+    'damping': 'net Rayleigh damping, s (shell and elasticity only)',
+    'timestep_s': 'physics time step, s',
+    'net_mass_kg': 'total net mass, kg (sets the node-to-satellite mass ratio)',
+    'thrust_n': 'thrust limit per satellite, N',
+    'impact_speed_m_s': 'start speed of the net towards Envisat, m/s',
+    'nodes_per_side': 'net resolution, nodes along each side (integer >= 2)',
+}
+ELASTIC_ONLY = ('young_pa', 'damping')
+
+
+@dataclasses.dataclass(frozen=True)
+class StabilityLimits:
+  """Thresholds of the checks.
+
+  Attributes:
+    max_strain: Largest allowed edge stretch, length / rest length - 1 (1.0: twice as long).
+    penetration_radii: Deepest allowed net-Envisat contact penetration, in node radii.
+    energy_growth_factor: In the coast phase (after `settle_s`), the kinetic energy must stay
+      below this factor times its reference, plus `energy_floor_j`.
+    energy_floor_j: Absolute allowance on top of the factor, J (covers a coast from rest).
+    settle_s: Start of the coast phase in which the thrust-held tension is released; the
+      reference energy is the largest kinetic energy seen in it, s.
+  """
+
+  max_strain: float = 1.0
+  penetration_radii: float = 2.0
+  energy_growth_factor: float = 1.5
+  energy_floor_j: float = 1e-3
+  settle_s: float = 2.0
+
+  def __post_init__(self):
+    validation.require_positive('limits.max_strain', self.max_strain)
+    validation.require_positive('limits.penetration_radii', self.penetration_radii)
+    if not (isinstance(self.energy_growth_factor, (int, float))
+            and self.energy_growth_factor >= 1.0):
+      raise ValueError('limits.energy_growth_factor must be a number >= 1, got '
+                       f'{self.energy_growth_factor!r}')
+    validation.require_non_negative('limits.energy_floor_j', self.energy_floor_j)
+    validation.require_non_negative('limits.settle_s', self.settle_s)
+
+
+@dataclasses.dataclass(frozen=True)
+class Phases:
+  """Durations of the scenario.
+
+  Attributes:
+    wrap_s: Simulated time flying the 'wrap' pattern at the thrust limit, s.
+    coast_s: Simulated time with no thrust afterwards, s (must exceed `settle_s`).
+  """
+
+  wrap_s: float = 20.0
+  coast_s: float = 10.0
+
+  def __post_init__(self):
+    validation.require_non_negative('phases.wrap_s', self.wrap_s)
+    validation.require_positive('phases.coast_s', self.coast_s)
+
+
+@dataclasses.dataclass(frozen=True)
+class CellResult:
+  """How one cell went.
+
+  Attributes:
+    material: Net material.
+    parameters: The settings moved off the defaults, name -> value (units in `PARAMETERS`).
+    status: `STABLE` or `UNSTABLE`.
+    reason: One of `REASONS`, or None when stable.
+    detail: What exactly failed (the MuJoCo warning, the measured value), or '' when stable.
+    trouble_s: Simulated time of the failed check, s, or None when stable.
+    simulated_s: Simulated time reached, s.
+    steps: Physics steps taken.
+    wall_s: Wall-clock time of the cell (build, compile and stepping), s.
+    timestep_s: Physics step, s.
+    node_to_satellite_mass_ratio: One net node's mass over one satellite's mass.
+    first_contact_s: First net-Envisat contact, s, or None.
+    max_strain: Largest edge stretch seen (length / rest length - 1).
+    max_penetration_m: Deepest net-Envisat contact penetration seen, m.
+    coast_reference_energy_j: Reference kinetic energy of the coast (largest in the settle
+      window), barycentric frame, J; None if the coast was not reached.
+    max_coast_energy_j: Largest kinetic energy after the settle window, J; None if not reached.
+    coast_energy_ratio: `max_coast_energy_j / coast_reference_energy_j` (inf from a zero
+      reference); None if not reached.
+  """
+
+  material: str
+  parameters: dict
+  status: str
+  reason: str | None
+  detail: str
+  trouble_s: float | None
+  simulated_s: float
+  steps: int
+  wall_s: float
+  timestep_s: float
+  node_to_satellite_mass_ratio: float
+  first_contact_s: float | None
+  max_strain: float
+  max_penetration_m: float
+  coast_reference_energy_j: float | None
+  max_coast_energy_j: float | None
+  coast_energy_ratio: float | None
+
+  @property
+  def stable(self) -> bool:
+    return self.status == STABLE
+
+  def to_dict(self) -> dict:
+    """The result as JSON-ready plain values (infinities as None)."""
+    row = dataclasses.asdict(self)
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+            for k, v in row.items()}
+
+
+def _require_parameter(material: str, name: str, value) -> None:
+  if name not in PARAMETERS:
+    raise ValueError(f'unknown stability parameter {name!r}; expected one of '
+                     f'{", ".join(PARAMETERS)}')
+  if name in ELASTIC_ONLY and material == 'edges':
+    raise ValueError(f'parameter {name!r} has no effect on material {material!r} (inextensible '
+                     'edges); vary it for shell or elasticity')
+  if name == 'nodes_per_side':
+    validation.require_int_at_least(name, value, 2)
+  elif name in ('timestep_s', 'net_mass_kg'):
+    validation.require_positive(name, value)
+  else:
+    validation.require_non_negative(name, value)
+
+
+def cell_settings(material: str, parameters: Mapping[str, float] | None = None,
+                  base: SceneSettings = SceneSettings()) -> SceneSettings:
+  """The scene of one cell: `base` with the material and the moved settings.
+
+  Args:
+    material: Net material, one of `MATERIALS`.
+    parameters: Settings to move, name (a key of `PARAMETERS`) -> value in its unit.
+    base: Scene to start from (the paper's defaults).
+
+  Raises:
+    ValueError: For an unknown material or parameter, a parameter that does not affect the
+      material, or a value out of range; the message names the parameter.
+  """
+  validation.require_choice('material', material, MATERIALS)
+  if not isinstance(base, SceneSettings):
+    raise ValueError(f'base must be a SceneSettings, got {base!r}')
+  parameters = dict(parameters or {})
+  for name, value in parameters.items():
+    _require_parameter(material, name, value)
+  net = {'material': material}
+  if 'young_pa' in parameters:
+    net['young_pa'] = float(parameters['young_pa'])
+  if 'damping' in parameters:
+    net['damping'] = float(parameters['damping'])
+  if 'net_mass_kg' in parameters:
+    net['mass_kg'] = float(parameters['net_mass_kg'])
+  if 'nodes_per_side' in parameters:
+    net['rows'] = net['columns'] = parameters['nodes_per_side']
+  scene = {'net': dataclasses.replace(base.net, **net)}
+  if 'timestep_s' in parameters:
+    scene['physics'] = dataclasses.replace(base.physics,
+                                           timestep_s=float(parameters['timestep_s']))
+  if 'thrust_n' in parameters:
+    scene['satellite'] = dataclasses.replace(base.satellite,
+                                             thrust_limit_n=float(parameters['thrust_n']))
+  if 'impact_speed_m_s' in parameters:
+    scene['net_velocity_m_s'] = (0.0, 0.0, -float(parameters['impact_speed_m_s']))
+  return dataclasses.replace(base, **scene)
+
+
+def kinetic_energy_j(dynamics: SpacecraftDynamics, physics, debris_inertia_kg_m2) -> float:
+  """Kinetic energy of the scene in its barycentric frame, J.
+
+  The translational energy of every point mass (nodes with their satellites, and Envisat)
+  relative to the scene's centre-of-mass velocity, plus Envisat's rotational energy
+  (its free joint's angular velocity is in its principal frame).
+
+  Args:
+    dynamics: The scene's `SpacecraftDynamics` (point-mass index; debris is row 0).
+    physics: The compiled scene.
+    debris_inertia_kg_m2: Envisat's principal inertia, (3,) kg m^2.
+  """
+  index = dynamics.index
+  masses = index.masses(physics.model.body_mass)
+  velocities = index.velocities(physics.data.qvel)
+  centre = masses @ velocities / masses.sum()
+  translation = 0.5 * float(masses @ np.sum((velocities - centre)**2, axis=1))
+  spin = physics.data.qvel[index.qvel_addresses[0, 0] + 3:index.qvel_addresses[0, 0] + 6]
+  return translation + 0.5 * float(np.asarray(debris_inertia_kg_m2) @ spin**2)
+
+
+def flex_body_penetration_m(model: mujoco.MjModel, data: mujoco.MjData, flex_id: int,
+                            body_id: int) -> float:
+  """Deepest penetration among the contacts of a flex with one body's geoms, m (0: none)."""
+  ncon = int(data.ncon)
+  if ncon == 0:
+    return 0.0
+  contact = data.contact
+  geom = contact.geom[:ncon]
+  flex = contact.flex[:ncon]
+  geom_body = np.where(geom >= 0, model.geom_bodyid[np.maximum(geom, 0)], -1)
+  touching = ((flex[:, 0] == flex_id) & (geom_body[:, 1] == body_id)) | \
+      ((flex[:, 1] == flex_id) & (geom_body[:, 0] == body_id))
+  if not touching.any():
+    return 0.0
+  return max(0.0, -float(contact.dist[:ncon][touching].min()))
+
+
+# Called once a step after the thrust is written and before MuJoCo steps, with the physics and
+# the phase ('wrap' or 'coast'); tests use it to inject a fault.
+Disturbance = Callable[[object, str], None]
+
+
+def run_cell(material: str, parameters: Mapping[str, float] | None = None, *,
+             base: SceneSettings = SceneSettings(), phases: Phases = Phases(),
+             limits: StabilityLimits = StabilityLimits(),
+             disturbance: Disturbance | None = None) -> CellResult:
+  """Runs one cell's wrap-then-coast scenario and classifies it stable or unstable.
+
+  Args:
+    material: Net material, one of `MATERIALS`.
+    parameters: Settings moved off `base`, name (a key of `PARAMETERS`) -> value.
+    base: Scene to start from.
+    phases: Durations of the wrap and coast phases.
+    limits: Thresholds of the checks.
+    disturbance: Optional fault injection, see `Disturbance`.
+
+  Returns:
+    The `CellResult`; the run stops at the first failed check.
+
+  Raises:
+    ValueError: For bad settings (see `cell_settings`) or a coast no longer than the settle
+      window.
+  """
+  if not isinstance(phases, Phases):
+    raise ValueError(f'phases must be a Phases, got {phases!r}')
+  if not isinstance(limits, StabilityLimits):
+    raise ValueError(f'limits must be a StabilityLimits, got {limits!r}')
+  if not phases.coast_s > limits.settle_s:
+    raise ValueError(f'phases.coast_s ({phases.coast_s}) must exceed limits.settle_s '
+                     f'({limits.settle_s})')
+  settings = cell_settings(material, parameters, base)
+  start = time.perf_counter()
+  scene = build_scene(settings)
+  physics = scene.compile()
+  dynamics = SpacecraftDynamics(scene, physics)
+  model, data = physics.model.ptr, physics.data.ptr
+  envisat = physics.bind(scene.envisat.body).element_id
+  flex_id = scene.net.flex_id(physics)
+  inertia = np.asarray(settings.envisat.principal_inertia_kg_m2, dtype=float)
+  thrust_n = settings.satellite.thrust_limit_n
+  timestep = settings.physics.timestep_s
+  wrap_steps = int(round(phases.wrap_s / timestep))
+  settle_steps = wrap_steps + int(round(limits.settle_s / timestep))
+  total_steps = wrap_steps + int(round(phases.coast_s / timestep))
+  penetration_limit = limits.penetration_radii * settings.net.node_radius_m
+
+  first_contact = None
+  max_strain = max_penetration = 0.0
+  reference = max_coast = None
+  reason, detail, trouble = None, '', None
+  steps = 0
+  while steps < total_steps:
+    phase = 'wrap' if steps < wrap_steps else 'coast'
+    if phase == 'wrap':
+      corners = dynamics.index.positions(data.qpos)[dynamics.corner_rows]
+      command = maneuvers.wrap(corners, data.qpos[:3], thrust_n)
+    else:
+      command = np.zeros((4, 3))
+    try:
+      dynamics.before_step(physics, command)
+      if disturbance is not None:
+        disturbance(physics, phase)
+      physics.step()
+      dynamics.after_step(physics)
+    # MuJoCo resets the state (and its clock) on a bad one, so time comes from the count.
+    except health.SimulationDivergedError as error:
+      reason, detail = DIVERGED, error.cause
+    except control.PhysicsError as error:  # dm_control's own check of MuJoCo's warnings.
+      reason, detail = DIVERGED, str(error)
+    except (mujoco.FatalError, mujoco.UnexpectedError) as error:
+      reason, detail = MUJOCO_ERROR, str(error)
+    steps += 1
+    if reason is not None:
+      trouble = steps * timestep
+      break
+    now = float(data.time)
+    strain = health.max_edge_strain(model, data)
+    max_strain = max(max_strain, strain)
+    penetration = flex_body_penetration_m(model, data, flex_id, envisat)
+    max_penetration = max(max_penetration, penetration)
+    if first_contact is None and contacts.flex_body_contacts(model, data, flex_id, envisat):
+      first_contact = now
+    if strain > limits.max_strain:
+      reason, trouble = EXCESSIVE_STRETCH, now
+      detail = f'edge strain {strain:.3g} > {limits.max_strain:g}'
+      break
+    if penetration > penetration_limit:
+      reason, trouble = PENETRATION, now
+      detail = (f'net-Envisat penetration {penetration:.3g} m > {penetration_limit:.3g} m '
+                f'({limits.penetration_radii:g} node radii)')
+      break
+    if steps >= wrap_steps:
+      energy = kinetic_energy_j(dynamics, physics, inertia)
+      if steps <= settle_steps or reference is None:
+        reference = energy if reference is None else max(reference, energy)
+      else:
+        max_coast = energy if max_coast is None else max(max_coast, energy)
+        bound = limits.energy_growth_factor * reference + limits.energy_floor_j
+        if energy > bound:
+          reason, trouble = ENERGY_GROWTH, now
+          detail = (f'coast kinetic energy {energy:.4g} J > {bound:.4g} J '
+                    f'({limits.energy_growth_factor:g} x reference {reference:.4g} J + '
+                    f'{limits.energy_floor_j:g} J)')
+          break
+  wall = time.perf_counter() - start
+  if max_coast is None or reference is None:
+    ratio = None
+  elif reference > 0:
+    ratio = max_coast / reference
+  else:
+    ratio = math.inf if max_coast > 0 else 1.0
+  return CellResult(
+      material=material, parameters=dict(parameters or {}),
+      status=STABLE if reason is None else UNSTABLE, reason=reason, detail=detail,
+      trouble_s=trouble, simulated_s=steps * timestep, steps=steps, wall_s=wall,
+      timestep_s=timestep,
+      node_to_satellite_mass_ratio=settings.net.node_mass_kg / settings.satellite.mass_kg,
+      first_contact_s=first_contact, max_strain=max_strain, max_penetration_m=max_penetration,
+      coast_reference_energy_j=reference, max_coast_energy_j=max_coast,
+      coast_energy_ratio=ratio)
