@@ -200,16 +200,20 @@ def map_table(map_rows: list, material: str) -> list:
 
 
 def unstable_list(line_rows: list, map_rows: list) -> list:
-  seen, lines = set(), []
+  seen, lines, tally = set(), [], {}
   for row in line_rows + map_rows:
     r = row['result']
     key = (r.material, tuple(sorted(r.parameters.items())))
     if r.stable or key in seen:
       continue
     seen.add(key)
+    tally[r.reason] = tally.get(r.reason, 0) + 1
     lines.append(f'- {r.material}, {_describe(r.parameters)}: {r.reason} at '
                  f'{r.trouble_s:.2f} s ({r.detail[:160]})')
-  return lines or ['- none']
+  if not lines:
+    return ['None.']
+  counts = ', '.join(f'{reason} {tally.get(reason, 0)}' for reason in stability.REASONS)
+  return [f'{len(lines)} distinct unstable cells; by reason: {counts}.', ''] + lines
 
 
 def _status_grid(results):
@@ -322,7 +326,11 @@ def main():
            'satellites at 20 N, net at rest.', '', '## Margins of the defaults', '']
   lines += margins_table(line_rows, map_rows)
   lines += ['', '## Unstable cells', ''] + unstable_list(line_rows, map_rows)
-  lines += ['', '## One setting at a time', ''] + line_table(line_rows)
+  lines += ['', '## One setting at a time', '',
+            'Coast energy ratio: largest kinetic energy after the settle window over the '
+            'largest in it (barycentric frame). A cell that coasts from rest (thrust 0) holds '
+            f'about 1e-5 J, under the {limits.energy_floor_j:g} J floor, so its ratio means '
+            'nothing. "-": the cell stopped before the coast.', ''] + line_table(line_rows)
   lines += ['', "## Time step x Young's modulus", '']
   for material in MAP_MATERIALS:
     lines += map_table(map_rows, material) + ['']
