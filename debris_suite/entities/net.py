@@ -29,6 +29,7 @@ from debris_suite.entities import collision
 from debris_suite.physics import materials
 
 MATERIALS = ('edges', 'shell', 'elasticity')
+SELF_COLLISION_MODES = ('none', 'auto', 'narrow', 'bvh', 'sap')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,7 +49,11 @@ class NetSettings:
       (MuJoCo 4 refuses negative ratios; see `debris_suite.physics.materials`).
     damping: Rayleigh damping coefficient of the elastic forces, s (paper: 1e-2).
     thickness_m: Shell thickness used by the elastic models, m.
-    self_collision: Whether the net collides with itself.
+    contact_margin_m: Distance at which the net's contacts become active, m (MuJoCo's
+      `margin`; 0 makes contacts at touch only).
+    self_collision: How the net collides with itself: one of `SELF_COLLISION_MODES`
+      (MuJoCo's `selfcollide`; 'auto' lets MuJoCo pick the mid-phase), or True ('auto') /
+      False ('none').
   """
 
   rows: int = 10
@@ -61,7 +66,8 @@ class NetSettings:
   poisson: float = constants.NET_POISSON
   damping: float = constants.NET_DAMPING
   thickness_m: float = materials.DEFAULT_THICKNESS_M
-  self_collision: bool = True
+  contact_margin_m: float = 0.0
+  self_collision: str = 'auto'
 
   def __post_init__(self):
     validation.require_int_at_least('net.rows', self.rows, 2)
@@ -77,8 +83,10 @@ class NetSettings:
     validation.require_half_open_interval('net.poisson', self.poisson, 0.0, poisson_high)
     validation.require_non_negative('net.damping', self.damping)
     validation.require_positive('net.thickness_m', self.thickness_m)
-    if not isinstance(self.self_collision, bool):
-      raise ValueError(f'net.self_collision must be True or False, got {self.self_collision!r}')
+    validation.require_non_negative('net.contact_margin_m', self.contact_margin_m)
+    if isinstance(self.self_collision, bool):
+      object.__setattr__(self, 'self_collision', 'auto' if self.self_collision else 'none')
+    validation.require_choice('net.self_collision', self.self_collision, SELF_COLLISION_MODES)
 
   @property
   def node_count(self) -> int:
@@ -131,7 +139,7 @@ class Net(composer.Entity):
         element=settings.triangles().ravel(), rgba=[0.85, 0.75, 0.3, 0.8])
     self._flex.contact.set_attributes(
         contype=collision.NET, conaffinity=collision.NET_AFFINITY, condim=3,
-        selfcollide='auto' if settings.self_collision else 'none')
+        margin=settings.contact_margin_m, selfcollide=settings.self_collision)
     elastic = materials.native_elasticity(settings)
     if elastic is not None:
       self._flex.elasticity.set_attributes(**elastic)

@@ -104,6 +104,7 @@ class CaptureTask(composer.Task):
   # Episode life cycle.
 
   def after_compile(self, physics, random_state):
+    self._scene.settings.physics.apply_flags(physics.model.ptr)
     self._dynamics = SpacecraftDynamics(self._scene, physics)
     self._logic = CaptureLogic(self._dynamics.model, self._settings,
                                self._scene.settings.net.side_length_m,

@@ -30,6 +30,9 @@ class OpenLoopSummary:
     max_edge_strain: Largest edge stretch seen (length / rest length - 1).
     envisat_displacement_m: Envisat's final centre-of-mass position, (3,) m.
     net_centre_m: Final mean position of the net's nodes, (3,) m.
+    sample_times_s: Times of the recorded samples, (T,) s (empty unless recorded).
+    barycentre_m: The net's barycentre (nodes and satellites) at each sample, (T, 3) m.
+    corners_m: The four corner satellites' positions at each sample, (T, 4, 3) m.
   """
 
   simulated_s: float
@@ -42,6 +45,9 @@ class OpenLoopSummary:
   max_edge_strain: float
   envisat_displacement_m: np.ndarray
   net_centre_m: np.ndarray
+  sample_times_s: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+  barycentre_m: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 3)))
+  corners_m: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 4, 3)))
 
   @property
   def steps_per_second(self) -> float:
@@ -49,7 +55,8 @@ class OpenLoopSummary:
 
 
 def run(settings: SceneSettings = SceneSettings(), duration_s: float = 60.0,
-        pattern: str = 'wrap', thrust_n: float | None = None) -> OpenLoopSummary:
+        pattern: str = 'wrap', thrust_n: float | None = None,
+        sample_period_s: float | None = None) -> OpenLoopSummary:
   """Builds the scene and steps it under a thrust pattern.
 
   Args:
@@ -58,6 +65,8 @@ def run(settings: SceneSettings = SceneSettings(), duration_s: float = 60.0,
     pattern: 'spread' (corners pulled apart), 'wrap' (net driven onto Envisat and closed
       around it) or 'coast' (no thrust).
     thrust_n: Thrust per satellite, N; defaults to the satellites' limit.
+    sample_period_s: If given, the net's barycentre and corners are recorded at t = 0 and
+      every `sample_period_s` (a whole number of physics steps), s.
 
   Raises:
     ValueError: For a bad pattern or duration.
@@ -74,9 +83,21 @@ def run(settings: SceneSettings = SceneSettings(), duration_s: float = 60.0,
   envisat_body = physics.bind(scene.envisat.body).element_id
   flex_id = scene.net.flex_id(physics)
   steps = int(round(duration_s / settings.physics.timestep_s))
-  first_contact, max_contacts, max_strain = None, 0, 0.0
+  every = _steps_per_sample(sample_period_s, settings.physics.timestep_s)
+  samples = []
+
+  def record():
+    positions = dynamics.index.positions(physics.data.qpos)
+    masses = dynamics.index.masses(physics.model.body_mass)
+    net_rows = slice(1, None)  # Row 0 is the debris.
+    barycentre = (masses[net_rows, None] * positions[net_rows]).sum(0) / masses[net_rows].sum()
+    samples.append((float(physics.data.time), barycentre, positions[dynamics.corner_rows]))
+
   start = time.perf_counter()
-  for _ in range(steps):
+  first_contact, max_contacts, max_strain = None, 0, 0.0
+  if every:
+    record()
+  for step in range(steps):
     corners = dynamics.index.positions(physics.data.qpos)[dynamics.corner_rows]
     if pattern == 'spread':
       command = maneuvers.spread(corners, thrust_n)
@@ -91,6 +112,8 @@ def run(settings: SceneSettings = SceneSettings(), duration_s: float = 60.0,
         physics.model.ptr, physics.data.ptr, flex_id, envisat_body):
       first_contact = float(physics.data.time)
     max_strain = max(max_strain, health.max_edge_strain(physics.model.ptr, physics.data.ptr))
+    if every and (step + 1) % every == 0:
+      record()
   wall = time.perf_counter() - start
   nodes = physics.bind(scene.net.node_bodies).xpos
   return OpenLoopSummary(
@@ -98,4 +121,24 @@ def run(settings: SceneSettings = SceneSettings(), duration_s: float = 60.0,
       first_contact_s=first_contact, max_contacts=max_contacts,
       propellant_used_kg=settings.satellite.propellant_kg - dynamics.propellant_kg,
       satellite_masses_kg=dynamics.satellite_masses_kg.copy(), max_edge_strain=max_strain,
-      envisat_displacement_m=physics.data.qpos[:3].copy(), net_centre_m=nodes.mean(axis=0))
+      envisat_displacement_m=physics.data.qpos[:3].copy(), net_centre_m=nodes.mean(axis=0),
+      **_samples(samples))
+
+
+def _steps_per_sample(sample_period_s, timestep_s) -> int:
+  """Physics steps between samples (0: no samples)."""
+  if sample_period_s is None:
+    return 0
+  every = int(round(sample_period_s / timestep_s))
+  if every < 1 or abs(every * timestep_s - sample_period_s) > 1e-9 * sample_period_s:
+    raise ValueError(f'sample_period_s must be a whole number of physics steps '
+                     f'({timestep_s} s), got {sample_period_s!r}')
+  return every
+
+
+def _samples(samples) -> dict:
+  if not samples:
+    return {}
+  times, barycentres, corners = zip(*samples)
+  return dict(sample_times_s=np.array(times), barycentre_m=np.array(barycentres),
+              corners_m=np.array(corners))

@@ -8,6 +8,9 @@ builder. Parameters (all optional):
   controller    'pid' | 'smc' (the agent `make_agent` builds)
   orbit         'none' | 'cw' | 'ya' | 'nonlinear'
   time_limit_s, control_timestep_s, physics_timestep_s
+  integrator, solver, solver_iterations, solver_tolerance, cone, disable_flags,
+  enable_flags (MuJoCo's options; flags are sequences of `<flag>` names)
+  node_radius_m, contact_margin_m, self_collision, young_pa, damping (the net)
   start_distance_m, start_distance_mode ('surface' | 'centre')
   static_capture only:    start (index 0..199) or start_direction (3 numbers)
   tumbling_capture only:  spin_deg_s, alpha_deg, beta_deg, preset ('envisat_2013')
@@ -30,6 +33,14 @@ _TAGS = collections.defaultdict(list)
 
 _COMMON = {'net', 'nodes', 'controller', 'orbit', 'time_limit_s', 'control_timestep_s',
            'physics_timestep_s', 'start_distance_m', 'start_distance_mode'}
+# Optional settings passed through to PhysicsSettings and NetSettings (name -> field).
+_PHYSICS_PARAMS = {'integrator': 'integrator', 'solver': 'solver',
+                   'solver_iterations': 'iterations', 'solver_tolerance': 'tolerance',
+                   'cone': 'cone', 'disable_flags': 'disable_flags',
+                   'enable_flags': 'enable_flags'}
+_NET_PARAMS = {'node_radius_m': 'node_radius_m', 'contact_margin_m': 'contact_margin_m',
+               'self_collision': 'self_collision', 'young_pa': 'young_pa',
+               'damping': 'damping'}
 _START_PARAMS = {
     'static_capture': {'start', 'start_direction'},
     'tumbling_capture': {'spin_deg_s', 'alpha_deg', 'beta_deg', 'preset'},
@@ -53,17 +64,20 @@ def settings_for(name: str, params: dict):
   """
   if name not in _FACTORIES:
     raise ValueError(f'unknown task {name!r}; available: {", ".join(ALL)}')
-  allowed = _COMMON | _START_PARAMS[name]
+  allowed = _COMMON | set(_PHYSICS_PARAMS) | set(_NET_PARAMS) | _START_PARAMS[name]
   unknown = sorted(set(params) - allowed)
   if unknown:
     raise ValueError(f'unknown parameter(s) {", ".join(map(repr, unknown))} for {name!r}; '
                      f'allowed: {", ".join(sorted(allowed))}')
   p = dict(params)
   nodes = p.pop('nodes', 10)
+  net_fields = {field: p.pop(key) for key, field in _NET_PARAMS.items() if key in p}
+  physics_fields = {field: p.pop(key) for key, field in _PHYSICS_PARAMS.items() if key in p}
   scene_settings = SceneSettings(
-      net=NetSettings(material=p.pop('net', 'shell'), rows=nodes, columns=nodes),
+      net=NetSettings(material=p.pop('net', 'shell'), rows=nodes, columns=nodes,
+                      **net_fields),
       orbit=OrbitSettings(model=p.pop('orbit', 'ya')),
-      physics=PhysicsSettings(timestep_s=p.pop('physics_timestep_s', 0.02)))
+      physics=PhysicsSettings(timestep_s=p.pop('physics_timestep_s', 0.02), **physics_fields))
   distance = dict(distance_m=p.pop('start_distance_m', 5.0),
                   distance_mode=p.pop('start_distance_mode', 'surface'))
   if name == 'static_capture':

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import mujoco
 import numpy as np
 from dm_control import composer, mjcf
 
@@ -20,6 +21,12 @@ from debris_suite.physics.orbit import OrbitSettings
 INTEGRATORS = ('discrete', 'Euler', 'RK4', 'implicit', 'implicitfast')
 SOLVERS = ('Newton', 'CG', 'PGS')
 CONES = ('pyramidal', 'elliptic')
+# MuJoCo's <flag> switches by their XML names: mjDSBL_ISLAND -> 'island', mjENBL_SLEEP -> 'sleep'.
+DISABLE_FLAGS = {name[len('mjDSBL_'):].lower(): int(getattr(mujoco.mjtDisableBit, name))
+                 for name in dir(mujoco.mjtDisableBit)
+                 if name.startswith('mjDSBL_') and name != 'mjDSBL_mjNDISABLE'}
+ENABLE_FLAGS = {name[len('mjENBL_'):].lower(): int(getattr(mujoco.mjtEnableBit, name))
+                for name in dir(mujoco.mjtEnableBit) if name.startswith('mjENBL_')}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -35,6 +42,9 @@ class PhysicsSettings:
     iterations: Maximum solver iterations.
     tolerance: Solver tolerance.
     cone: Friction cone.
+    disable_flags: MuJoCo features to switch off, by their `<flag>` names (`DISABLE_FLAGS`,
+      e.g. 'island', 'warmstart').
+    enable_flags: MuJoCo features to switch on (`ENABLE_FLAGS`, e.g. 'sleep', 'energy').
   """
 
   timestep_s: float = constants.TIMESTEP_S
@@ -43,6 +53,8 @@ class PhysicsSettings:
   iterations: int = 100
   tolerance: float = 1e-8
   cone: str = 'pyramidal'
+  disable_flags: tuple = ()
+  enable_flags: tuple = ()
 
   def __post_init__(self):
     validation.require_positive('physics.timestep_s', self.timestep_s)
@@ -51,6 +63,20 @@ class PhysicsSettings:
     validation.require_int_at_least('physics.iterations', self.iterations, 1)
     validation.require_positive('physics.tolerance', self.tolerance)
     validation.require_choice('physics.cone', self.cone, CONES)
+    for field, known in (('disable_flags', DISABLE_FLAGS), ('enable_flags', ENABLE_FLAGS)):
+      value = getattr(self, field)
+      if isinstance(value, str) or not isinstance(value, (tuple, list)):
+        raise ValueError(f'physics.{field} must be a sequence of flag names, got {value!r}')
+      object.__setattr__(self, field, tuple(value))
+      for flag in value:
+        validation.require_choice(f'physics.{field}', flag, tuple(known))
+
+  def apply_flags(self, model: mujoco.MjModel) -> None:
+    """Switches `disable_flags` off and `enable_flags` on in a compiled model."""
+    for flag in self.disable_flags:
+      model.opt.disableflags |= DISABLE_FLAGS[flag]
+    for flag in self.enable_flags:
+      model.opt.enableflags |= ENABLE_FLAGS[flag]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -131,6 +157,7 @@ class Scene:
   def compile(self) -> mjcf.Physics:
     """Compiles the scene and gives the net its start velocity."""
     physics = mjcf.Physics.from_mjcf_model(self.arena.mjcf_model)
+    self.settings.physics.apply_flags(physics.model.ptr)
     # Plain mj_step, as mujoco.batch steps. dm_control's legacy step (mj_step2 then mj_step1)
     # would integrate each step with the mass matrix of the step before, so a satellite's
     # new mass would act one step late. (A composer.Environment takes legacy_step=False.)

@@ -58,6 +58,20 @@ def test_self_collision_switch():
   assert off.model.flex_selfcollide[0] == 0
 
 
+def test_self_collision_modes_margin_and_flags_reach_the_model():
+  settings = SceneSettings(
+      net=NetSettings(self_collision='bvh', contact_margin_m=0.02),
+      physics=PhysicsSettings(disable_flags=('island',), enable_flags=('energy',)))
+  model = build_scene(settings).compile().model.ptr
+  assert model.flex_selfcollide[0] == mujoco.mjtFlexSelf.mjFLEXSELF_BVH
+  assert model.flex_margin[0] == pytest.approx(0.02)
+  assert model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_ISLAND
+  assert model.opt.enableflags & mujoco.mjtEnableBit.mjENBL_ENERGY
+  default = build_scene().compile().model.ptr
+  assert not default.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_ISLAND
+  assert default.flex_margin[0] == 0.0
+
+
 BAD_INPUTS = [
     (lambda: NetSettings(rows=1), 'net.rows'),
     (lambda: NetSettings(columns=0), 'net.columns'),
@@ -72,6 +86,10 @@ BAD_INPUTS = [
     (lambda: NetSettings(material='elasticity', poisson=0.4), 'net.poisson'),
     (lambda: NetSettings(damping=-1.0), 'net.damping'),
     (lambda: NetSettings(thickness_m=0.0), 'net.thickness_m'),
+    (lambda: NetSettings(contact_margin_m=-0.01), 'net.contact_margin_m'),
+    (lambda: NetSettings(self_collision='always'), 'net.self_collision'),
+    (lambda: PhysicsSettings(disable_flags=('islands',)), 'physics.disable_flags'),
+    (lambda: PhysicsSettings(enable_flags='sleep'), 'physics.enable_flags'),
     (lambda: SatelliteSettings(mass_kg=0.0), 'satellite.mass_kg'),
     (lambda: SatelliteSettings(propellant_kg=400.0), 'satellite.propellant_kg'),
     (lambda: SatelliteSettings(thrust_limit_n=-1.0), 'satellite.thrust_limit_n'),

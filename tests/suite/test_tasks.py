@@ -1,5 +1,6 @@
 """The registered tasks through the dm_env API: smoke, determinism, phases, capture."""
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -66,10 +67,29 @@ def test_unknown_task_lists_the_available_ones():
     (dict(spin_deg_s=1.0), 'spin_deg_s'),  # Not a static_capture parameter.
     (dict(time_limit_s=0.0), 'time_limit_s'),
     (dict(control_timestep_s=0.03), 'control_timestep_s'),
+    (dict(solver='Jacobi'), 'physics.solver'),
+    (dict(solver_iterations=0), 'physics.iterations'),
+    (dict(node_radius_m=0.0), 'net.node_radius_m'),
+    (dict(disable_flags=('everything',)), 'physics.disable_flags'),
 ])
 def test_bad_parameters_are_named(params, name):
   with pytest.raises(ValueError, match=name):
     debris_suite.load('static_capture', **params)
+
+
+def test_physics_and_net_parameters_reach_the_environment():
+  env = debris_suite.load('static_capture', net='edges', integrator='implicitfast',
+                          solver='CG', solver_tolerance=1e-6, cone='elliptic',
+                          node_radius_m=0.04, self_collision='none',
+                          disable_flags=('island',))
+  env.reset()
+  opt = env.physics.model.opt
+  assert opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+  assert opt.solver == mujoco.mjtSolver.mjSOL_CG
+  assert opt.tolerance == 1e-6 and opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+  assert opt.disableflags & mujoco.mjtDisableBit.mjDSBL_ISLAND
+  assert env.physics.model.flex_radius[0] == pytest.approx(0.04)
+  assert env.physics.model.flex_selfcollide[0] == mujoco.mjtFlexSelf.mjFLEXSELF_NONE
 
 
 def test_tags():

@@ -1,0 +1,314 @@
+"""Run time against error for every setting that trades speed for accuracy.
+
+Run: `python bench/work_precision.py [--quick] [--fresh]`. Writes
+`bench/results/work_precision.{md,png,jsonl}`.
+
+Scenarios:
+
+* drop (each material): the net starts flat 5 m above Envisat's centre, moving at 0.5 m/s
+  towards it, no thrust, 20 s: it hits Envisat at about 4 s and drapes over it. Errors: the
+  largest distance between the net's barycentre (and, separately, any corner) and the
+  reference's at the same time (sampled every 0.2 s), and the first-contact time.
+* capture (shell, PID and SMC): the closed loop from 5 m above Envisat (`start_direction`
+  +z) to capture, on the batch runner. Errors: the capture outcome, the time to capture, the
+  first-contact time and the propellant used.
+
+Families, one setting varied at a time from the defaults: physics time step, integrator,
+solver, solver iterations, tolerance, friction cone, net resolution, collision radius,
+contact margin, orbital model. The reference is the default scene at a 1 ms step with a
+1e-10 tolerance; the resolution family is compared against a 30 x 30 net at the default
+step, and the orbit family against the `nonlinear` model at the default step (a 1 ms
+reference would mix in the time step's own error).
+
+The capture's time to capture is chaotic under SMC (a state machine with thresholds and a
+switching law): a start moved by 5 nm changes it. The noise-floor row measures that, and
+errors below it mean nothing.
+
+Rows are appended to the JSONL as they finish and reused on a rerun (`--fresh` discards
+them), so an interrupted run loses at most the row in flight.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import platform
+import time
+
+import _output
+import mujoco
+import numpy as np
+
+from debris_suite.runners import batch
+from debris_suite.suite import open_loop, registry
+
+DEFAULT = dict(physics_timestep_s=0.02, integrator='discrete', solver='Newton',
+               solver_iterations=100, solver_tolerance=1e-8, cone='pyramidal', nodes=10,
+               node_radius_m=0.05, contact_margin_m=0.0, orbit='ya')
+REFERENCE = dict(physics_timestep_s=0.001, solver_tolerance=1e-10)
+
+FAMILIES = {
+    'timestep': [dict(physics_timestep_s=v) for v in (0.002, 0.005, 0.01, 0.02, 0.04)],
+    'integrator': [dict(integrator=v) for v in ('discrete', 'Euler', 'RK4', 'implicit',
+                                                'implicitfast')],
+    'solver': [dict(solver=v) for v in ('Newton', 'CG', 'PGS')],
+    'iterations': [dict(solver_iterations=v) for v in (1, 3, 10, 100)],
+    'tolerance': [dict(solver_tolerance=v) for v in (1e-4, 1e-6, 1e-8, 1e-10)],
+    'cone': [dict(cone=v) for v in ('pyramidal', 'elliptic')],
+    'resolution': [dict(nodes=v) for v in (5, 8, 10, 15, 20)],
+    'radius': [dict(node_radius_m=v) for v in (0.02, 0.05, 0.1)],
+    'margin': [dict(contact_margin_m=v) for v in (0.0, 0.01, 0.05)],
+    'orbit': [dict(orbit=v) for v in ('none', 'cw', 'ya')],
+}
+FAMILY_REFERENCE = {'resolution': dict(nodes=30), 'orbit': dict(orbit='nonlinear')}
+QUICK_FAMILIES = ('timestep', 'tolerance', 'solver')
+
+DROP_SECONDS, DROP_SPEED_M_S, SAMPLE_S = 20.0, 0.5, 0.2
+CAPTURE_START = (0.0, 0.0, 1.0)
+NOISE_START = (5e-9 / 5.0, 0.0, 1.0)  # Tilts the start ray by 1e-9 rad: ~5 nm at 5 m.
+
+
+def _params(change: dict) -> dict:
+  return {k: v for k, v in dict(DEFAULT, **change).items() if DEFAULT.get(k) != v or k == 'nodes'}
+
+
+def _run_drop(material: str, change: dict) -> dict:
+  params = dict(_params(change), net=material)
+  try:
+    scene_settings, _ = registry.settings_for('static_capture', params)
+  except ValueError as error:
+    return dict(status='refused', reason=str(error))
+  scene_settings = dataclasses.replace(scene_settings, net_position_m=(0.0, 0.0, 5.0),
+                                       net_velocity_m_s=(0.0, 0.0, -DROP_SPEED_M_S))
+  try:
+    summary = open_loop.run(scene_settings, DROP_SECONDS, pattern='coast',
+                            sample_period_s=SAMPLE_S)
+  except ValueError as error:  # MuJoCo's compiler refuses the combination.
+    return dict(status='refused', reason=str(error))
+  except Exception as error:  # pylint: disable=broad-except  (a diverged run is a result)
+    return dict(status='diverged', reason=str(error))
+  return dict(status='done', wall_per_sim_s=summary.wall_s / summary.simulated_s,
+              first_contact_s=summary.first_contact_s,
+              barycentre_m=summary.barycentre_m.tolist(), corners_m=summary.corners_m.tolist())
+
+
+def _run_capture(controller: str, change: dict, start=CAPTURE_START) -> dict:
+  params = dict(_params(change), net='shell', controller=controller,
+                start_direction=tuple(start))
+  try:
+    spec = batch.EpisodeSpec.make('static_capture', **params)
+    spec.settings()
+  except ValueError as error:
+    return dict(status='refused', reason=str(error))
+  timing = {}
+  tick = time.perf_counter()
+  try:
+    [outcome] = list(batch.run([spec], nsim=1, nthread=1, timing=timing))
+  except ValueError as error:
+    return dict(status='refused', reason=str(error))
+  wall = time.perf_counter() - tick
+  metrics = outcome.metrics
+  simulated = outcome.steps * dict(DEFAULT, **change)['physics_timestep_s']
+  return dict(status=outcome.status, reason=outcome.reason, wall_per_sim_s=wall / simulated,
+              physics_per_sim_s=timing['physics_s'] / simulated,
+              captured=metrics['captured'], time_to_capture_s=metrics['time_to_capture_s'],
+              first_contact_s=metrics['first_contact_s'],
+              propellant_kg=metrics['total_propellant_kg'])
+
+
+def _drop_errors(row, ref):
+  if row['status'] != 'done' or ref['status'] != 'done':
+    return {}
+  bary = np.linalg.norm(np.subtract(row['barycentre_m'], ref['barycentre_m']), axis=-1)
+  corners = np.linalg.norm(np.subtract(row['corners_m'], ref['corners_m']), axis=-1)
+  contact = (abs(row['first_contact_s'] - ref['first_contact_s'])
+             if row['first_contact_s'] is not None and ref['first_contact_s'] is not None
+             else float('inf'))
+  return dict(barycentre_error_m=float(bary.max()), corner_error_m=float(corners.max()),
+              first_contact_error_s=contact)
+
+
+def _capture_errors(row, ref):
+  if row['status'] != 'done' or ref['status'] != 'done':
+    return {}
+  same = row['captured'] == ref['captured']
+  capture_error = (abs(row['time_to_capture_s'] - ref['time_to_capture_s'])
+                   if same and row['captured'] else (0.0 if same else float('inf')))
+  contact = (abs(row['first_contact_s'] - ref['first_contact_s'])
+             if row['first_contact_s'] is not None and ref['first_contact_s'] is not None
+             else float('inf'))
+  return dict(outcome_same=same, capture_time_error_s=capture_error,
+              first_contact_error_s=contact,
+              propellant_error_kg=abs(row['propellant_kg'] - ref['propellant_kg']))
+
+
+class _Store:
+  """Rows by key in a JSONL file, appended as they finish."""
+
+  def __init__(self, path, fresh):
+    self.path, self.rows = path, {}
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    if fresh and os.path.exists(path):
+      os.remove(path)
+    if os.path.exists(path):
+      for line in open(path):
+        if line.strip():
+          try:
+            row = json.loads(line)
+          except json.JSONDecodeError:
+            continue  # A line torn by an interrupted run is simply redone.
+          self.rows[row['key']] = row
+
+  def get(self, key, compute):
+    if key not in self.rows:
+      row = dict(compute(), key=key)
+      with open(self.path, 'a') as stream:
+        stream.write(json.dumps(row) + '\n')
+        stream.flush()
+        os.fsync(stream.fileno())
+      self.rows[key] = row
+      print(f'  {key}: {row["status"]} {row.get("wall_per_sim_s", float("nan")):.4f} s/s',
+            flush=True)
+    return self.rows[key]
+
+
+def _label(change):
+  return ','.join(f'{k}={v}' for k, v in change.items()) or 'default'
+
+
+def _pareto(points):
+  """Indices of (cost, error) points that no other point beats in both."""
+  front = []
+  for i, (cost, error) in enumerate(points):
+    if not np.isfinite(error):
+      continue
+    if not any((c <= cost and e <= error) and (c < cost or e < error)
+               for j, (c, e) in enumerate(points) if j != i and np.isfinite(e)):
+      front.append(i)
+  return front
+
+
+def main():
+  parser = argparse.ArgumentParser(description=__doc__)
+  parser.add_argument('--quick', action='store_true', help='three families, edges, PID only')
+  parser.add_argument('--fresh', action='store_true', help='discard stored rows')
+  parser.add_argument('--out', default=_output.default_path('work_precision'))
+  args = parser.parse_args()
+  stem = os.path.splitext(args.out)[0]
+  store = _Store(stem + '.jsonl', args.fresh)
+  families = {k: FAMILIES[k] for k in (QUICK_FAMILIES if args.quick else FAMILIES)}
+  materials = ('edges',) if args.quick else ('edges', 'shell', 'elasticity')
+  controllers = ('pid',) if args.quick else ('pid', 'smc')
+
+  table = []  # (scenario, family, label, row, errors, is_default)
+  scenarios = [(f'drop/{m}', lambda change, m=m: _run_drop(m, change), _drop_errors,
+                'barycentre_error_m') for m in materials]
+  scenarios += [(f'capture/{c}', lambda change, c=c: _run_capture(c, change),
+                 _capture_errors, 'capture_time_error_s') for c in controllers]
+  noise = {}
+  for name, runner, errors_of, _ in scenarios:
+    print(name, flush=True)
+    default = store.get(f'{name}/default', lambda: runner({}))
+    references = {None: store.get(f'{name}/reference', lambda: runner(REFERENCE))}
+    for family, reference in FAMILY_REFERENCE.items():
+      if family in families:
+        references[family] = store.get(f'{name}/reference/{_label(reference)}',
+                                       lambda r=reference: runner(r))
+    if name.startswith('capture/'):
+      controller = name.split('/')[1]
+      moved = store.get(f'{name}/noise', lambda: _run_capture(controller, {}, NOISE_START))
+      noise[name] = _capture_errors(moved, default)
+    table.append((name, 'default', 'default', default,
+                  errors_of(default, references[None]), True))
+    for family, changes in families.items():
+      reference = references.get(family, references[None])
+      for change in changes:
+        if _params(change) == _params({}):
+          row = default
+        else:
+          row = store.get(f'{name}/{family}/{_label(change)}', lambda c=change: runner(c))
+        table.append((name, family, _label(change), row, errors_of(row, reference),
+                      _params(change) == _params({})))
+
+  lines = [f'# Work-precision ({platform.processor() or platform.machine()}, '
+           f'{os.cpu_count()} CPUs, mujoco {mujoco.__version__})', '',
+           'Reference: the default scene at a 1 ms step and 1e-10 tolerance (resolution: a '
+           '30 x 30 net; orbit: `nonlinear`, both at the default step). Wall time per '
+           'simulated second on one core; * marks the default settings; P marks a point on '
+           'the Pareto front of wall time against the scenario\'s main error '
+           '(drop: barycentre, capture: time to capture).', '']
+  for name, _, _, main_error in scenarios:
+    rows = [entry for entry in table if entry[0] == name]
+    points = [(entry[3].get('wall_per_sim_s', np.inf), entry[4].get(main_error, np.inf))
+              for entry in rows]
+    front = set(_pareto(points))
+    lines += [f'## {name}', '']
+    if name.startswith('drop/'):
+      lines += ['| family | setting | status | wall s / sim s | barycentre err m | '
+                'corner err m | first contact err s |', '|---|---|---|---|---|---|---|']
+      for i, (_, family, label, row, err, is_default) in enumerate(rows):
+        lines.append(f'| {family} | {label}{" *" if is_default else ""}'
+                     f'{" P" if i in front else ""} | {row["status"]} | '
+                     f'{row.get("wall_per_sim_s", float("nan")):.4f} | '
+                     f'{err.get("barycentre_error_m", float("nan")):.2e} | '
+                     f'{err.get("corner_error_m", float("nan")):.2e} | '
+                     f'{err.get("first_contact_error_s", float("nan")):.3f} |')
+    else:
+      lines += ['| family | setting | status | wall s / sim s | captured | time to capture s '
+                '| capture time err s | first contact err s | propellant err kg |',
+                '|---|---|---|---|---|---|---|---|---|']
+      for i, (_, family, label, row, err, is_default) in enumerate(rows):
+        lines.append(f'| {family} | {label}{" *" if is_default else ""}'
+                     f'{" P" if i in front else ""} | {row["status"]} | '
+                     f'{row.get("wall_per_sim_s", float("nan")):.4f} | '
+                     f'{row.get("captured", "")} | {row.get("time_to_capture_s", float("nan")):.2f} | '
+                     f'{err.get("capture_time_error_s", float("nan")):.2f} | '
+                     f'{err.get("first_contact_error_s", float("nan")):.3f} | '
+                     f'{err.get("propellant_error_kg", float("nan")):.4f} |')
+      floor = noise[name]
+      lines += ['', f'Noise floor (start moved by 5 nm, default settings): capture time '
+                f'{floor.get("capture_time_error_s", float("nan")):.2f} s, first contact '
+                f'{floor.get("first_contact_error_s", float("nan")):.3f} s, propellant '
+                f'{floor.get("propellant_error_kg", float("nan")):.4f} kg.']
+    default_index = next(i for i, entry in enumerate(rows) if entry[5])
+    lines += ['', f'Default on the Pareto front: {"yes" if default_index in front else "no"}.',
+              '']
+    for i, (_, family, label, row, _, _) in enumerate(rows):
+      if row['status'] != 'done':
+        lines.append(f'- {family} {label}: {row["status"]}: {row.get("reason", "")[:200]}')
+    lines.append('')
+  _output.publish(lines, args.out)
+  _plot(table, scenarios, noise, stem + '.png')
+
+
+def _plot(table, scenarios, noise, path):
+  import matplotlib
+  matplotlib.use('Agg')
+  import matplotlib.pyplot as plt
+  fig, axes = plt.subplots(1, len(scenarios), figsize=(4.2 * len(scenarios), 4), squeeze=False)
+  for ax, (name, _, _, main_error) in zip(axes[0], scenarios):
+    rows = [entry for entry in table if entry[0] == name and entry[1] != 'default']
+    for family in dict.fromkeys(entry[1] for entry in rows):
+      points = [(entry[3]['wall_per_sim_s'], max(entry[4][main_error], 1e-6))
+                for entry in rows if entry[1] == family and entry[3]['status'] == 'done'
+                and np.isfinite(entry[4].get(main_error, np.inf))]
+      if points:
+        ax.plot(*zip(*sorted(points)), 'o-', label=family, markersize=4)
+    default = next(entry for entry in table if entry[0] == name and entry[5])
+    ax.plot(default[3]['wall_per_sim_s'], max(default[4][main_error], 1e-6), 'k*',
+            markersize=12, label='default')
+    if name in noise and np.isfinite(noise[name].get(main_error, np.inf)):
+      ax.axhline(max(noise[name][main_error], 1e-6), color='grey', linestyle='--',
+                 label='noise floor')
+    ax.set(xscale='log', yscale='log', title=name, xlabel='wall s per simulated s',
+           ylabel=main_error.replace('_', ' '))
+  axes[0][-1].legend(fontsize=7, loc='best')
+  fig.tight_layout()
+  fig.savefig(path, dpi=110)
+  print(f'wrote {path}')
+
+
+if __name__ == '__main__':
+  main()
