@@ -107,24 +107,36 @@ def episode_time_limit(task_settings) -> float:
   return task_settings.time_limit_s - 0.5 * task_settings.control_timestep_s
 
 
-def _build(name, seed, params) -> composer.Environment:
-  scene_settings, task_settings = settings_for(name, params)
+def build_environment(name: str, seed=None, params: dict | None = None,
+                      recompile_mjcf_every_episode: bool = False) -> composer.Environment:
+  """The one builder behind every registered factory.
+
+  Args:
+    name: A registered task name.
+    seed: Seed of the environment's random state.
+    params: Task parameters (see the module docstring).
+    recompile_mjcf_every_episode: dm_control recompiles the model at every reset by
+      default; no capture task changes its MJCF between episodes, so it is compiled once
+      (bench/skips.py measures the saving and checks the episodes are bit-identical).
+  """
+  scene_settings, task_settings = settings_for(name, dict(params or {}))
   task = CaptureTask(build_scene(scene_settings), task_settings)
   return composer.Environment(task, time_limit=episode_time_limit(task_settings),
                               random_state=seed,
+                              recompile_mjcf_every_episode=recompile_mjcf_every_episode,
                               strip_singleton_obs_buffer_dim=True, legacy_step=False)
 
 
 @_register('static_capture', 'static')
 def static_capture(seed=None, **params):
   """Envisat at rest, the net starting on a sphere around it (paper's first experiment)."""
-  return _build('static_capture', seed, params)
+  return build_environment('static_capture', seed, params)
 
 
 @_register('tumbling_capture', 'tumbling')
 def tumbling_capture(seed=None, **params):
   """Envisat spinning about its major axis, the net 5 m above (paper's second experiment)."""
-  return _build('tumbling_capture', seed, params)
+  return build_environment('tumbling_capture', seed, params)
 
 
 ALL = tuple(_FACTORIES)

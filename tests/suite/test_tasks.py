@@ -54,6 +54,26 @@ def test_same_seed_gives_bit_identical_episodes():
   assert not np.array_equal(other[0]['corner_positions'], first[0]['corner_positions'])
 
 
+def test_a_reused_environment_compiles_once_and_repeats_its_episodes_exactly():
+  env = debris_suite.load('static_capture', controller='pid', start=17, time_limit_s=4.0)
+  agent = debris_suite.make_agent(env)
+  episodes, models = [], []
+  for _ in range(2):
+    timestep = env.reset()
+    models.append(env.physics.model.ptr)
+    observations = [timestep.observation]
+    while not timestep.last():
+      timestep = env.step(agent(timestep))
+      observations.append(timestep.observation)
+    episodes.append((observations, env.task.metrics()))
+  assert models[0] is models[1]  # Not recompiled.
+  (first, first_metrics), (second, second_metrics) = episodes
+  assert first_metrics == second_metrics and first_metrics['total_propellant_kg'] > 0
+  for a, b in zip(first, second):  # Masses and tanks were restored, not carried over.
+    for key in a:
+      np.testing.assert_array_equal(a[key], b[key])
+
+
 def test_unknown_task_lists_the_available_ones():
   with pytest.raises(ValueError, match='static_capture, tumbling_capture'):
     debris_suite.load('catch_asteroid')
