@@ -1,14 +1,19 @@
-"""Closed-loop throughput: composer environment, batch runner at 1 and 2 threads, bare step.
+"""Closed-loop throughput: composer environment, batch runner at 1 and 2 cores, bare step.
 
 Run: `python bench/throughput.py [--episodes 16] [--seconds 30]`. Writes
 `bench/results/throughput.md`. All on the default scene (10 x 10 shell net, self-contact,
 20 ms, SMC), static_capture from start points 0.. with the same episodes for every runner:
 
 * composer: `debris_suite.load` + `run_episode`, one episode at a time;
-* batch, 1 and 2 threads: `runners.batch.run` with all episodes in one batch;
+* batch, 1 thread: `runners.batch.run` with all episodes in one batch;
+* batch, 2 threads in one batch: one `Batch` whose pool has 2 threads (`streams=1`): the
+  numpy between steps runs while both cores wait;
+* batch, 2 streams (the default on 2 cores): two batches of half the episodes, each stepped
+  by its own Python thread on one core, so one stream's numpy overlaps the other's physics;
 * bare step: the time the batch runner spends inside `mujoco.batch.Batch.step` on the same
-  trajectories (the MuJoCo work alone), so "batch / bare" is the cost of everything between
-  steps (orbit, thrust, propellant, capture test, state machine, controller).
+  trajectories (the MuJoCo work alone, per core: summed over streams), so "batch / bare" is
+  the cost of everything between steps (orbit, thrust, propellant, capture test, state
+  machine, controller).
 
 Steps per second are simulation steps per wall-clock second, per core used.
 """
@@ -40,13 +45,18 @@ def _composer(specs):
   return steps / (time.perf_counter() - start)
 
 
-def _batch(specs, threads):
+def _batch(specs, threads, streams):
+  """(steps/s per core, bare Batch.step steps/s per core)."""
   timing = {}
   start = time.perf_counter()
-  outcomes = list(batch.run(specs, nsim=len(specs), nthread=threads, timing=timing))
+  outcomes = list(batch.run(specs, nsim=len(specs), nthread=threads, streams=streams,
+                            timing=timing))
   wall = time.perf_counter() - start
   steps = sum(o.steps for o in outcomes)
-  return steps / wall, timing['steps'] / timing['physics_s']
+  # physics_s is the wall time inside Batch.step, summed over streams: per core when each
+  # stream has one thread, for both cores at once when one batch has two.
+  bare = timing['steps'] / timing['physics_s'] / (threads // streams)
+  return steps / wall / threads, bare
 
 
 def main():
@@ -57,8 +67,9 @@ def main():
   args = parser.parse_args()
   specs = _specs(args.episodes, args.seconds)
   composer = _composer(specs[:max(2, args.episodes // 4)])
-  one, bare_one = _batch(specs, 1)
-  two, bare_two = _batch(specs, 2)
+  one, bare_one = _batch(specs, 1, 1)
+  pool, bare_pool = _batch(specs, 2, 1)
+  two, bare_two = _batch(specs, 2, 2)
   lines = [f'# Closed-loop throughput ({platform.machine()}, Python {platform.python_version()}, '
            f'mujoco {mujoco.__version__})', '',
            f'{args.episodes} static_capture episodes of {args.seconds:g} s (shell, SMC, '
@@ -66,9 +77,11 @@ def main():
            '| runner | steps/s per core | vs bare step |', '|---|---|---|',
            f'| composer environment (1 core) | {composer:.0f} | {composer / bare_one:.2f} |',
            f'| batch runner, 1 thread | {one:.0f} | {one / bare_one:.2f} |',
-           f'| batch runner, 2 threads | {two / 2:.0f} | {two / bare_two:.2f} |',
+           f'| batch runner, 2 threads in one batch | {pool:.0f} | {pool / bare_pool:.2f} |',
+           f'| batch runner, 2 streams x 1 thread (default) | {two:.0f} | {two / bare_two:.2f} |',
            f'| bare Batch.step, 1 thread | {bare_one:.0f} | 1.00 |',
-           f'| bare Batch.step, 2 threads | {bare_two / 2:.0f} | 1.00 |', '',
+           f'| bare Batch.step, 2 threads in one batch | {bare_pool:.0f} | 1.00 |',
+           f'| bare Batch.step, 2 streams | {bare_two:.0f} | 1.00 |', '',
            'Paper: about 50 steps/s at the same size and step.']
   _output.publish(lines, args.out)
 

@@ -160,7 +160,7 @@ def main(argv=None) -> int:
   evaluate.add_argument('--backend', choices=('local', 'ray'), default='local')
   evaluate.add_argument('--address', help='Ray cluster address (default: start Ray here)')
   evaluate.add_argument('--nsim', type=int, default=32, help='simulations per batch')
-  evaluate.add_argument('--threads', type=int, default=0, help='batch threads (0: all CPUs)')
+  evaluate.add_argument('--threads', type=int, default=0, help='threads in all (0: all CPUs), as up to 4 streams of batches')
   evaluate.add_argument('--chunk', type=int, default=16, help='episodes per Ray task')
   evaluate.set_defaults(handler=_evaluate_command)
   report = commands.add_parser('report', help='rebuild table and figures from results')

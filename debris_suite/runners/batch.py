@@ -9,6 +9,10 @@ metrics, state machine) and the PID/SMC trackers. Every episode starts through
 its integration state is copied into a free batch row. Episodes that end are replaced by the
 next ones, so the batch stays full.
 
+On several cores the episodes are split over streams: batches stepped by their own Python
+threads (`Batch.step` releases the GIL), so that the numpy of one overlaps the physics of
+another instead of leaving every core idle while it runs (bench/throughput.py).
+
 A simulation that diverges (MuJoCo raises, the state goes non-finite, or MuJoCo's silent
 reset after a bad acceleration sets its clock back) ends as `diverged` with the reason and
 the time, and does not stop the others.
@@ -18,6 +22,9 @@ from __future__ import annotations
 
 import collections
 import dataclasses
+import os
+import queue
+import threading
 import time
 from typing import Iterable, Iterator
 
@@ -25,6 +32,7 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
+from debris_suite import validation
 from debris_suite.agents.tracking import PidTracker, SmcTracker
 from debris_suite.physics.dynamics import SpacecraftDynamics
 from debris_suite.suite import registry, starts
@@ -144,34 +152,113 @@ class _Group:
     self.logic.control(self.qpos, rows=rows)
 
 
+class _SharedQueue:
+  """Episodes of one group, handed out to the streams one at a time."""
+
+  def __init__(self, members):
+    self._members = collections.deque(members)
+    self._lock = threading.Lock()
+
+  def pop(self):
+    """The next (spec, task_settings), or None when none are left."""
+    with self._lock:
+      return self._members.popleft() if self._members else None
+
+  def __len__(self):
+    with self._lock:
+      return len(self._members)
+
+
+_DONE = object()
+
+
 def run(specs: Iterable[EpisodeSpec], nsim: int = 64, nthread: int = 0,
-        timing: dict | None = None) -> Iterator[EpisodeOutcome]:
+        timing: dict | None = None, streams: int | None = None) -> Iterator[EpisodeOutcome]:
   """Runs episodes on batches and yields each outcome as it finishes.
+
+  The episodes are spread over `streams` batches, each stepped by its own Python thread:
+  `Batch.step` releases the GIL, so while one stream's simulations step, another's numpy
+  (forces, state machine, controller) runs. Streams take the next episode from a shared
+  queue as rows free up, and move on to the next group when a group's queue is empty. An
+  episode's outcome does not depend on its batch, row or stream (mujoco.batch is
+  bit-identical to serial stepping), so the order of the outcomes may vary, their values not.
 
   Args:
     specs: The episodes. Episodes that share a scene, controller and control step share a
       batch; groups run one after the other.
-    nsim: Simulations per batch.
-    nthread: Threads (0: all CPUs).
-    timing: If given, `timing['physics_s']` accumulates the wall time of `Batch.step` and
-      `timing['steps']` the simulation steps taken (for benchmarks).
+    nsim: Simulations in flight in all, split evenly over the streams.
+    nthread: Threads in all (0: all CPUs).
+    timing: If given, `timing['physics_s']` accumulates the wall time of `Batch.step` (summed
+      over streams) and `timing['steps']` the simulation steps taken (for benchmarks).
+    streams: Batches stepped concurrently (default: `min(nthread, 4)`); each gets
+      `nthread // streams` threads of mujoco.batch's pool.
   """
+  nthread = nthread or os.cpu_count() or 1
+  streams = streams or min(nthread, 4)
+  validation.require_int_at_least('nsim', nsim, 1)
+  validation.require_int_at_least('streams', streams, 1)
   groups = collections.OrderedDict()
   for spec in specs:
     scene_settings, task_settings = spec.settings()
     groups.setdefault(_group_key(scene_settings, task_settings), []).append(
         (spec, task_settings))
-  for key, members in groups.items():
-    yield from _run_group(key[0], members, nsim, nthread, timing)
+  work = [(key[0], members[0][1], _SharedQueue(members)) for key, members in groups.items()]
+  per_stream = max(1, -(-nsim // streams))
+  threads_each = max(1, nthread // streams)
+  if streams == 1:
+    for scene_settings, task_settings, shared in work:
+      yield from _run_group(scene_settings, task_settings, shared, per_stream, threads_each,
+                            timing, threading.Event())
+    return
+  outcomes = queue.Queue()
+  stop = threading.Event()
+  timings = [dict() for _ in range(streams)]
+
+  def stream(index):
+    try:
+      for scene_settings, task_settings, shared in work:
+        for outcome in _run_group(scene_settings, task_settings, shared, per_stream,
+                                  threads_each, timings[index], stop):
+          outcomes.put(outcome)
+    except BaseException as error:  # pylint: disable=broad-except  (re-raised by the caller)
+      outcomes.put(error)
+    finally:
+      outcomes.put(_DONE)
+
+  workers = [threading.Thread(target=stream, args=(i,), daemon=True) for i in range(streams)]
+  for worker in workers:
+    worker.start()
+  try:
+    running = streams
+    while running:
+      item = outcomes.get()
+      if item is _DONE:
+        running -= 1
+      elif isinstance(item, BaseException):
+        raise item
+      else:
+        yield item
+  finally:
+    stop.set()  # The consumer stopped early (or failed): the streams end their next step.
+    for worker in workers:
+      worker.join()
+    if timing is not None:
+      for part in timings:
+        for name, value in part.items():
+          timing[name] = timing.get(name, 0) + value
 
 
-def _run_group(scene_settings, members, nsim, nthread, timing):
-  queue = collections.deque(members)
-  group = _Group(scene_settings, members[0][1], min(nsim, len(members)), nthread)
+def _run_group(scene_settings, task_settings, shared, nsim, nthread, timing, stop):
+  first = shared.pop()
+  if first is None:
+    return
+  group = _Group(scene_settings, task_settings, min(nsim, len(shared) + 1), nthread)
   active = np.zeros(len(group.specs), bool)
   for row in range(len(group.specs)):
-    spec, task_settings = queue.popleft()
-    group.start(row, spec, task_settings)
+    member = first if row == 0 else shared.pop()
+    if member is None:
+      break
+    group.start(row, *member)
     active[row] = True
   spacecraft, logic = group.spacecraft, group.logic
   body_ids = spacecraft.index.body_ids
@@ -241,8 +328,10 @@ def _run_group(scene_settings, members, nsim, nthread, timing):
                              f'{reasons[row]} at t = {group.time[row]:.3f} s')
       else:
         yield EpisodeOutcome(group.specs[row], 'done', metrics, int(group.steps[row]))
-      if queue:
-        spec, task_settings = queue.popleft()
-        group.start(row, spec, task_settings)
+      member = shared.pop()
+      if member is not None:
+        group.start(row, *member)
       else:
         active[row] = False
+    if stop.is_set():
+      return

@@ -1,6 +1,8 @@
 """The batch runner gives the composer environment's metrics, bit for bit, and isolates
 a diverging simulation."""
 
+import threading
+
 import numpy as np
 
 import debris_suite
@@ -67,6 +69,25 @@ def test_batch_refills_rows_and_keeps_order_independent_results():
   wide = {o.spec.id: o.metrics for o in batch.run(specs, nsim=5, nthread=1)}
   narrow = {o.spec.id: o.metrics for o in batch.run(specs, nsim=2, nthread=1)}
   assert wide == narrow  # Rows reused for later episodes give the same results.
+  # Two streams (two batches stepped by two Python threads, sharing one queue and moving on
+  # to the next group): the same values, in whatever order they finish.
+  other_group = [batch.EpisodeSpec.make('static_capture', seed=0, net='edges', controller='pid',
+                                        time_limit_s=2.0, start=k) for k in (5, 6)]
+  streamed = {o.spec.id: o.metrics
+              for o in batch.run(specs + other_group, nsim=4, nthread=2, streams=2)}
+  single = {o.spec.id: o.metrics for o in batch.run(other_group, nsim=2, nthread=1)}
+  assert streamed == dict(wide, **single)
+
+
+def test_stopping_early_ends_the_streams():
+  specs = [batch.EpisodeSpec.make('static_capture', seed=0, net='edges', controller='pid',
+                                  time_limit_s=1.0, start=k) for k in range(6)]
+  before = threading.active_count()
+  outcomes = batch.run(specs, nsim=2, nthread=2, streams=2)
+  first = next(outcomes)
+  outcomes.close()  # As a KeyboardInterrupt in the consumer would.
+  assert first.status == 'done'
+  assert threading.active_count() == before
 
 
 def test_mujocos_silent_reset_is_caught_by_its_clock(monkeypatch):
