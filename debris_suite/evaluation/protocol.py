@@ -13,7 +13,8 @@ A protocol file (read with the standard library's `tomllib`)::
     [grid]                          # the cartesian product of these
     net = ["edges", "shell", "elasticity"]
     controller = ["pid", "smc"]
-    start = { range = [0, 200] }    # integers 0..199; or { linspace = [0.0, 3.0, 7] }
+    start = { range = [0, 200] }    # integers 0..199 ([0, 200, 5]: every 5th);
+                                    # or { linspace = [0.0, 3.0, 7] }
 
 Parameter names and values are those of `debris_suite.load` and are validated on load: an
 error names the file, the key and what is allowed.
@@ -84,10 +85,11 @@ def _grid_values(path, key, value):
     return tuple(value)
   if isinstance(value, dict) and set(value) == {'range'}:
     bounds = value['range']
-    if (not isinstance(bounds, list) or len(bounds) != 2 or
-        not all(isinstance(b, int) for b in bounds) or bounds[0] >= bounds[1]):
-      raise ProtocolError(f'{where}: range must be [first, stop) integers with first < stop, '
-                          f'got {bounds!r}')
+    if (not isinstance(bounds, list) or len(bounds) not in (2, 3) or
+        not all(isinstance(b, int) and not isinstance(b, bool) for b in bounds) or
+        bounds[0] >= bounds[1] or (len(bounds) == 3 and bounds[2] < 1)):
+      raise ProtocolError(f'{where}: range must be [first, stop) or [first, stop, step] '
+                          f'integers with first < stop and step >= 1, got {bounds!r}')
     return tuple(range(*bounds))
   if isinstance(value, dict) and set(value) == {'linspace'}:
     spec = value['linspace']

@@ -21,6 +21,14 @@ def test_shipped_protocols_expand(name, count):
   assert all(i.startswith(f'{name}/') for i in ids)
 
 
+def test_the_sample_is_every_fifth_static_sphere_episode():
+  full = {e.id for e in protocol.load(TASKS / 'static_sphere.toml').episodes()}
+  sample = protocol.load(TASKS / 'static_sphere_sample.toml')
+  assert sample.grid['start'] == tuple(range(0, 200, 5))
+  ids = [e.id for e in sample.episodes()]
+  assert len(ids) == 240 and set(ids) <= full  # Same ids: results are comparable.
+
+
 def test_tumbling_grid_values():
   loaded = protocol.load(TASKS / 'tumbling.toml')
   assert loaded.grid['spin_deg_s'] == (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
@@ -43,6 +51,7 @@ BASE = 'name = "p"\ntask = "static_capture"\n'
     (BASE + '[grid]\nnet = ["rubber"]\n', r"\[grid\]\.net = 'rubber'.*net\.material"),
     (BASE + '[grid]\nwobble = [1]\n', r"\[grid\]\.wobble.*unknown parameter"),
     (BASE + '[grid]\nstart = { range = [5, 2] }\n', r'\[grid\]\.start: range'),
+    (BASE + '[grid]\nstart = { range = [0, 10, 0] }\n', r'\[grid\]\.start: range'),
     (BASE + '[grid]\nstart = []\n', r'\[grid\]\.start: the list of values is empty'),
     (BASE + '[fixed]\ntime_limit_s = -1.0\n', r'\[fixed\]\.time_limit_s'),
     (BASE + '[fixed]\nnet = "shell"\n[grid]\nnet = ["edges"]\n', 'in both'),
