@@ -76,20 +76,26 @@ def _params(change: dict) -> dict:
 
 def _run_drop(material: str, change: dict) -> dict:
   params = dict(_params(change), net=material)
+  # No controller runs here; a control step no shorter than the physics step keeps the
+  # registry's whole-multiple check satisfied at 40 ms.
+  params['control_timestep_s'] = max(0.02, params.get('physics_timestep_s', 0.02))
   try:
     scene_settings, _ = registry.settings_for('static_capture', params)
   except ValueError as error:
     return dict(status='refused', reason=str(error))
   scene_settings = dataclasses.replace(scene_settings, net_position_m=(0.0, 0.0, 5.0),
                                        net_velocity_m_s=(0.0, 0.0, -DROP_SPEED_M_S))
-  try:
-    summary = open_loop.run(scene_settings, DROP_SECONDS, pattern='coast',
-                            sample_period_s=SAMPLE_S)
-  except ValueError as error:  # MuJoCo's compiler refuses the combination.
-    return dict(status='refused', reason=str(error))
-  except Exception as error:  # pylint: disable=broad-except  (a diverged run is a result)
-    return dict(status='diverged', reason=str(error))
-  return dict(status='done', wall_per_sim_s=summary.wall_s / summary.simulated_s,
+  walls = []
+  while not walls or (len(walls) < 3 and sum(walls) < 2.0):  # Short runs: best of three.
+    try:
+      summary = open_loop.run(scene_settings, DROP_SECONDS, pattern='coast',
+                              sample_period_s=SAMPLE_S)
+    except ValueError as error:  # MuJoCo's compiler refuses the combination.
+      return dict(status='refused', reason=str(error))
+    except Exception as error:  # pylint: disable=broad-except  (a diverged run is a result)
+      return dict(status='diverged', reason=str(error))
+    walls.append(summary.wall_s)
+  return dict(status='done', wall_per_sim_s=min(walls) / summary.simulated_s,
               first_contact_s=summary.first_contact_s,
               barycentre_m=summary.barycentre_m.tolist(), corners_m=summary.corners_m.tolist())
 

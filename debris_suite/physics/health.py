@@ -25,10 +25,12 @@ FATAL_WARNINGS = (
 class SimulationDivergedError(control.PhysicsError):
   """The simulation produced a non-finite state or a MuJoCo instability warning."""
 
-  def __init__(self, time_s: float, cause: str):
-    super().__init__(f'simulation diverged at t = {time_s:.3f} s: {cause}')
+  def __init__(self, time_s: float, cause: str, episode: str = ''):
+    where = f' in episode {episode}' if episode else ''
+    super().__init__(f'simulation diverged at t = {time_s:.3f} s{where}: {cause}')
     self.time_s = time_s
     self.cause = cause
+    self.episode = episode
 
 
 def divergence_cause(model: mujoco.MjModel, data: mujoco.MjData) -> str | None:

@@ -121,6 +121,7 @@ class CaptureTask(composer.Task):
     self._reset_episode_state(physics)
 
   def _reset_episode_state(self, physics):
+    self.healthy_time_s = float(physics.data.time)
     self._dynamics.reset(physics)
     self._logic.reset(np.array([True]))
     self._logic.control(physics.data.qpos[None])
@@ -134,6 +135,7 @@ class CaptureTask(composer.Task):
   def after_substep(self, physics, random_state):
     self._dynamics.after_step(physics)
     data = physics.data
+    self.healthy_time_s = float(data.time)  # The last time the state passed the checks.
     self._logic.after_physics(data.qpos[None], data.qvel[None], physics.model.body_mass[None],
                               data.sensordata[None], np.array([data.time]),
                               self._dynamics.thrust_n[None])

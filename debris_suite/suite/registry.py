@@ -21,8 +21,10 @@ from __future__ import annotations
 import collections
 
 from dm_control import composer
+from dm_control.rl import control
 
 from debris_suite.entities.net import NetSettings
+from debris_suite.physics import health
 from debris_suite.physics.orbit import OrbitSettings
 from debris_suite.suite import starts
 from debris_suite.suite.capture_task import CaptureTask, TaskSettings
@@ -95,6 +97,10 @@ def settings_for(name: str, params: dict):
   task_settings = TaskSettings(start=start, controller=p.pop('controller', 'smc'),
                                control_timestep_s=p.pop('control_timestep_s', 0.02),
                                time_limit_s=p.pop('time_limit_s', 600.0))
+  ratio = task_settings.control_timestep_s / scene_settings.physics.timestep_s
+  if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+    raise ValueError(f'control_timestep_s ({task_settings.control_timestep_s}) must be a whole '
+                     f'multiple of physics_timestep_s ({scene_settings.physics.timestep_s})')
   return scene_settings, task_settings
 
 
@@ -105,6 +111,37 @@ def episode_time_limit(task_settings) -> float:
   (300 x 0.02 s = 5.99999... s), which would otherwise cost one extra step.
   """
   return task_settings.time_limit_s - 0.5 * task_settings.control_timestep_s
+
+
+class CaptureEnvironment(composer.Environment):
+  """A composer environment whose physics errors name the episode, the time and the cause.
+
+  dm_control raises a bare `PhysicsError` ("Physics state is invalid") when MuJoCo warns of
+  an instability, after MuJoCo has already reset the state (and its clock); the task's own
+  check raises `SimulationDivergedError` without knowing the episode. Both become a
+  `SimulationDivergedError` (a `PhysicsError`) naming the episode (task, seed, parameters,
+  episode number) and the time at which the failing physics step began.
+  """
+
+  def __init__(self, task, label: str, **kwargs):
+    super().__init__(task, **kwargs)
+    self._label = label
+    self._episode = 0
+
+  def reset(self):
+    self._episode += 1
+    return super().reset()
+
+  def step(self, action):
+    try:
+      return super().step(action)
+    except control.PhysicsError as error:
+      cause = (error.cause if isinstance(error, health.SimulationDivergedError)
+               else str(error))
+      # MuJoCo may have reset the clock: the time is the start of the step that failed.
+      raise health.SimulationDivergedError(
+          self.task.healthy_time_s, cause,
+          episode=f'{self._episode} of {self._label}') from error
 
 
 def build_environment(name: str, seed=None, params: dict | None = None,
@@ -121,7 +158,9 @@ def build_environment(name: str, seed=None, params: dict | None = None,
   """
   scene_settings, task_settings = settings_for(name, dict(params or {}))
   task = CaptureTask(build_scene(scene_settings), task_settings)
-  return composer.Environment(task, time_limit=episode_time_limit(task_settings),
+  label = f'{name}(seed={seed}' + ''.join(f', {k}={v!r}' for k, v in sorted(
+      (params or {}).items())) + ')'
+  return CaptureEnvironment(task, label, time_limit=episode_time_limit(task_settings),
                               random_state=seed,
                               recompile_mjcf_every_episode=recompile_mjcf_every_episode,
                               strip_singleton_obs_buffer_dim=True, legacy_step=False)

@@ -4,6 +4,7 @@ a diverging simulation."""
 import threading
 
 import numpy as np
+import pytest
 
 import debris_suite
 from debris_suite.runners import batch
@@ -77,6 +78,12 @@ def test_batch_refills_rows_and_keeps_order_independent_results():
               for o in batch.run(specs + other_group, nsim=4, nthread=2, streams=2)}
   single = {o.spec.id: o.metrics for o in batch.run(other_group, nsim=2, nthread=1)}
   assert streamed == dict(wide, **single)
+
+
+def test_a_physics_step_longer_than_the_control_step_is_refused():
+  spec = batch.EpisodeSpec.make('static_capture', physics_timestep_s=0.04)
+  with pytest.raises(ValueError, match='control_timestep_s'):
+    list(batch.run([spec], nsim=1, nthread=1))
 
 
 def test_stopping_early_ends_the_streams():

@@ -3,9 +3,11 @@
 import mujoco
 import numpy as np
 import pytest
+from dm_control.rl import control
 
 import debris_suite
 from debris_suite.agents import fsm
+from debris_suite.physics import health
 from debris_suite.runners.episode import run_episode
 from debris_suite.suite import starts
 
@@ -74,6 +76,22 @@ def test_a_reused_environment_compiles_once_and_repeats_its_episodes_exactly():
       np.testing.assert_array_equal(a[key], b[key])
 
 
+def test_divergence_in_the_environment_loop_names_episode_time_and_cause():
+  env = debris_suite.load('static_capture', controller='pid', start=3, seed=1)
+  agent = debris_suite.make_agent(env)
+  for episode in (1, 2):
+    timestep = env.reset()
+    for _ in range(5):
+      timestep = env.step(agent(timestep))
+  env.physics.data.qvel[10] = np.nan
+  with pytest.raises(health.SimulationDivergedError) as error:
+    env.step(agent(timestep))
+  assert isinstance(error.value, control.PhysicsError)
+  message = str(error.value)
+  assert 't = 0.100 s' in message and 'BADQVEL' in message
+  assert f"episode {episode} of static_capture(seed=1, controller='pid', start=3)" in message
+
+
 def test_unknown_task_lists_the_available_ones():
   with pytest.raises(ValueError, match='static_capture, tumbling_capture'):
     debris_suite.load('catch_asteroid')
@@ -88,6 +106,7 @@ def test_unknown_task_lists_the_available_ones():
     (dict(time_limit_s=0.0), 'time_limit_s'),
     (dict(control_timestep_s=0.03), 'control_timestep_s'),
     (dict(solver='Jacobi'), 'physics.solver'),
+    (dict(physics_timestep_s=0.04), 'control_timestep_s'),  # Would be 0 substeps.
     (dict(solver_iterations=0), 'physics.iterations'),
     (dict(node_radius_m=0.0), 'net.node_radius_m'),
     (dict(disable_flags=('everything',)), 'physics.disable_flags'),
