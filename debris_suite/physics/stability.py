@@ -247,21 +247,6 @@ def kinetic_energy_j(dynamics: SpacecraftDynamics, physics, debris_inertia_kg_m2
   return translation + 0.5 * float(np.asarray(debris_inertia_kg_m2) @ spin**2)
 
 
-def flex_body_penetration_m(model: mujoco.MjModel, data: mujoco.MjData, flex_id: int,
-                            body_id: int) -> float:
-  """Deepest penetration among the contacts of a flex with one body's geoms, m (0: none)."""
-  ncon = int(data.ncon)
-  if ncon == 0:
-    return 0.0
-  contact = data.contact
-  geom = contact.geom[:ncon]
-  flex = contact.flex[:ncon]
-  geom_body = np.where(geom >= 0, model.geom_bodyid[np.maximum(geom, 0)], -1)
-  touching = ((flex[:, 0] == flex_id) & (geom_body[:, 1] == body_id)) | \
-      ((flex[:, 1] == flex_id) & (geom_body[:, 0] == body_id))
-  if not touching.any():
-    return 0.0
-  return max(0.0, -float(contact.dist[:ncon][touching].min()))
 
 
 # Called once a step after the thrust is written and before MuJoCo steps, with the physics and
@@ -345,7 +330,7 @@ def run_cell(material: str, parameters: Mapping[str, float] | None = None, *,
     now = float(data.time)
     strain = health.max_edge_strain(model, data)
     max_strain = max(max_strain, strain)
-    penetration = flex_body_penetration_m(model, data, flex_id, envisat)
+    penetration = contacts.flex_body_penetration_m(model, data, flex_id, envisat)
     max_penetration = max(max_penetration, penetration)
     if first_contact is None and contacts.flex_body_contacts(model, data, flex_id, envisat):
       first_contact = now
