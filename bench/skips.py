@@ -48,6 +48,7 @@ CANDIDATES = [
     ('self-collision mid-phase: sap', dict(self_collision='sap')),
     ('constraint islands off', dict(disable_flags=('island',))),
     ('sleeping on', dict(enable_flags=('sleep',))),
+    ('default again (the noise of this measurement)', {}),
 ]
 AGENT_OBSERVABLES = ('corner_positions', 'corner_targets', 'satellite_masses', 'phase')
 
@@ -60,7 +61,7 @@ def _captures(material, change, starts, time_limit_s):
   outcomes = list(batch.run(specs, nsim=len(specs), nthread=1, timing=timing))
   wall = time.perf_counter() - tick
   by_start = {dict(o.spec.params)['start']: o for o in outcomes}
-  return [by_start[s] for s in starts], wall, timing['steps']
+  return [by_start[s] for s in starts], wall, timing['steps'], timing['physics_s']
 
 
 def _compare(base, other):
@@ -83,23 +84,26 @@ def _closed_loop_table(starts, time_limit_s):
            'Speed-up = default wall time / candidate wall time, measured side by side. '
            f'Unchanged: same outcome on every episode, time to capture within '
            f'{CAPTURE_TOLERANCE_S} s and propellant within {PROPELLANT_TOLERANCE:.0%}.', '',
-           '| material | candidate | speed-up | outcomes changed | max capture-time diff s | '
-           'max propellant diff | unchanged |', '|---|---|---|---|---|---|---|']
+           '| material | candidate | speed-up, whole loop | speed-up, Batch.step | outcomes changed | '
+           'max capture-time diff s | max propellant diff | unchanged |',
+           '|---|---|---|---|---|---|---|---|']
   for material in MATERIALS:
-    base, base_wall, base_steps = _captures(material, {}, starts, time_limit_s)
+    base, base_wall, base_steps, base_physics = _captures(material, {}, starts, time_limit_s)
     print(f'{material}: default {base_wall:.1f} s for {base_steps} steps', flush=True)
     for name, change in CANDIDATES:
       try:
-        other, wall, steps = _captures(material, change, starts, time_limit_s)
+        other, wall, steps, physics = _captures(material, change, starts, time_limit_s)
       except ValueError as error:  # E.g. mujoco.batch refuses sleeping without persistence.
-        lines.append(f'| {material} | {name} | refused: {error} | | | | no |')
+        lines.append(f'| {material} | {name} | refused: {error} | | | | | no |')
         print(lines[-1], flush=True)
         continue
       differ, dt, dp = _compare(base, other)
       # Per step, so that a changed episode length does not pass for a speed-up.
       speedup = (base_wall / base_steps) / (wall / steps)
+      physics_speedup = (base_physics / base_steps) / (physics / steps)
       unchanged = differ == 0 and dt <= CAPTURE_TOLERANCE_S and dp <= PROPELLANT_TOLERANCE
-      lines.append(f'| {material} | {name} | {speedup:.3f} | {differ} of {len(starts)} | '
+      lines.append(f'| {material} | {name} | {speedup:.3f} | {physics_speedup:.3f} | '
+                   f'{differ} of {len(starts)} | '
                    f'{dt:.2f} | {dp:.1%} | {"yes" if unchanged else "no"} |')
       print(lines[-1], flush=True)
   return lines

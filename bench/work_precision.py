@@ -64,6 +64,9 @@ FAMILIES = {
 }
 FAMILY_REFERENCE = {'resolution': dict(nodes=30), 'orbit': dict(orbit='nonlinear')}
 QUICK_FAMILIES = ('timestep', 'tolerance', 'solver')
+# SMC captures take about 300 s simulated; a 30 x 30 reference of one costs about 15 min on
+# this machine, so SMC's resolution family is left to PID (and to the drop scenarios).
+SKIPPED = {'capture/smc': ('resolution',)}
 
 DROP_SECONDS, DROP_SPEED_M_S, SAMPLE_S = 20.0, 0.5, 0.2
 CAPTURE_START = (0.0, 0.0, 1.0)
@@ -218,8 +221,9 @@ def main():
     print(name, flush=True)
     default = store.get(f'{name}/default', lambda: runner({}))
     references = {None: store.get(f'{name}/reference', lambda: runner(REFERENCE))}
+    scenario_families = {k: v for k, v in families.items() if k not in SKIPPED.get(name, ())}
     for family, reference in FAMILY_REFERENCE.items():
-      if family in families:
+      if family in scenario_families:
         references[family] = store.get(f'{name}/reference/{_label(reference)}',
                                        lambda r=reference: runner(r))
     if name.startswith('capture/'):
@@ -228,7 +232,7 @@ def main():
       noise[name] = _capture_errors(moved, default)
     table.append((name, 'default', 'default', default,
                   errors_of(default, references[None]), True))
-    for family, changes in families.items():
+    for family, changes in scenario_families.items():
       reference = references.get(family, references[None])
       for change in changes:
         if _params(change) == _params({}):
@@ -244,7 +248,8 @@ def main():
            '30 x 30 net; orbit: `nonlinear`, both at the default step). Wall time per '
            'simulated second on one core; * marks the default settings; P marks a point on '
            'the Pareto front of wall time against the scenario\'s main error '
-           '(drop: barycentre, capture: time to capture).', '']
+           '(drop: barycentre, capture: time to capture). Not run (cost): ' +
+           '; '.join(f'{k}: {", ".join(v)}' for k, v in SKIPPED.items()) + '.', '']
   for name, _, _, main_error in scenarios:
     rows = [entry for entry in table if entry[0] == name]
     points = [(entry[3].get('wall_per_sim_s', np.inf), entry[4].get(main_error, np.inf))
