@@ -29,6 +29,12 @@ def test_the_sample_is_every_fifth_static_sphere_episode():
   assert len(ids) == 240 and set(ids) <= full  # Same ids: results are comparable.
 
 
+def test_the_tumbling_slice_is_part_of_tumbling():
+  full = {e.id for e in protocol.load(TASKS / 'tumbling.toml').episodes()}
+  ids = [e.id for e in protocol.load(TASKS / 'tumbling_sample.toml').episodes()]
+  assert len(ids) == 42 and set(ids) <= full
+
+
 def test_tumbling_grid_values():
   loaded = protocol.load(TASKS / 'tumbling.toml')
   assert loaded.grid['spin_deg_s'] == (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
