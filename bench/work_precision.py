@@ -31,6 +31,7 @@ them), so an interrupted run loses at most the row in flight.
 from __future__ import annotations
 
 import argparse
+import collections
 import dataclasses
 import json
 import os
@@ -178,25 +179,45 @@ class _Store:
         stream.flush()
         os.fsync(stream.fileno())
       self.rows[key] = row
-      print(f'  {key}: {row["status"]} {row.get("wall_per_sim_s", float("nan")):.4f} s/s',
+      print(f'  {key}: {row["status"]} {_fmt(row.get("wall_per_sim_s"), ".4f")} s/s',
             flush=True)
     return self.rows[key]
+
+
+def _fmt(value, spec) -> str:
+  """A number formatted, or '-' where there is none (a refused or failed run)."""
+  if value is None or (isinstance(value, float) and not np.isfinite(value)):
+    return '-' if value is None or np.isnan(value) else 'inf'
+  return format(value, spec)
 
 
 def _label(change):
   return ','.join(f'{k}={v}' for k, v in change.items()) or 'default'
 
 
+# Timings of one run repeat to about +-10 % on this machine, and errors that differ by a few
+# per cent are the same error: a point beats another only if it is faster by more than
+# COST_NOISE and no error is worse by more than ERROR_NOISE.
+COST_NOISE, ERROR_NOISE = 0.10, 0.05
+
+
 def _pareto(points):
-  """Indices of (cost, error) points that no other point beats in both."""
-  front = []
-  for i, (cost, error) in enumerate(points):
-    if not np.isfinite(error):
-      continue
-    if not any((c <= cost and e <= error) and (c < cost or e < error)
-               for j, (c, e) in enumerate(points) if j != i and np.isfinite(e)):
-      front.append(i)
-  return front
+  """Indices of points (cost, error, ...) that no other point beats (see COST_NOISE).
+
+  Points with a non-finite coordinate are left out.
+  """
+  points = [np.asarray(p, dtype=float) for p in points]
+  finite = [bool(np.all(np.isfinite(p))) for p in points]
+
+  def beats(q, p):
+    return q[0] < p[0] * (1 - COST_NOISE) and np.all(q[1:] <= p[1:] * (1 + ERROR_NOISE))
+
+  return [i for i, p in enumerate(points) if finite[i] and not any(
+      finite[j] and beats(q, p) for j, q in enumerate(points) if j != i)]
+
+
+ALL_ERRORS = {'drop': ('barycentre_error_m', 'corner_error_m', 'first_contact_error_s'),
+              'capture': ('capture_time_error_s', 'first_contact_error_s', 'propellant_error_kg')}
 
 
 def main():
@@ -248,44 +269,65 @@ def main():
            '30 x 30 net; orbit: `nonlinear`, both at the default step). Wall time per '
            'simulated second on one core; * marks the default settings; P marks a point on '
            'the Pareto front of wall time against the scenario\'s main error '
-           '(drop: barycentre, capture: time to capture). Not run (cost): ' +
+           '(drop: barycentre, capture: time to capture), A one on the front of wall time '
+           'and all its errors together; fronts are taken among rows that share a '
+           f'reference, and a row beats another only if it is more than {COST_NOISE:.0%} '
+           f'faster with no error more than {ERROR_NOISE:.0%} worse (the timing noise of '
+           'this machine). Not run (cost): ' +
            '; '.join(f'{k}: {", ".join(v)}' for k, v in SKIPPED.items()) + '.', '']
   for name, _, _, main_error in scenarios:
     rows = [entry for entry in table if entry[0] == name]
-    points = [(entry[3].get('wall_per_sim_s', np.inf), entry[4].get(main_error, np.inf))
-              for entry in rows]
-    front = set(_pareto(points))
+    # Errors against different references are not comparable: one front per reference.
+    groups = collections.defaultdict(list)
+    for i, entry in enumerate(rows):
+      groups[entry[1] if entry[1] in FAMILY_REFERENCE else 'main'].append(i)
+    front, default_on_front, all_front, default_on_all = set(), {}, set(), {}
+    errors = ALL_ERRORS[name.split('/')[0]]
+    for group, members in groups.items():
+      cost = [rows[i][3].get('wall_per_sim_s', np.inf) for i in members]
+      main_points = [(c, rows[i][4].get(main_error, np.inf)) for c, i in zip(cost, members)]
+      all_points = [(c,) + tuple(rows[i][4].get(e, np.inf) for e in errors)
+                    for c, i in zip(cost, members)]
+      group_front = {members[j] for j in _pareto(main_points)}
+      group_all = {members[j] for j in _pareto(all_points)}
+      front |= group_front
+      all_front |= group_all
+      default_on_front[group] = any(rows[i][5] and i in group_front for i in members)
+      default_on_all[group] = any(rows[i][5] and i in group_all for i in members)
     lines += [f'## {name}', '']
     if name.startswith('drop/'):
       lines += ['| family | setting | status | wall s / sim s | barycentre err m | '
                 'corner err m | first contact err s |', '|---|---|---|---|---|---|---|']
       for i, (_, family, label, row, err, is_default) in enumerate(rows):
         lines.append(f'| {family} | {label}{" *" if is_default else ""}'
-                     f'{" P" if i in front else ""} | {row["status"]} | '
-                     f'{row.get("wall_per_sim_s", float("nan")):.4f} | '
-                     f'{err.get("barycentre_error_m", float("nan")):.2e} | '
-                     f'{err.get("corner_error_m", float("nan")):.2e} | '
-                     f'{err.get("first_contact_error_s", float("nan")):.3f} |')
+                     f'{" P" if i in front else ""}{" A" if i in all_front else ""} | {row["status"]} | '
+                     f'{_fmt(row.get("wall_per_sim_s"), ".4f")} | '
+                     f'{_fmt(err.get("barycentre_error_m"), ".2e")} | '
+                     f'{_fmt(err.get("corner_error_m"), ".2e")} | '
+                     f'{_fmt(err.get("first_contact_error_s"), ".3f")} |')
     else:
       lines += ['| family | setting | status | wall s / sim s | captured | time to capture s '
                 '| capture time err s | first contact err s | propellant err kg |',
                 '|---|---|---|---|---|---|---|---|---|']
       for i, (_, family, label, row, err, is_default) in enumerate(rows):
         lines.append(f'| {family} | {label}{" *" if is_default else ""}'
-                     f'{" P" if i in front else ""} | {row["status"]} | '
-                     f'{row.get("wall_per_sim_s", float("nan")):.4f} | '
-                     f'{row.get("captured", "")} | {row.get("time_to_capture_s", float("nan")):.2f} | '
-                     f'{err.get("capture_time_error_s", float("nan")):.2f} | '
-                     f'{err.get("first_contact_error_s", float("nan")):.3f} | '
-                     f'{err.get("propellant_error_kg", float("nan")):.4f} |')
+                     f'{" P" if i in front else ""}{" A" if i in all_front else ""} | {row["status"]} | '
+                     f'{_fmt(row.get("wall_per_sim_s"), ".4f")} | '
+                     f'{row.get("captured", "")} | {_fmt(row.get("time_to_capture_s"), ".2f")} | '
+                     f'{_fmt(err.get("capture_time_error_s"), ".2f")} | '
+                     f'{_fmt(err.get("first_contact_error_s"), ".3f")} | '
+                     f'{_fmt(err.get("propellant_error_kg"), ".4f")} |')
       floor = noise[name]
       lines += ['', f'Noise floor (start moved by 5 nm, default settings): capture time '
-                f'{floor.get("capture_time_error_s", float("nan")):.2f} s, first contact '
-                f'{floor.get("first_contact_error_s", float("nan")):.3f} s, propellant '
-                f'{floor.get("propellant_error_kg", float("nan")):.4f} kg.']
-    default_index = next(i for i, entry in enumerate(rows) if entry[5])
-    lines += ['', f'Default on the Pareto front: {"yes" if default_index in front else "no"}.',
-              '']
+                f'{_fmt(floor.get("capture_time_error_s"), ".2f")} s, first contact '
+                f'{_fmt(floor.get("first_contact_error_s"), ".3f")} s, propellant '
+                f'{_fmt(floor.get("propellant_error_kg"), ".4f")} kg.']
+    def verdict(on_front):
+      return '; '.join(f'{"against the 1 ms reference" if group == "main" else group}: '
+                       f'{"yes" if on else "no"}' for group, on in on_front.items())
+    lines += ['', f'Default on the Pareto front of wall time and {main_error} (P): '
+              f'{verdict(default_on_front)}. Of wall time and every error, '
+              f'{", ".join(errors)} (A): {verdict(default_on_all)}.', '']
     for i, (_, family, label, row, _, _) in enumerate(rows):
       if row['status'] != 'done':
         lines.append(f'- {family} {label}: {row["status"]}: {row.get("reason", "")[:200]}')
