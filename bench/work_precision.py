@@ -340,7 +340,8 @@ def _plot(table, scenarios, noise, path):
   import matplotlib
   matplotlib.use('Agg')
   import matplotlib.pyplot as plt
-  fig, axes = plt.subplots(1, len(scenarios), figsize=(4.2 * len(scenarios), 4), squeeze=False)
+  import matplotlib.ticker
+  fig, axes = plt.subplots(1, len(scenarios), figsize=(4.6 * len(scenarios), 4.4), squeeze=False)
   for ax, (name, _, _, main_error) in zip(axes[0], scenarios):
     rows = [entry for entry in table if entry[0] == name and entry[1] != 'default']
     for family in dict.fromkeys(entry[1] for entry in rows):
@@ -348,7 +349,10 @@ def _plot(table, scenarios, noise, path):
                 for entry in rows if entry[1] == family and entry[3]['status'] == 'done'
                 and np.isfinite(entry[4].get(main_error, np.inf))]
       if points:
-        ax.plot(*zip(*sorted(points)), 'o-', label=family, markersize=4)
+        own = family in FAMILY_REFERENCE  # Errors against its own reference: dashed.
+        ax.plot(*zip(*sorted(points)), 'o--' if own else 'o-', markersize=4,
+                color=f'C{list(FAMILIES).index(family)}',
+                label=f'{family} (vs {_label(FAMILY_REFERENCE[family])})' if own else family)
     default = next(entry for entry in table if entry[0] == name and entry[5])
     ax.plot(default[3]['wall_per_sim_s'], max(default[4][main_error], 1e-6), 'k*',
             markersize=12, label='default')
@@ -357,7 +361,8 @@ def _plot(table, scenarios, noise, path):
                  label='noise floor')
     ax.set(xscale='log', yscale='log', title=name, xlabel='wall s per simulated s',
            ylabel=main_error.replace('_', ' '))
-  axes[0][-1].legend(fontsize=7, loc='best')
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+  axes[0][0].legend(fontsize=7, loc='best')
   fig.tight_layout()
   fig.savefig(path, dpi=110)
   print(f'wrote {path}')
