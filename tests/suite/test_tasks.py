@@ -69,6 +69,7 @@ def test_a_reused_environment_compiles_once_and_repeats_its_episodes_exactly():
       observations.append(timestep.observation)
     episodes.append((observations, env.task.metrics()))
   assert models[0] is models[1]  # Not recompiled.
+  assert env.physics._contexts is None  # Nothing rendered, so no GL context was made.
   (first, first_metrics), (second, second_metrics) = episodes
   assert first_metrics == second_metrics and first_metrics['total_propellant_kg'] > 0
   for a, b in zip(first, second):  # Masses and tanks were restored, not carried over.
