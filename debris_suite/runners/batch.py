@@ -35,7 +35,7 @@ import numpy as np
 from debris_suite import validation
 from debris_suite.agents.tracking import PidTracker, SmcTracker
 from debris_suite.physics.dynamics import SpacecraftDynamics
-from debris_suite.suite import registry, starts
+from debris_suite.suite import capture_task, registry, starts
 from debris_suite.suite.capture_logic import CaptureLogic
 from debris_suite.suite.scene import build_scene
 
@@ -105,7 +105,8 @@ class _Group:
     self.dynamics = SpacecraftDynamics(self.scene, self.physics)
     self.spacecraft = self.dynamics.model
     self.task_settings = task_settings
-    self.n_sub = int(round(task_settings.control_timestep_s / scene_settings.physics.timestep_s))
+    self.n_sub = capture_task.physics_steps_per_control_step(
+        task_settings.control_timestep_s, scene_settings.physics.timestep_s)
     self.batch = mujoco.batch.Batch(self.model, nsim, nthread)
     self.qpos, self.qvel = self.batch.bind('qpos'), self.batch.bind('qvel')
     self.time, self.xfrc = self.batch.bind('time'), self.batch.bind('xfrc_applied')

@@ -58,15 +58,25 @@ class TaskSettings:
     validation.require_positive('time_limit_s', self.time_limit_s)
 
 
+def physics_steps_per_control_step(control_timestep_s: float, physics_timestep_s: float) -> int:
+  """Physics steps in one control step; both runners use it.
+
+  Raises:
+    ValueError: Unless the control step is a whole multiple (>= 1) of the physics step.
+  """
+  ratio = control_timestep_s / physics_timestep_s
+  if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+    raise ValueError(f'control_timestep_s ({control_timestep_s}) must be a whole multiple of '
+                     f'physics_timestep_s ({physics_timestep_s})')
+  return int(round(ratio))
+
+
 class CaptureTask(composer.Task):
   """Capture Envisat with the net; see the module docstring."""
 
   def __init__(self, scene: Scene, settings: TaskSettings = TaskSettings()):
     physics_step = scene.settings.physics.timestep_s
-    ratio = settings.control_timestep_s / physics_step
-    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-      raise ValueError(f'control_timestep_s ({settings.control_timestep_s}) must be a whole '
-                       f'multiple of the physics time step ({physics_step})')
+    physics_steps_per_control_step(settings.control_timestep_s, physics_step)
     self._scene = scene
     self._settings = settings
     self.set_timesteps(control_timestep=settings.control_timestep_s,

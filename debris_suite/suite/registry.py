@@ -26,7 +26,7 @@ from dm_control.rl import control
 from debris_suite.entities.net import NetSettings
 from debris_suite.physics import health
 from debris_suite.physics.orbit import OrbitSettings
-from debris_suite.suite import starts
+from debris_suite.suite import capture_task, starts
 from debris_suite.suite.capture_task import CaptureTask, TaskSettings
 from debris_suite.suite.scene import PhysicsSettings, SceneSettings, build_scene
 
@@ -97,10 +97,8 @@ def settings_for(name: str, params: dict):
   task_settings = TaskSettings(start=start, controller=p.pop('controller', 'smc'),
                                control_timestep_s=p.pop('control_timestep_s', 0.02),
                                time_limit_s=p.pop('time_limit_s', 600.0))
-  ratio = task_settings.control_timestep_s / scene_settings.physics.timestep_s
-  if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-    raise ValueError(f'control_timestep_s ({task_settings.control_timestep_s}) must be a whole '
-                     f'multiple of physics_timestep_s ({scene_settings.physics.timestep_s})')
+  capture_task.physics_steps_per_control_step(task_settings.control_timestep_s,
+                                              scene_settings.physics.timestep_s)
   return scene_settings, task_settings
 
 
