@@ -1,8 +1,13 @@
-"""Compares two static_sphere-like result files episode by episode (same controller, net, start).
+"""Compares two runs of the same episodes, configuration by configuration, against the chaos band.
 
-Run: `python bench/compare_runs.py OTHER.jsonl [--base bench/results/static_sphere/episodes.jsonl]`.
-Prints, per configuration, the capture rate of each run on the episodes they share, mean time
-to capture and steps. Used for `bench/results/static_sphere_sample_cg/` (CG against Newton).
+Run: `python bench/compare_runs.py OTHER --base BASE [--replicate BASE_REPLICATE] [--out F.md]`,
+each a results folder or an `episodes.jsonl`. Episodes are paired by what makes them the same
+episode (controller, net, start, start set, spin, alpha, beta, distance); what differs (the
+guidance, its overrides, a replicate shift, solver settings) is the treatment. Per
+configuration it prints each run's capture rate with its 95 % Wilson interval, how many
+outcomes flip, and the verdict of `debris_suite.evaluation.stats.compare`: the runs differ
+only if the intervals do not overlap and, when a replicate of the base is given (the same
+starts moved by 1 um), the change in captures exceeds the replicate's own flips.
 """
 
 from __future__ import annotations
@@ -10,15 +15,24 @@ from __future__ import annotations
 import argparse
 import collections
 import json
+import pathlib
+
+from debris_suite.evaluation import stats
+
+IDENTITY = ('controller', 'net', 'start', 'start_set', 'spin_deg_s', 'alpha_deg', 'beta_deg',
+            'start_distance_m')
 
 
-def _load(path):
+def load(path) -> dict:
+  """Episode identity -> record, from a results folder or a JSONL file."""
+  path = pathlib.Path(path)
+  if path.is_dir():
+    path = path / 'episodes.jsonl'
   rows = {}
-  for line in open(path):
+  for line in path.read_text().splitlines():
     if line.strip():
       row = json.loads(line)
-      params = row['params']
-      rows[(params['controller'], params['net'], params['start'])] = row
+      rows[tuple(row['params'].get(k) for k in IDENTITY)] = row
   return rows
 
 
@@ -26,27 +40,47 @@ def _mean(values):
   return sum(values) / len(values) if values else float('nan')
 
 
+def table(base: dict, other: dict, replicate: dict | None = None) -> str:
+  """The comparison as a markdown table, one row per (controller, net)."""
+  shared = sorted(set(base) & set(other) & (set(replicate) if replicate else set(base)),
+                  key=repr)
+  groups = collections.defaultdict(list)
+  for key in shared:
+    groups[key[:2]].append(key)
+  lines = ['| controller | net | episodes | base captured | other captured | '
+           'mean propellant kg base / other | mean time s base / other | verdict |',
+           '|---|---|---|---|---|---|---|---|']
+  for (controller, net), keys in sorted(groups.items()):
+    a = [bool(base[k]['metrics']['captured']) for k in keys]
+    b = [bool(other[k]['metrics']['captured']) for k in keys]
+    band = (sum(bool(replicate[k]['metrics']['captured']) != x for k, x in zip(keys, a))
+            if replicate else None)
+    result = stats.compare(a, b, band)
+    fuel = [_mean([run[k]['metrics']['total_propellant_kg'] for k in keys
+                   if run[k]['metrics']['captured']]) for run in (base, other)]
+    time = [_mean([run[k]['metrics']['time_to_capture_s'] for k in keys
+                   if run[k]['metrics']['captured']]) for run in (base, other)]
+    lines.append(f'| {controller} | {net} | {len(keys)} | '
+                 f'{stats.format_rate(result.captured_a, len(keys))} | '
+                 f'{stats.format_rate(result.captured_b, len(keys))} | '
+                 f'{fuel[0]:.2f} / {fuel[1]:.2f} | {time[0]:.0f} / {time[1]:.0f} | '
+                 f'{result.verdict} |')
+  return '\n'.join(lines)
+
+
 def main():
-  parser = argparse.ArgumentParser(description=__doc__)
+  parser = argparse.ArgumentParser(description=__doc__,
+                                   formatter_class=argparse.RawDescriptionHelpFormatter)
   parser.add_argument('other')
   parser.add_argument('--base', default='bench/results/static_sphere/episodes.jsonl')
+  parser.add_argument('--replicate', help='the base run moved by a replicate shift')
+  parser.add_argument('--out', help='also write the table to this file')
   args = parser.parse_args()
-  base, other = _load(args.base), _load(args.other)
-  groups = collections.defaultdict(list)
-  for key in sorted(set(base) & set(other)):
-    groups[key[:2]].append((other[key], base[key]))
-  print('| controller | net | episodes | captured % (other) | captured % (base) | '
-        'mean time to capture s other / base | steps other / base |')
-  print('|---|---|---|---|---|---|---|')
-  for (controller, net), pairs in sorted(groups.items()):
-    captured = [sum(run['metrics']['captured'] for run in side) for side in zip(*pairs)]
-    times = [_mean([run['metrics']['time_to_capture_s'] for run in side
-                    if run['metrics']['captured']]) for side in zip(*pairs)]
-    steps = [sum(run['steps'] for run in side) for side in zip(*pairs)]
-    n = len(pairs)
-    print(f'| {controller} | {net} | {n} | {100 * captured[0] / n:.1f} | '
-          f'{100 * captured[1] / n:.1f} | {times[0]:.1f} / {times[1]:.1f} | '
-          f'{steps[0]} / {steps[1]} |')
+  text = table(load(args.base), load(args.other),
+               load(args.replicate) if args.replicate else None)
+  print(text)
+  if args.out:
+    pathlib.Path(args.out).write_text(text + '\n')
 
 
 if __name__ == '__main__':

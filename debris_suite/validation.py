@@ -59,3 +59,15 @@ def require_vector(name: str, value, length: int) -> None:
     items = None
   if items is None or len(items) != length or not all(_is_real(v) for v in items):
     raise ValueError(f'{name} must be {length} finite numbers, got {value!r}')
+
+
+def require_bool(name: str, value) -> None:
+  """Raises ValueError unless `value` is True or False."""
+  if not isinstance(value, bool):
+    raise ValueError(f'{name} must be true or false, got {value!r}')
+
+
+def require_positive_or_none(name: str, value) -> None:
+  """Raises ValueError unless `value` is None (off) or a finite number > 0."""
+  if value is not None:
+    require_positive(name, value)

@@ -26,51 +26,106 @@ from debris_suite import geometry, validation
 
 ORIENTING, APPROACHING, CAPTURING = 0, 1, 2
 PHASE_NAMES = ('orienting', 'approaching', 'capturing')
-CAPTURE_TARGETS = ('centroid', 'debris')
+CAPTURE_TARGETS = ('centroid', 'contact_centroid', 'debris', 'beyond')
 
 
 @dataclasses.dataclass(frozen=True)
 class StateMachineSettings:
-  """Thresholds of the state machine.
+  """Thresholds and readings of the state machine.
 
   Attributes:
     max_alignment_deg: theta below which approaching may start, deg (paper: 36).
     min_area_fraction: Projected area, as a fraction of the fully stretched one, needed to
       approach (paper: 0.8).
-    contact_loss_steps: Consecutive steps without contact before a capture attempt counts as
-      lost. The paper reacts to "the absence of external contact"; contacts flicker from step
-      to step while the net slides and closes, so we wait 100 steps (2 s at 20 ms).
-    capture_target: Where the corners go while capturing: 'centroid' (the paper's words:
-      the corners' mean position) or 'debris' (the target's centre of mass; the default).
-      Closing on the centroid closes the net where it first touched, above the target, and
-      pulls it off again: from 5 m above Envisat SMC then retried for 600 s without capture
-      in our runs, while closing on the target draws the net round it (all six material x
-      controller combinations capture; README).
+    contact_loss_steps: Consecutive steps without contact before a capture attempt can count
+      as lost. The paper reacts to "the absence of external contact"; contacts flicker from
+      step to step while the net slides and closes, so we wait 100 steps (2 s at 20 ms).
+    capture_target: Where the corners go while capturing: 'centroid' (the corners' mean
+      position, recomputed every step), 'contact_centroid' (their mean position when contact
+      began, held: the paper's "upon contact, the satellites' centroid is determined by
+      their mean position, and they are propelled toward such a centroid"), 'debris' (the
+      target's centre of mass) or 'beyond' (a point `closing_depth_m` past the target's
+      centre of mass along the approach direction at contact, so the corners close behind
+      it, drawing the net round it like a bag).
+    closing_depth_m: How far past the target's centre the 'beyond' point lies, m.
+    envelop_spread_m: Once capturing, in contact and with the satellites within this spread
+      (m), the net counts as enveloping the target: each corner's target freezes where the
+      corner is, relative to the target, so the closing thrust falls to zero (the paper:
+      capture is confirmed "by the applied thrust reaching zero"). None: never (the corners
+      keep pressing towards `capture_target`).
+    loss_distance_m: A capture attempt is lost only when, besides `contact_loss_steps`
+      without contact, no net node is within this distance (m) of the target's surface (a
+      real loss, the net off the target, not contact flicker). None: contact alone decides.
+    anchor_orienting: Orienting turns the net about a centre held fixed relative to the
+      target, latched when orienting begins (at the start, and at each retry), instead of
+      about the corners' current centroid, so that a retry stops the net's drift.
   """
 
   max_alignment_deg: float = 36.0
   min_area_fraction: float = 0.8
   contact_loss_steps: int = 100
   capture_target: str = 'debris'
+  closing_depth_m: float = 3.0
+  envelop_spread_m: float | None = None
+  loss_distance_m: float | None = None
+  anchor_orienting: bool = False
 
   def __post_init__(self):
     validation.require_choice('fsm.capture_target', self.capture_target, CAPTURE_TARGETS)
     validation.require_open_interval('fsm.max_alignment_deg', self.max_alignment_deg, 0, 90)
     validation.require_open_interval('fsm.min_area_fraction', self.min_area_fraction, 0, 1)
     validation.require_int_at_least('fsm.contact_loss_steps', self.contact_loss_steps, 1)
+    validation.require_positive('fsm.closing_depth_m', self.closing_depth_m)
+    validation.require_positive_or_none('fsm.envelop_spread_m', self.envelop_spread_m)
+    validation.require_positive_or_none('fsm.loss_distance_m', self.loss_distance_m)
+    validation.require_bool('fsm.anchor_orienting', self.anchor_orienting)
 
 
 @dataclasses.dataclass
 class MachineState:
-  """Per-episode state, (B,) arrays."""
+  """Per-episode state; every field is an array with the batch axis B first.
+
+  Attributes:
+    phase: (B,) ORIENTING, APPROACHING or CAPTURING.
+    steps_without_contact: (B,) consecutive control steps without net-target contact.
+    retries: (B,) capture attempts lost so far.
+    anchor_m: (B, 3) m, the orienting centre relative to the target (NaN: not latched).
+    closing_point_m: (B, 3) m, the closing point latched at contact, relative to the target
+      ('contact_centroid', 'beyond').
+    enveloped: (B,) the net envelops the target (corner targets frozen).
+    hold_offsets_m: (B, 4, 3) m, the frozen corner targets relative to the target.
+  """
 
   phase: np.ndarray
   steps_without_contact: np.ndarray
   retries: np.ndarray
+  anchor_m: np.ndarray
+  closing_point_m: np.ndarray
+  enveloped: np.ndarray
+  hold_offsets_m: np.ndarray
 
   @classmethod
   def initial(cls, batch: int) -> 'MachineState':
-    return cls(np.full(batch, ORIENTING), np.zeros(batch, int), np.zeros(batch, int))
+    return cls(np.full(batch, ORIENTING), np.zeros(batch, int), np.zeros(batch, int),
+               np.full((batch, 3), np.nan), np.full((batch, 3), np.nan),
+               np.zeros(batch, bool), np.zeros((batch, 4, 3)))
+
+  def reset(self, rows) -> None:
+    """Starts new episodes in `rows` (a boolean mask or indices)."""
+    fresh = MachineState.initial(1)
+    for field in dataclasses.fields(self):
+      getattr(self, field.name)[rows] = getattr(fresh, field.name)[0]
+
+  def copy(self) -> 'MachineState':
+    return MachineState(**{f.name: getattr(self, f.name).copy()
+                           for f in dataclasses.fields(self)})
+
+  def keep(self, rows: np.ndarray, before: 'MachineState') -> None:
+    """Restores every row outside the boolean mask `rows` to its value in `before`."""
+    for field in dataclasses.fields(self):
+      new = getattr(self, field.name)
+      mask = rows.reshape(rows.shape + (1,) * (new.ndim - 1))
+      setattr(self, field.name, np.where(mask, new, getattr(before, field.name)))
 
 
 def plane_normal(corners_m: np.ndarray) -> np.ndarray:
@@ -108,7 +163,8 @@ def alignment(corners_m: np.ndarray, target_m: np.ndarray):
 
 
 def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndarray,
-         target_m: np.ndarray, in_contact: np.ndarray, stretched_side_m: float):
+         target_m: np.ndarray, in_contact: np.ndarray, stretched_side_m: float,
+         off_target: np.ndarray | None = None):
   """Advances the machine one control step and returns the corner targets.
 
   Args:
@@ -118,11 +174,15 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
     target_m: Target (debris) centre of mass, (B, 3) m.
     in_contact: Net touching the target this step, (B,) bool.
     stretched_side_m: Side of the fully stretched net, m (the corner square's side).
+    off_target: No net node within `settings.loss_distance_m` of the target, (B,) bool;
+      needed when that setting is on.
 
   Returns:
     Corner targets, (B, 4, 3) m.
   """
   in_contact = np.asarray(in_contact, dtype=bool)
+  if settings.loss_distance_m is not None and off_target is None:
+    raise ValueError('off_target is needed when fsm.loss_distance_m is set')
   centroid = corners_m.mean(axis=-2)
   theta, normal, towards = alignment(corners_m, target_m)
   # Orienting targets: rotate the corners onto theta = 0, stretched to the full radius.
@@ -130,21 +190,46 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
   offsets = (rotation[:, None, :, :] * (corners_m - centroid[:, None])[:, :, None, :]).sum(-1)
   offsets -= np.sum(offsets * towards[:, None], -1, keepdims=True) * towards[:, None]
   radius = stretched_side_m / np.sqrt(2.0)
-  oriented = centroid[:, None] + radius * geometry.unit(offsets)
+  spokes = radius * geometry.unit(offsets)
   area_ok = geometry.projected_area(corners_m, towards) >= settings.min_area_fraction * \
       stretched_side_m**2
   aligned = theta < np.deg2rad(settings.max_alignment_deg)
 
+  previous_phase = state.phase
   state.steps_without_contact = np.where(in_contact, 0, state.steps_without_contact + 1)
   lost = (state.phase == CAPTURING) & (state.steps_without_contact >= settings.contact_loss_steps)
+  if off_target is not None and settings.loss_distance_m is not None:
+    lost &= np.asarray(off_target, dtype=bool)
   state.retries = state.retries + lost
   phase = np.where(lost, ORIENTING, state.phase)
   phase = np.where(in_contact, CAPTURING, phase)
+  if settings.anchor_orienting:
+    latch = (phase == ORIENTING) & (lost | np.isnan(state.anchor_m).any(axis=-1))
+    state.anchor_m = np.where(latch[:, None], centroid - target_m, state.anchor_m)
+    oriented = (target_m + state.anchor_m)[:, None] + spokes
+  else:
+    oriented = centroid[:, None] + spokes
   phase = np.where((phase == ORIENTING) & aligned & area_ok, APPROACHING, phase)
   state.phase = phase
 
-  approach = oriented + (target_m - centroid)[:, None]
-  meeting_point = centroid if settings.capture_target == 'centroid' else target_m
+  capturing = phase == CAPTURING
+  began = capturing & (previous_phase != CAPTURING)
+  if settings.capture_target in ('contact_centroid', 'beyond'):
+    latched = (centroid - target_m if settings.capture_target == 'contact_centroid' else
+               settings.closing_depth_m * geometry.unit(target_m - centroid))
+    state.closing_point_m = np.where(began[:, None], latched, state.closing_point_m)
+  if settings.envelop_spread_m is not None:
+    now = capturing & ~state.enveloped & in_contact & (
+        geometry.max_pairwise_distance(corners_m) <= settings.envelop_spread_m)
+    state.hold_offsets_m = np.where(now[:, None, None], corners_m - target_m[:, None],
+                                    state.hold_offsets_m)
+    state.enveloped = (state.enveloped | now) & capturing
+  approach = centroid[:, None] + spokes + (target_m - centroid)[:, None]
+  meeting_point = (centroid if settings.capture_target == 'centroid' else
+                   target_m if settings.capture_target == 'debris' else
+                   target_m + state.closing_point_m)
   closing = np.broadcast_to(meeting_point[:, None], corners_m.shape)
-  return np.where((phase == CAPTURING)[:, None, None], closing,
+  closing = np.where(state.enveloped[:, None, None], target_m[:, None] + state.hold_offsets_m,
+                     closing)
+  return np.where(capturing[:, None, None], closing,
                   np.where((phase == APPROACHING)[:, None, None], approach, oriented))

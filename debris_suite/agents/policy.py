@@ -10,7 +10,7 @@ from __future__ import annotations
 import dm_env
 import numpy as np
 
-from debris_suite.agents.tracking import PidGains, PidTracker, SmcGains, SmcTracker
+from debris_suite.agents import tracking
 
 
 class TrackingAgent:
@@ -23,12 +23,7 @@ class TrackingAgent:
   """
 
   def __init__(self, controller: str, control_timestep_s: float, gains=None):
-    if controller == 'pid':
-      self._tracker = PidTracker(gains or PidGains())
-    elif controller == 'smc':
-      self._tracker = SmcTracker(gains or SmcGains())
-    else:
-      raise ValueError(f"controller must be 'pid' or 'smc', got {controller!r}")
+    self._tracker = tracking.make_tracker(controller, gains)
     self.controller = controller
     self._timestep_s = control_timestep_s
 
@@ -46,4 +41,5 @@ class TrackingAgent:
 def make_agent(env) -> TrackingAgent:
   """The agent a loaded environment's task was configured for (its `controller`)."""
   task = env.task
-  return TrackingAgent(task.settings.controller, task.settings.control_timestep_s)
+  return TrackingAgent(task.settings.controller, task.settings.control_timestep_s,
+                       task.settings.gains)

@@ -30,15 +30,30 @@ from debris_suite import validation
 
 @dataclasses.dataclass(frozen=True)
 class PidGains:
-  """PID gains per unit mass (paper: Kp 1e-2 1/s^2, Ki 1e-4 1/s^3, Kd 1e-3 1/s)."""
+  """PID gains (paper: Kp 1e-2, Ki 1e-4, Kd 1e-3, no units given).
+
+  Attributes:
+    kp: Proportional gain, 1/s^2 per unit mass (N/m when `per_unit_mass` is False).
+    ki: Integral gain, 1/s^3 per unit mass (N/(m s)).
+    kd: Derivative gain, 1/s per unit mass (N s/m).
+    per_unit_mass: F = m (Kp e + ...) when True; F = Kp e + ... (the paper's numbers read
+      as newtons per metre) when False.
+  """
 
   kp: float = 1e-2
   ki: float = 1e-4
   kd: float = 1e-3
+  per_unit_mass: bool = True
 
   def __post_init__(self):
     for name in ('kp', 'ki', 'kd'):
       validation.require_non_negative(f'pid.{name}', getattr(self, name))
+    validation.require_bool('pid.per_unit_mass', self.per_unit_mass)
+
+  @property
+  def damping_ratio(self) -> float:
+    """Kd / (2 sqrt(Kp)) of the per-unit-mass loop (the paper's gains: 0.005)."""
+    return self.kd / (2.0 * np.sqrt(self.kp)) if self.kp > 0 else float('inf')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -49,6 +64,8 @@ class SmcGains:
     slope: lambda, 1/s.
     switching: K, m/s^2 (per unit mass).
     boundary: sigma, m/s.
+    per_unit_mass: The switching term is m K tanh(...) when True; K tanh(...) in newtons
+      (the paper's printed law, where only F_eq carries m) when False.
     target_feedforward: Include m q''_tar in F_eq. Off by default: the state machine's
       targets are functions of the corners' own positions (their centroid, their rotation),
       so differencing them twice feeds the corners' own acceleration back into the thrust, a
@@ -58,12 +75,15 @@ class SmcGains:
   slope: float = 1e-2
   switching: float = 3e-2
   boundary: float = 1e-2
+  per_unit_mass: bool = True
   target_feedforward: bool = False
 
   def __post_init__(self):
     validation.require_non_negative('smc.slope', self.slope)
     validation.require_non_negative('smc.switching', self.switching)
     validation.require_positive('smc.boundary', self.boundary)
+    validation.require_bool('smc.per_unit_mass', self.per_unit_mass)
+    validation.require_bool('smc.target_feedforward', self.target_feedforward)
 
 
 class _Tracker:
@@ -124,7 +144,8 @@ class PidTracker(_Tracker):
     rate = self._difference('error', error, timestep_s)
     self._integral = self._integral + error * timestep_s
     g = self.gains
-    return masses_kg[..., None] * (g.kp * error + g.ki * self._integral + g.kd * rate)
+    acceleration = g.kp * error + g.ki * self._integral + g.kd * rate
+    return masses_kg[..., None] * acceleration if g.per_unit_mass else acceleration
 
 
 class SmcTracker(_Tracker):
@@ -145,4 +166,24 @@ class SmcTracker(_Tracker):
       target_rate = self._difference('target', targets_m, timestep_s)
       equivalent = equivalent + self._difference('target_rate', target_rate, timestep_s)
     switching = g.switching * np.tanh((rate + g.slope * error) / g.boundary)
-    return masses_kg[..., None] * (equivalent + switching)
+    if g.per_unit_mass:
+      return masses_kg[..., None] * (equivalent + switching)
+    return masses_kg[..., None] * equivalent + switching
+
+
+CONTROLLERS = {'pid': (PidTracker, PidGains), 'smc': (SmcTracker, SmcGains)}
+
+
+def make_tracker(controller: str, gains=None) -> _Tracker:
+  """A tracker by name ('pid' or 'smc') with `gains` (its gains class; default: the paper's).
+
+  Raises:
+    ValueError: For an unknown controller or gains of the other controller's class.
+  """
+  validation.require_choice('controller', controller, tuple(CONTROLLERS))
+  tracker_class, gains_class = CONTROLLERS[controller]
+  gains = gains_class() if gains is None else gains
+  if not isinstance(gains, gains_class):
+    raise ValueError(f'gains for {controller!r} must be a {gains_class.__name__}, '
+                     f'got {gains!r}')
+  return tracker_class(gains)

@@ -19,6 +19,7 @@ import pathlib
 
 import numpy as np
 
+from debris_suite.evaluation import stats
 from debris_suite.evaluation.results import read
 
 # The paper's Table "capture percentage" (5 m sphere).
@@ -47,9 +48,12 @@ def summary(records) -> list:
     times = [r['metrics']['time_to_capture_s'] for r in captured]
     areas = [r['metrics']['effective_area_m2'] for r in group
              if r['metrics']['effective_area_m2'] is not None]
+    low, high = stats.wilson_interval(len(captured), len(group))
     rows.append(dict(controller=controller, net=net, episodes=len(group),
                      diverged=sum(r['status'] == 'diverged' for r in group),
+                     captured=len(captured),
                      capture_percent=100.0 * len(captured) / len(group),
+                     capture_interval_percent=(100.0 * low, 100.0 * high),
                      mean_time_to_capture_s=float(np.mean(times)) if times else None,
                      mean_propellant_kg=float(np.mean(fuel)) if fuel else None,
                      max_propellant_kg=float(np.max(fuel)) if fuel else None,
@@ -61,7 +65,7 @@ def summary(records) -> list:
 def format_summary(rows, compare_with_paper: bool) -> str:
   def fmt(value, spec):
     return '-' if value is None else format(value, spec)
-  header = ('| controller | net | episodes | captured % |' +
+  header = ('| controller | net | episodes | captured % [95 % interval] |' +
             (' paper % |' if compare_with_paper else '') +
             ' diverged | mean time to capture s | mean / max propellant kg | '
             'mean effective area m^2 |')
@@ -69,7 +73,7 @@ def format_summary(rows, compare_with_paper: bool) -> str:
   for row in rows:
     lines.append(
         f'| {row["controller"]} | {row["net"]} | {row["episodes"]} | '
-        f'{row["capture_percent"]:.1f} |' +
+        f'{stats.format_rate(row["captured"], row["episodes"])} |' +
         (f' {fmt(row["paper_capture_percent"], ".1f")} |' if compare_with_paper else '') +
         f' {row["diverged"]} | {fmt(row["mean_time_to_capture_s"], ".1f")} | '
         f'{fmt(row["mean_propellant_kg"], ".3f")} / {fmt(row["max_propellant_kg"], ".3f")} | '
@@ -111,7 +115,8 @@ def sphere_figure(records, path) -> None:
       t = np.array([r['metrics']['time_to_capture_s'] or 0.0 for r in group])
       points = ax.scatter(*start[ok].T, c=t[ok], s=size[ok], cmap='viridis', vmin=0, vmax=vmax)
       ax.scatter(*start[~ok].T, c='red', s=size[~ok])
-      ax.set_title(f'{net}, {controller.upper()}: {100 * ok.mean():.1f} %')
+      ax.set_title(f'{net}, {controller.upper()}: {stats.format_rate(int(ok.sum()), len(ok))}',
+                   fontsize=9)
       ax.set_xlabel('x (m)')
       ax.set_ylabel('y (m)')
       ax.set_zlabel('z (m)')
@@ -122,21 +127,29 @@ def sphere_figure(records, path) -> None:
 
 
 def _rate_by(records, key):
+  """config -> sorted (value, rate %, interval low %, interval high %)."""
   out = collections.defaultdict(lambda: collections.defaultdict(list))
   for r in records:
     out[_config(r)][r['params'][key]].append(bool(r['metrics']['captured']))
-  return {config: sorted((x, 100.0 * np.mean(v)) for x, v in values.items())
+  def point(x, outcomes):
+    low, high = stats.wilson_interval(sum(outcomes), len(outcomes))
+    return (x, 100.0 * np.mean(outcomes), 100.0 * low, 100.0 * high)
+  return {config: sorted(point(x, v) for x, v in values.items())
           for config, values in out.items()}
 
 
 def rate_figure(records, key, label, path) -> None:
-  """Success rate against one parameter (spin_deg_s or alpha_deg), a line per config."""
+  """Success rate against one parameter (spin_deg_s or alpha_deg), a line per config.
+
+  Error bars are 95 % Wilson intervals.
+  """
   plt, figure, axes = _figure(1, 1, width=6.0, height=4.0)
   ax = axes[0][0]
   for (controller, net), points in sorted(_rate_by(records, key).items()):
-    x, y = zip(*points)
-    ax.plot(x, y, marker='o', linestyle='-' if controller == 'pid' else '--',
-            label=f'{net}, {controller.upper()}')
+    x, y, low, high = map(np.asarray, zip(*points))
+    ax.errorbar(x, y, yerr=[y - low, high - y], marker='o', capsize=2,
+                linestyle='-' if controller == 'pid' else '--',
+                label=f'{net}, {controller.upper()}')
   ax.set_xlabel(label)
   ax.set_ylabel('success rate (%)')
   ax.set_ylim(-5, 105)

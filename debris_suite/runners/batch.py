@@ -33,7 +33,7 @@ import mujoco.batch
 import numpy as np
 
 from debris_suite import validation
-from debris_suite.agents.tracking import PidTracker, SmcTracker
+from debris_suite.agents import tracking
 from debris_suite.physics.dynamics import SpacecraftDynamics
 from debris_suite.suite import capture_task, registry, starts
 from debris_suite.suite.capture_logic import CaptureLogic
@@ -75,8 +75,8 @@ class EpisodeSpec:
 
 def _group_key(scene_settings, task_settings):
   """Episodes that can share one compiled model and one tracker law."""
-  return (scene_settings, task_settings.controller, task_settings.control_timestep_s,
-          task_settings.criteria, task_settings.state_machine)
+  return (scene_settings, task_settings.controller, task_settings.gains,
+          task_settings.control_timestep_s, task_settings.criteria, task_settings.state_machine)
 
 
 def group_key(spec: EpisodeSpec):
@@ -114,8 +114,9 @@ class _Group:
     self.body_mass = self.batch.expand('body_mass')
     self.body_inertia = self.batch.expand('body_inertia')
     self.logic = CaptureLogic(self.spacecraft, task_settings, scene_settings.net.side_length_m,
-                              self.scene.contact_sensor_addresses(self.physics), nsim)
-    self.tracker = (PidTracker() if task_settings.controller == 'pid' else SmcTracker())
+                              self.scene.contact_sensor_addresses(self.physics), nsim,
+                              target_boxes=self.scene.target_boxes(self.physics))
+    self.tracker = tracking.make_tracker(task_settings.controller, task_settings.gains)
     self.propellant = self.spacecraft.initial_propellant(nsim)
     self.thrust = np.zeros((nsim, 4, 3))
     self.specs = [None] * nsim

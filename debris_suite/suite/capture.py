@@ -36,8 +36,7 @@ class CaptureCriteria:
 
 def satellite_spread(corners_m: np.ndarray) -> np.ndarray:
   """Largest pairwise distance between the four satellites, (...,) m."""
-  difference = corners_m[..., :, None, :] - corners_m[..., None, :, :]
-  return np.linalg.norm(difference, axis=-1).max(axis=(-1, -2))
+  return geometry.max_pairwise_distance(corners_m)
 
 
 def conditions_met(criteria: CaptureCriteria, in_contact: np.ndarray, corners_m: np.ndarray,

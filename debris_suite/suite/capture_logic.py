@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from debris_suite import geometry
 from debris_suite.agents import fsm
 from debris_suite.suite import capture
 
@@ -25,9 +26,12 @@ class CaptureLogic:
     contact_addresses: sensordata indices of the scene's contact sensors (Envisat's contacts,
       then Envisat against each satellite), (5,).
     batch: B.
+    target_boxes: The target's geoms as boxes in its body frame (`Scene.target_boxes`),
+      for the state machine's off-target test (`fsm.StateMachineSettings.loss_distance_m`).
   """
 
-  def __init__(self, spacecraft, task_settings, side_length_m, contact_addresses, batch):
+  def __init__(self, spacecraft, task_settings, side_length_m, contact_addresses, batch,
+               target_boxes=None):
     self._spacecraft = spacecraft
     self._criteria = task_settings.criteria
     self._machine_settings = task_settings.state_machine
@@ -44,12 +48,14 @@ class CaptureLogic:
     self.effective_area_m2 = np.full(batch, np.nan)
     self.peak_thrust_n = np.zeros(batch)
     self.targets = np.zeros((batch, 4, 3))
+    self._target_boxes = target_boxes
+    if self._machine_settings.loss_distance_m is not None and target_boxes is None:
+      raise ValueError('target_boxes are needed when fsm.loss_distance_m is set')
+    self._target_quaternion_addresses = spacecraft.index.qpos_addresses[0, 0] + np.arange(3, 7)
 
   def reset(self, rows: np.ndarray) -> None:
     """Starts new episodes in `rows` (a boolean mask or indices); call `control` next."""
-    self.machine.phase[rows] = fsm.ORIENTING
-    self.machine.steps_without_contact[rows] = 0
-    self.machine.retries[rows] = 0
+    self.machine.reset(rows)
     self.in_contact[rows] = False
     self.hold[rows] = 0
     self.captured[rows] = False
@@ -77,16 +83,21 @@ class CaptureLogic:
       new = getattr(self, name)
       mask = rows.reshape(rows.shape + (1,) * (new.ndim - 1))
       setattr(self, name, np.where(mask, new, old))
-    for name in ('phase', 'steps_without_contact', 'retries'):
-      setattr(self.machine, name, np.where(rows, getattr(self.machine, name),
-                                           getattr(machine_before, name)))
+    self.machine.keep(rows, machine_before)
 
   def _snapshot(self, rows):
     if rows is None:
       return None, None
-    return ({name: getattr(self, name).copy() for name in self._STATE},
-            fsm.MachineState(self.machine.phase.copy(), self.machine.steps_without_contact.copy(),
-                             self.machine.retries.copy()))
+    return {name: getattr(self, name).copy() for name in self._STATE}, self.machine.copy()
+
+  def off_target(self, qpos: np.ndarray) -> np.ndarray:
+    """No net node within `loss_distance_m` of the target's surface, (B,) bool."""
+    positions = self._spacecraft.index.positions(qpos)
+    rotation = geometry.quaternion_to_matrix(qpos[:, self._target_quaternion_addresses])
+    relative = positions[:, 1:] - positions[:, :1]
+    local = (relative[..., :, None] * rotation[:, None]).sum(axis=-2)  # R^T (p - c).
+    distance = geometry.distance_to_boxes(local, *self._target_boxes).min(axis=-1)
+    return distance > self._machine_settings.loss_distance_m
 
   def after_physics(self, qpos, qvel, body_mass, sensordata, time_s, thrust_n,
                     rows=None) -> None:
@@ -131,9 +142,11 @@ class CaptureLogic:
     """
     before, machine_before = self._snapshot(rows)
     positions = self._spacecraft.index.positions(qpos)
+    off_target = (None if self._machine_settings.loss_distance_m is None
+                  else self.off_target(qpos))
     self.targets = fsm.step(self._machine_settings, self.machine,
                             positions[:, self._spacecraft.corner_rows], positions[:, 0],
-                            self.in_contact, self._side_length_m)
+                            self.in_contact, self._side_length_m, off_target)
     self._keep_rows(rows, before, machine_before)
     return self.targets
 

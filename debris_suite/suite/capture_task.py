@@ -20,7 +20,7 @@ from dm_control.composer.observation import observable
 from dm_env import specs
 
 from debris_suite import validation
-from debris_suite.agents import fsm
+from debris_suite.agents import fsm, tracking
 from debris_suite.physics.dynamics import SpacecraftDynamics
 from debris_suite.suite import capture, starts
 from debris_suite.suite.capture_logic import CaptureLogic
@@ -41,6 +41,8 @@ class TaskSettings:
     time_limit_s: Episode length, s (paper: 600).
     criteria: Capture thresholds.
     state_machine: State machine thresholds.
+    pid_gains: Gains of the PID tracker (`controller='pid'`).
+    smc_gains: Gains of the SMC tracker (`controller='smc'`).
   """
 
   start: object = starts.StaticStart()
@@ -49,6 +51,13 @@ class TaskSettings:
   time_limit_s: float = 600.0
   criteria: capture.CaptureCriteria = capture.CaptureCriteria()
   state_machine: fsm.StateMachineSettings = fsm.StateMachineSettings()
+  pid_gains: tracking.PidGains = tracking.PidGains()
+  smc_gains: tracking.SmcGains = tracking.SmcGains()
+
+  @property
+  def gains(self):
+    """The gains of `controller`."""
+    return self.pid_gains if self.controller == 'pid' else self.smc_gains
 
   def __post_init__(self):
     if not isinstance(self.start, (starts.StaticStart, starts.TumblingStart)):
@@ -118,7 +127,8 @@ class CaptureTask(composer.Task):
     self._dynamics = SpacecraftDynamics(self._scene, physics)
     self._logic = CaptureLogic(self._dynamics.model, self._settings,
                                self._scene.settings.net.side_length_m,
-                               self._scene.contact_sensor_addresses(physics), batch=1)
+                               self._scene.contact_sensor_addresses(physics), batch=1,
+                               target_boxes=self._scene.target_boxes(physics))
     self._envisat_joint = physics.bind(mjcf.get_frame_freejoint(self._scene.envisat.mjcf_model))
     self._envisat_qpos = int(self._envisat_joint.qposadr)
     self._envisat_dof = int(self._envisat_joint.dofadr)

@@ -12,7 +12,12 @@ builder. Parameters (all optional):
   enable_flags (MuJoCo's options; flags are sequences of `<flag>` names)
   node_radius_m, contact_margin_m, self_collision, young_pa, damping (the net)
   start_distance_m, start_distance_mode ('surface' | 'centre')
-  static_capture only:    start (index 0..199) or start_direction (3 numbers)
+  replicate, replicate_shift_m (a replicate k > 0 moves the start by replicate_shift_m,
+                default 1e-6 m, along a direction drawn from k: the chaos band)
+  guidance      'legacy' | 'paper' | 'improved' (`agents.guidance`), and dotted overrides
+                'fsm.<field>', 'pid.<field>', 'smc.<field>'
+  static_capture only:    start (index 0..199) or start_direction (3 numbers);
+                          start_set ('lattice' | 'random': which 200 directions `start` picks)
   tumbling_capture only:  spin_deg_s, alpha_deg, beta_deg, preset ('envisat_2013')
 """
 
@@ -23,6 +28,7 @@ import collections
 from dm_control import composer
 from dm_control.rl import control
 
+from debris_suite.agents import guidance as guidance_presets
 from debris_suite.entities.net import NetSettings
 from debris_suite.physics import health
 from debris_suite.physics.orbit import OrbitSettings
@@ -34,7 +40,8 @@ _FACTORIES = {}
 _TAGS = collections.defaultdict(list)
 
 _COMMON = {'net', 'nodes', 'controller', 'orbit', 'time_limit_s', 'control_timestep_s',
-           'physics_timestep_s', 'start_distance_m', 'start_distance_mode'}
+           'physics_timestep_s', 'start_distance_m', 'start_distance_mode', 'guidance',
+           'replicate', 'replicate_shift_m'}
 # Optional settings passed through to PhysicsSettings and NetSettings (name -> field).
 _PHYSICS_PARAMS = {'integrator': 'integrator', 'solver': 'solver',
                    'solver_iterations': 'iterations', 'solver_tolerance': 'tolerance',
@@ -44,7 +51,7 @@ _NET_PARAMS = {'node_radius_m': 'node_radius_m', 'contact_margin_m': 'contact_ma
                'self_collision': 'self_collision', 'young_pa': 'young_pa',
                'damping': 'damping'}
 _START_PARAMS = {
-    'static_capture': {'start', 'start_direction'},
+    'static_capture': {'start', 'start_direction', 'start_set'},
     'tumbling_capture': {'spin_deg_s', 'alpha_deg', 'beta_deg', 'preset'},
 }
 
@@ -67,11 +74,13 @@ def settings_for(name: str, params: dict):
   if name not in _FACTORIES:
     raise ValueError(f'unknown task {name!r}; available: {", ".join(ALL)}')
   allowed = _COMMON | set(_PHYSICS_PARAMS) | set(_NET_PARAMS) | _START_PARAMS[name]
-  unknown = sorted(set(params) - allowed)
+  dotted = {key: value for key, value in params.items() if isinstance(key, str) and '.' in key}
+  unknown = sorted(set(params) - allowed - set(dotted))
   if unknown:
     raise ValueError(f'unknown parameter(s) {", ".join(map(repr, unknown))} for {name!r}; '
                      f'allowed: {", ".join(sorted(allowed))}')
-  p = dict(params)
+  p = {key: value for key, value in params.items() if key not in dotted}
+  guidance = guidance_presets.resolve(p.pop('guidance', guidance_presets.DEFAULT), dotted)
   nodes = p.pop('nodes', 10)
   net_fields = {field: p.pop(key) for key, field in _NET_PARAMS.items() if key in p}
   physics_fields = {field: p.pop(key) for key, field in _PHYSICS_PARAMS.items() if key in p}
@@ -81,10 +90,13 @@ def settings_for(name: str, params: dict):
       orbit=OrbitSettings(model=p.pop('orbit', 'ya')),
       physics=PhysicsSettings(timestep_s=p.pop('physics_timestep_s', 0.02), **physics_fields))
   distance = dict(distance_m=p.pop('start_distance_m', 5.0),
-                  distance_mode=p.pop('start_distance_mode', 'surface'))
+                  distance_mode=p.pop('start_distance_mode', 'surface'),
+                  replicate=p.pop('replicate', 0),
+                  replicate_shift_m=p.pop('replicate_shift_m', starts.REPLICATE_SHIFT_M))
   if name == 'static_capture':
     start = starts.StaticStart(start_index=p.pop('start', None),
-                               start_direction=p.pop('start_direction', None), **distance)
+                               start_direction=p.pop('start_direction', None),
+                               start_set=p.pop('start_set', 'lattice'), **distance)
   else:
     preset = p.pop('preset', None)
     if preset not in (None, 'envisat_2013'):
@@ -96,7 +108,9 @@ def settings_for(name: str, params: dict):
                                  beta_deg=p.pop('beta_deg', 0.0), **distance)
   task_settings = TaskSettings(start=start, controller=p.pop('controller', 'smc'),
                                control_timestep_s=p.pop('control_timestep_s', 0.02),
-                               time_limit_s=p.pop('time_limit_s', 600.0))
+                               time_limit_s=p.pop('time_limit_s', 600.0),
+                               state_machine=guidance.fsm, pid_gains=guidance.pid,
+                               smc_gains=guidance.smc)
   capture_task.physics_steps_per_control_step(task_settings.control_timestep_s,
                                               scene_settings.physics.timestep_s)
   return scene_settings, task_settings

@@ -12,7 +12,7 @@ import mujoco
 import numpy as np
 from dm_control import composer, mjcf
 
-from debris_suite import constants, validation
+from debris_suite import constants, geometry, validation
 from debris_suite.entities.debris import Envisat, EnvisatSettings
 from debris_suite.entities.net import Net, NetSettings
 from debris_suite.entities.satellite import SatelliteSettings, ThrusterSatellite
@@ -153,6 +153,21 @@ class Scene:
     """sensordata indices of `contact_sensors`, (5,)."""
     return np.array([int(physics.model.sensor_adr[physics.bind(s).element_id])
                      for s in self.contact_sensors])
+
+  def target_boxes(self, physics):
+    """The target's collision geoms as boxes in its body frame (each geom's bounding box).
+
+    Returns:
+      (centres (G, 3) m, half sizes (G, 3) m, axes (G, 3, 3) as columns), exact for
+      Envisat's boxes and a bounding box for a mesh.
+    """
+    model = physics.model
+    body = physics.bind(self.envisat.body).element_id
+    geoms = np.flatnonzero(model.geom_bodyid == body)
+    axes = geometry.quaternion_to_matrix(model.geom_quat[geoms])
+    local_centre = model.geom_aabb[geoms, :3]
+    centres = model.geom_pos[geoms] + (axes * local_centre[:, None, :]).sum(-1)
+    return centres, model.geom_aabb[geoms, 3:].copy(), axes
 
   def compile(self) -> mjcf.Physics:
     """Compiles the scene and gives the net its start velocity."""

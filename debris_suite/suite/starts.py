@@ -20,6 +20,11 @@ from debris_suite import geometry, validation
 
 START_POINTS = 200
 DISTANCE_MODES = ('surface', 'centre')
+START_SETS = ('lattice', 'random')
+# A replicate k > 0 of an episode moves its start by this much (m) along a direction drawn
+# from k: capture outcomes are chaotic, and replicates measure the spread a change must beat.
+REPLICATE_SHIFT_M = 1e-6
+_RANDOM_SET_SEED = 20261215
 # Envisat's measured 2013 state (Kucharski et al. 2014, quoted by the paper): spin period
 # about 134.7 s about the major axis of inertia.
 ENVISAT_2013_SPIN_DEG_S = 360.0 / 134.7
@@ -34,6 +39,29 @@ def sphere_points(count: int = START_POINTS) -> np.ndarray:
   return np.stack([radius * np.cos(azimuth), radius * np.sin(azimuth), z], axis=1)
 
 
+def random_points(count: int = START_POINTS) -> np.ndarray:
+  """`count` independent uniformly random unit vectors from a fixed seed, (count, 3).
+
+  A second start set beside the lattice: a result must hold on starts other than the
+  protocol's own points.
+  """
+  vectors = np.random.RandomState(_RANDOM_SET_SEED).normal(size=(count, 3))
+  return vectors / np.linalg.norm(vectors, axis=1, keepdims=True)
+
+
+def replicate_shift(replicate: int, shift_m: float) -> np.ndarray:
+  """The start offset of replicate `replicate` (zero for 0), (3,) m."""
+  if replicate == 0:
+    return np.zeros(3)
+  vector = np.random.RandomState(replicate).normal(size=3)
+  return shift_m * vector / np.linalg.norm(vector)
+
+
+def _check_replicate(start) -> None:
+  validation.require_int_at_least('replicate', start.replicate, 0)
+  validation.require_positive('replicate_shift_m', start.replicate_shift_m)
+
+
 @dataclasses.dataclass(frozen=True)
 class StaticStart:
   """A static Envisat and the net somewhere around it, at rest, always facing +z.
@@ -44,12 +72,20 @@ class StaticStart:
       With neither, the direction is drawn uniformly from the episode's random state.
     distance_m: Stand-off along the direction, m (paper: 5).
     distance_mode: 'surface' (from Envisat's surface) or 'centre' (from its centre).
+    start_set: Which 200 directions `start_index` picks: 'lattice' (the Fibonacci lattice,
+      the protocols' points) or 'random' (uniform random directions from a fixed seed).
+    replicate: 0 for the start itself; k > 0 moves the net by `replicate_shift_m` along a
+      direction drawn from k (the chaos band).
+    replicate_shift_m: The replicates' shift, m.
   """
 
   start_index: int | None = None
   start_direction: tuple | None = None
   distance_m: float = 5.0
   distance_mode: str = 'surface'
+  start_set: str = 'lattice'
+  replicate: int = 0
+  replicate_shift_m: float = REPLICATE_SHIFT_M
 
   def __post_init__(self):
     if self.start_index is not None and self.start_direction is not None:
@@ -65,10 +101,13 @@ class StaticStart:
         raise ValueError('start_direction must be a non-zero vector')
     validation.require_positive('start_distance_m', self.distance_m)
     validation.require_choice('start_distance_mode', self.distance_mode, DISTANCE_MODES)
+    validation.require_choice('start_set', self.start_set, START_SETS)
+    _check_replicate(self)
 
   def direction(self, random_state: np.random.RandomState) -> np.ndarray:
     if self.start_index is not None:
-      return sphere_points()[self.start_index]
+      points = sphere_points() if self.start_set == 'lattice' else random_points()
+      return points[self.start_index]
     if self.start_direction is not None:
       vector = np.asarray(self.start_direction, dtype=float)
       return vector / np.linalg.norm(vector)
@@ -92,6 +131,7 @@ class TumblingStart:
     beta_deg: Angle of the spin axis's xy projection from the y axis, deg.
     distance_m: Stand-off above Envisat, m (paper: 5).
     distance_mode: As for `StaticStart`.
+    replicate, replicate_shift_m: As for `StaticStart`.
   """
 
   spin_deg_s: float = 1.0
@@ -99,6 +139,8 @@ class TumblingStart:
   beta_deg: float = 0.0
   distance_m: float = 5.0
   distance_mode: str = 'surface'
+  replicate: int = 0
+  replicate_shift_m: float = REPLICATE_SHIFT_M
 
   def __post_init__(self):
     validation.require_non_negative('spin_deg_s', self.spin_deg_s)
@@ -107,6 +149,7 @@ class TumblingStart:
     validation.require_vector('beta_deg', [self.beta_deg], 1)
     validation.require_positive('start_distance_m', self.distance_m)
     validation.require_choice('start_distance_mode', self.distance_mode, DISTANCE_MODES)
+    _check_replicate(self)
 
   def direction(self, random_state) -> np.ndarray:
     del random_state
@@ -172,7 +215,7 @@ def place_net(physics, scene, start, random_state) -> np.ndarray:
 
   Envisat's pose must already be set. The centre lies along `start.direction` at
   `start.distance_m` from Envisat's surface (or centre), pushed out in 0.25 m steps while any
-  node or satellite still touches Envisat.
+  node or satellite still touches Envisat, then moved by the replicate's shift.
   """
   direction = start.direction(random_state)
   envisat = physics.bind(scene.envisat.body).element_id
@@ -186,7 +229,10 @@ def place_net(physics, scene, start, random_state) -> np.ndarray:
     joints.qpos = np.tile(distance * direction - frame, len(scene.net.node_bodies))
     joints.qvel = 0.0
     if not touching_envisat(physics, scene):
-      return distance * direction
+      shift = replicate_shift(start.replicate, start.replicate_shift_m)
+      if start.replicate:
+        joints.qpos = np.tile(distance * direction + shift - frame, len(scene.net.node_bodies))
+      return distance * direction + shift
     distance += 0.25
   raise ValueError(f'could not find a start clear of Envisat along {direction}')
 

@@ -26,6 +26,11 @@ SPECS = [
         (5, 'pid', 12.0, dict()))]  # Start drawn from the seed.
 SPECS.append(batch.EpisodeSpec.make('tumbling_capture', seed=0, net='shell', controller='pid',
                                     spin_deg_s=2.0, alpha_deg=45.0, time_limit_s=12.0))
+# The paper and improved readings (envelop-and-hold, off-target test, anchored orienting) and a
+# replicate shift go through the same path on both runners.
+SPECS += [batch.EpisodeSpec.make('static_capture', seed=0, net='shell', controller=controller,
+                                 time_limit_s=limit, start=0, guidance=mode, replicate=1)
+          for controller, limit, mode in (('pid', 50.0, 'paper'), ('smc', 12.0, 'improved'))]
 
 
 def test_batch_metrics_equal_the_composer_environment_bit_for_bit():

@@ -151,3 +151,30 @@ def test_debris_from_a_user_mesh(tmp_path):
     Debris(str(tmp_path / 'missing.obj'), mass_kg=1.0, principal_inertia_kg_m2=(1, 1, 1))
   with pytest.raises(ValueError, match='mass_kg'):
     Debris(str(cube), mass_kg=0.0, principal_inertia_kg_m2=(1, 1, 1))
+
+
+def test_replicates_move_the_start_by_the_shift_and_random_sets_differ_from_the_lattice():
+  import debris_suite
+  from debris_suite.suite import starts
+
+  def start(**params):
+    env = debris_suite.load('static_capture', seed=0, start=3, time_limit_s=1.0, **params)
+    env.reset()
+    return np.asarray(env.task.start_position_m)
+
+  base = start()
+  shifted = start(replicate=2)
+  np.testing.assert_allclose(np.linalg.norm(shifted - base), starts.REPLICATE_SHIFT_M,
+                             rtol=1e-6)
+  assert np.linalg.norm(start(replicate=2, replicate_shift_m=1e-3) - base) == \
+      pytest.approx(1e-3, rel=1e-6)
+  points = starts.random_points()
+  np.testing.assert_allclose(np.linalg.norm(points, axis=1), 1.0)
+  assert np.abs(points - starts.sphere_points()).max() > 0.5
+  assert abs(points.mean(axis=0)).max() < 0.15  # Spread over the sphere, not clustered.
+  random_start = start(start_set='random')
+  assert np.linalg.norm(random_start - base) > 1.0
+  with pytest.raises(ValueError, match='start_set'):
+    debris_suite.load('static_capture', start_set='grid')
+  with pytest.raises(ValueError, match='replicate'):
+    debris_suite.load('static_capture', replicate=-1)

@@ -1,0 +1,73 @@
+"""Named readings of the paper's controller: state machine settings and tracker gains.
+
+The paper leaves several choices open or contradicts itself (README, "Paper fidelity"); each
+reading is a parameter, and a guidance preset fixes them all at once:
+
+* `legacy`: the project's first reading (to c634721): corners driven at the target's centre
+  of mass while capturing, never easing off; retry on 2 s without contact; orienting about
+  the corners' current centroid.
+* `paper`: our faithful reading: closing thrust that falls to zero once the net envelops the
+  target, a retry only when the net is off the target, orienting about a held centre.
+* `improved`: ours, beyond the paper (documented as such): the `paper` state machine with a
+  damped PID and a faster sliding surface.
+
+`load(..., guidance='paper', **{'fsm.envelop_spread_m': 7.0, 'pid.kd': 0.2})` starts from a
+preset and overrides single fields (dotted names: `fsm.`, `pid.`, `smc.` + the field).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from debris_suite.agents.fsm import StateMachineSettings
+from debris_suite.agents.tracking import PidGains, SmcGains
+
+
+@dataclasses.dataclass(frozen=True)
+class Guidance:
+  """A complete reading: the state machine's settings and both trackers' gains."""
+
+  fsm: StateMachineSettings = StateMachineSettings()
+  pid: PidGains = PidGains()
+  smc: SmcGains = SmcGains()
+
+
+_PAPER_FSM = StateMachineSettings(envelop_spread_m=7.5, loss_distance_m=1.0,
+                                  anchor_orienting=True)
+
+PRESETS = {
+    'legacy': Guidance(),
+    'paper': Guidance(fsm=_PAPER_FSM),
+    'improved': Guidance(fsm=_PAPER_FSM, pid=PidGains(kp=1e-2, ki=0.0, kd=0.2),
+                         smc=SmcGains(slope=5e-2)),
+}
+DEFAULT = 'legacy'
+GROUPS = tuple(field.name for field in dataclasses.fields(Guidance))
+
+
+def resolve(name: str = DEFAULT, overrides: dict | None = None) -> Guidance:
+  """A preset with dotted overrides ('fsm.loss_distance_m', 'pid.kd', ...) applied.
+
+  Raises:
+    ValueError: For an unknown preset, group or field, or an invalid value (named).
+  """
+  if name not in PRESETS:
+    raise ValueError(f'guidance must be one of {", ".join(map(repr, PRESETS))}, got {name!r}')
+  guidance = PRESETS[name]
+  by_group = {}
+  for key, value in (overrides or {}).items():
+    group, _, field = key.partition('.')
+    if group not in GROUPS or not field:
+      raise ValueError(f'unknown parameter {key!r}: dotted guidance parameters start with '
+                       f'{", ".join(g + "." for g in GROUPS)}')
+    names = {f.name for f in dataclasses.fields(getattr(guidance, group))}
+    if field not in names:
+      raise ValueError(f'unknown parameter {key!r}; {group}. fields: {", ".join(sorted(names))}')
+    by_group.setdefault(group, {})[field] = value
+  for group, fields in by_group.items():
+    try:
+      updated = dataclasses.replace(getattr(guidance, group), **fields)
+    except TypeError as error:
+      raise ValueError(f'{group}: {error}') from None
+    guidance = dataclasses.replace(guidance, **{group: updated})
+  return guidance

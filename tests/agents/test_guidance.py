@@ -1,0 +1,154 @@
+"""The paper-fidelity readings of the state machine: envelop-and-hold, retry on a real loss,
+anchored orienting, gain units, and the guidance presets with dotted overrides."""
+
+import numpy as np
+import pytest
+
+from debris_suite import geometry
+from debris_suite.agents import fsm, guidance, tracking
+
+SIDE = 12.0
+
+
+def _square(centre, side=SIDE):
+  half = side / 2
+  return np.array([[-half, -half, 0], [half, -half, 0], [half, half, 0], [-half, half, 0]]) + \
+      np.asarray(centre, dtype=float)
+
+
+def _capturing(settings, corners, target, off_target=None):
+  """A machine of one episode brought into CAPTURING by a contact."""
+  state = fsm.MachineState.initial(1)
+  fsm.step(settings, state, corners, target, np.array([True]), SIDE, off_target)
+  assert state.phase[0] == fsm.CAPTURING
+  return state
+
+
+def test_corner_targets_freeze_once_the_net_envelops_the_target_so_thrust_falls_to_zero():
+  settings = fsm.StateMachineSettings(envelop_spread_m=7.5)
+  target = np.zeros((1, 3))
+  wide = _square([0, 0, 1])[None]
+  state = _capturing(settings, wide, target)
+  targets = fsm.step(settings, state, wide, target, np.array([True]), SIDE)
+  assert not state.enveloped[0]
+  np.testing.assert_allclose(targets[0], np.zeros((4, 3)))  # Still closing on the debris.
+  closed = _square([0, 0, -1], side=5.0)[None]  # Spread 7.07 m <= 7.5 m.
+  targets = fsm.step(settings, state, closed, target, np.array([True]), SIDE)
+  assert state.enveloped[0]
+  np.testing.assert_allclose(targets, closed)  # Targets where the corners are.
+  pid = tracking.make_tracker('pid', tracking.PidGains(ki=0.0))
+  thrust = pid.command(closed, targets, np.full((1, 4), 350.0), state.phase, 0.02)
+  np.testing.assert_allclose(thrust, 0.0, atol=1e-12)
+  # The hold moves with the target, and ends when the attempt is lost.
+  moved = target + [[0.0, 0.5, 0.0]]
+  targets = fsm.step(settings, state, closed, moved, np.array([True]), SIDE)
+  np.testing.assert_allclose(targets, closed + [0.0, 0.5, 0.0])
+
+
+def test_without_the_envelop_rule_the_corners_keep_pressing_on_the_target():
+  settings = fsm.StateMachineSettings()
+  closed = _square([0, 0, -1], side=5.0)[None]
+  state = _capturing(settings, closed, np.zeros((1, 3)))
+  targets = fsm.step(settings, state, closed, np.zeros((1, 3)), np.array([True]), SIDE)
+  np.testing.assert_allclose(targets[0], np.zeros((4, 3)))
+
+
+def test_a_retry_needs_the_net_off_the_target_not_just_contact_flicker():
+  settings = fsm.StateMachineSettings(contact_loss_steps=2, loss_distance_m=1.0)
+  corners = _square([0, 0, 1])[None]
+  target = np.zeros((1, 3))
+  state = _capturing(settings, corners, target, np.array([False]))
+  for _ in range(5):  # No contact, but the net still lies on the target.
+    fsm.step(settings, state, corners, target, np.array([False]), SIDE, np.array([False]))
+  assert state.phase[0] == fsm.CAPTURING and state.retries[0] == 0
+  fsm.step(settings, state, corners, target, np.array([False]), SIDE, np.array([True]))
+  assert state.retries[0] == 1 and state.phase[0] != fsm.CAPTURING
+  with pytest.raises(ValueError, match='off_target'):
+    fsm.step(settings, state, corners, target, np.array([False]), SIDE)
+
+
+def test_anchored_orienting_holds_its_centre_while_the_net_drifts():
+  settings = fsm.StateMachineSettings(anchor_orienting=True)
+  tilted = _square([0, 0, 0])[:, [0, 2, 1]]  # Standing in the xz plane: 90 deg off.
+  target = np.array([[0.0, 0.0, -20.0]])
+  state = fsm.MachineState.initial(1)
+  first = fsm.step(settings, state, tilted[None], target, np.array([False]), SIDE)
+  assert state.phase[0] == fsm.ORIENTING
+  drifted = tilted + [3.0, 0.0, 0.0]
+  second = fsm.step(settings, state, drifted[None], target, np.array([False]), SIDE)
+  np.testing.assert_allclose(second[0].mean(0), first[0].mean(0), atol=1e-9)
+  free = fsm.MachineState.initial(1)
+  fsm.step(fsm.StateMachineSettings(), free, tilted[None], target, np.array([False]), SIDE)
+  unanchored = fsm.step(fsm.StateMachineSettings(), free, drifted[None], target,
+                        np.array([False]), SIDE)
+  np.testing.assert_allclose(unanchored[0].mean(0), drifted.mean(0), atol=1e-9)
+
+
+@pytest.mark.parametrize('capture_target, expected', [
+    ('contact_centroid', [0.0, 0.0, 1.0]),  # The corners' mean when contact began.
+    ('beyond', [0.0, 0.0, -3.0]),  # 3 m past the target along the approach.
+    ('debris', [0.0, 0.0, 0.0])])
+def test_closing_points(capture_target, expected):
+  settings = fsm.StateMachineSettings(capture_target=capture_target)
+  corners = _square([0, 0, 1])[None]
+  state = _capturing(settings, corners, np.zeros((1, 3)))
+  targets = fsm.step(settings, state, corners + [0, 0, -0.5], np.zeros((1, 3)),
+                     np.array([True]), SIDE)
+  np.testing.assert_allclose(targets[0], np.tile(expected, (4, 1)), atol=1e-12)
+
+
+def test_machine_state_rows_reset_and_keep_every_field():
+  state = fsm.MachineState.initial(3)
+  state.phase[:] = fsm.CAPTURING
+  state.enveloped[:] = True
+  state.anchor_m[:] = 1.0
+  before = state.copy()
+  state.reset(np.array([False, True, False]))
+  assert state.phase.tolist() == [2, 0, 2] and state.enveloped.tolist() == [True, False, True]
+  assert np.isnan(state.anchor_m[1]).all()
+  state.phase[:] = fsm.ORIENTING
+  state.keep(np.array([True, False, False]), before)
+  assert state.phase.tolist() == [0, 2, 2]
+
+
+def test_gain_units_per_unit_mass_or_newtons():
+  error = np.ones((1, 4, 3))
+  masses = np.full((1, 4), 350.0)
+  phase = np.zeros(1, int)
+  per_kg = tracking.make_tracker('pid', tracking.PidGains(ki=0.0, kd=0.0))
+  newtons = tracking.make_tracker('pid', tracking.PidGains(ki=0.0, kd=0.0, per_unit_mass=False))
+  np.testing.assert_allclose(per_kg.command(np.zeros_like(error), error, masses, phase, 0.02),
+                             350.0 * 1e-2)
+  np.testing.assert_allclose(newtons.command(np.zeros_like(error), error, masses, phase, 0.02),
+                             1e-2)
+  smc = tracking.make_tracker('smc', tracking.SmcGains(per_unit_mass=False))
+  command = smc.command(np.zeros_like(error), 100 * error, masses, phase, 0.02)
+  np.testing.assert_allclose(command, 3e-2)  # K tanh(.) -> K newtons at saturation.
+  assert tracking.PidGains().damping_ratio == pytest.approx(0.005)
+  with pytest.raises(ValueError, match='SmcGains'):
+    tracking.make_tracker('smc', tracking.PidGains())
+  with pytest.raises(ValueError, match='controller'):
+    tracking.make_tracker('lqr')
+
+
+def test_guidance_presets_and_dotted_overrides():
+  paper = guidance.resolve('paper')
+  assert paper.fsm.envelop_spread_m is not None and paper.fsm.anchor_orienting
+  assert guidance.resolve('legacy') == guidance.Guidance()
+  tuned = guidance.resolve('paper', {'pid.kd': 0.2, 'fsm.capture_target': 'beyond'})
+  assert tuned.pid.kd == 0.2 and tuned.fsm.capture_target == 'beyond'
+  assert tuned.smc == paper.smc
+  for bad, match in (({'pid.kx': 1}, 'pid.kx'), ({'gains.kp': 1}, 'gains.kp'),
+                     ({'fsm.loss_distance_m': -1.0}, 'loss_distance_m')):
+    with pytest.raises(ValueError, match=match):
+      guidance.resolve('paper', bad)
+  with pytest.raises(ValueError, match='guidance'):
+    guidance.resolve('best')
+
+
+def test_distance_to_rotated_boxes():
+  rotation = geometry.quaternion_to_matrix(np.array([np.cos(np.pi / 8), 0, 0, np.sin(np.pi / 8)]))
+  points = np.array([[3.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 2.5]])
+  distance = geometry.distance_to_boxes(points, np.zeros((1, 3)), np.array([[1.0, 1.0, 1.0]]),
+                                        rotation[None])
+  np.testing.assert_allclose(distance, [3.0 - np.sqrt(2.0), 0.0, 1.5])
