@@ -53,6 +53,9 @@ class StateMachineSettings:
       corner is, relative to the target, so the closing thrust falls to zero (the paper:
       capture is confirmed "by the applied thrust reaching zero"). None: never (the corners
       keep pressing towards `capture_target`).
+    envelop_speed_m_s: ... and with every corner slower than this relative to the target
+      (m/s), so the corners are frozen where they come to rest (at a turning point of their
+      motion) and not where they fly through. None: no speed condition.
     loss_distance_m: A capture attempt is lost only when, besides `contact_loss_steps`
       without contact, no net node is within this distance (m) of the target's surface (a
       real loss, the net off the target, not contact flicker). None: contact alone decides.
@@ -67,6 +70,7 @@ class StateMachineSettings:
   capture_target: str = 'debris'
   closing_depth_m: float = 3.0
   envelop_spread_m: float | None = None
+  envelop_speed_m_s: float | None = None
   loss_distance_m: float | None = None
   anchor_orienting: bool = False
 
@@ -77,6 +81,7 @@ class StateMachineSettings:
     validation.require_int_at_least('fsm.contact_loss_steps', self.contact_loss_steps, 1)
     validation.require_positive('fsm.closing_depth_m', self.closing_depth_m)
     validation.require_positive_or_none('fsm.envelop_spread_m', self.envelop_spread_m)
+    validation.require_positive_or_none('fsm.envelop_speed_m_s', self.envelop_speed_m_s)
     validation.require_positive_or_none('fsm.loss_distance_m', self.loss_distance_m)
     validation.require_bool('fsm.anchor_orienting', self.anchor_orienting)
 
@@ -164,7 +169,8 @@ def alignment(corners_m: np.ndarray, target_m: np.ndarray):
 
 def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndarray,
          target_m: np.ndarray, in_contact: np.ndarray, stretched_side_m: float,
-         off_target: np.ndarray | None = None):
+         off_target: np.ndarray | None = None,
+         corner_velocities_m_s: np.ndarray | None = None):
   """Advances the machine one control step and returns the corner targets.
 
   Args:
@@ -176,6 +182,8 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
     stretched_side_m: Side of the fully stretched net, m (the corner square's side).
     off_target: No net node within `settings.loss_distance_m` of the target, (B,) bool;
       needed when that setting is on.
+    corner_velocities_m_s: Corner velocities relative to the target, (B, 4, 3) m/s; needed
+      when `settings.envelop_speed_m_s` is set.
 
   Returns:
     Corner targets, (B, 4, 3) m.
@@ -183,6 +191,8 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
   in_contact = np.asarray(in_contact, dtype=bool)
   if settings.loss_distance_m is not None and off_target is None:
     raise ValueError('off_target is needed when fsm.loss_distance_m is set')
+  if settings.envelop_speed_m_s is not None and corner_velocities_m_s is None:
+    raise ValueError('corner_velocities_m_s is needed when fsm.envelop_speed_m_s is set')
   centroid = corners_m.mean(axis=-2)
   theta, normal, towards = alignment(corners_m, target_m)
   # Orienting targets: rotate the corners onto theta = 0, stretched to the full radius.
@@ -221,6 +231,9 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
   if settings.envelop_spread_m is not None:
     now = capturing & ~state.enveloped & in_contact & (
         geometry.max_pairwise_distance(corners_m) <= settings.envelop_spread_m)
+    if settings.envelop_speed_m_s is not None:
+      now &= np.linalg.norm(corner_velocities_m_s, axis=-1).max(axis=-1) <= \
+          settings.envelop_speed_m_s
     state.hold_offsets_m = np.where(now[:, None, None], corners_m - target_m[:, None],
                                     state.hold_offsets_m)
     state.enveloped = (state.enveloped | now) & capturing

@@ -32,8 +32,8 @@ class Guidance:
   smc: SmcGains = SmcGains()
 
 
-_PAPER_FSM = StateMachineSettings(envelop_spread_m=7.5, loss_distance_m=1.0,
-                                  anchor_orienting=True)
+_PAPER_FSM = StateMachineSettings(envelop_spread_m=7.5, envelop_speed_m_s=0.1,
+                                  loss_distance_m=1.0, anchor_orienting=True)
 
 PRESETS = {
     'legacy': Guidance(),

@@ -151,7 +151,7 @@ class _Group:
     rows[row] = True
     self.logic.reset(rows)
     self.tracker.reset_rows(rows)
-    self.logic.control(self.qpos, rows=rows)
+    self.logic.control(self.qpos, self.qvel, rows=rows)
 
 
 class _SharedQueue:
@@ -319,7 +319,7 @@ def _run_group(scene_settings, task_settings, shared, nsim, nthread, timing, sto
       group.steps += stepping
       logic.after_physics(group.qpos, group.qvel, group.body_mass, group.sensordata,
                           group.time, group.thrust, rows=stepping)
-    logic.control(group.qpos, rows=active & ~diverged)
+    logic.control(group.qpos, group.qvel, rows=active & ~diverged)
     finished = active & (diverged | logic.captured | (group.time >= group.limits))
     for row in np.flatnonzero(finished):
       used = spacecraft.satellite.propellant_kg - group.propellant[row]

@@ -14,6 +14,9 @@ import numpy as np
 from debris_suite import geometry, validation
 
 
+BARYCENTRES = ('system', 'net')
+
+
 @dataclasses.dataclass(frozen=True)
 class CaptureCriteria:
   """Thresholds of the capture test.
@@ -22,16 +25,22 @@ class CaptureCriteria:
     max_satellite_spread_m: Largest allowed distance between any two satellites, m.
     max_relative_speed_m_s: Largest allowed |v_net - v_debris|, m/s.
     hold_steps: Consecutive steps the conditions must hold.
+    barycentre: Whose barycentre velocity is compared with the debris's: 'system' (the net's
+      nodes with the satellites they carry, mass-weighted: 1400 of its 1410 kg are the
+      satellites) or 'net' (the net's nodes alone, each of equal mass). The paper says "the
+      barycenter velocities of the net and Envisat".
   """
 
   max_satellite_spread_m: float = 8.0
   max_relative_speed_m_s: float = 0.1
   hold_steps: int = 200
+  barycentre: str = 'system'
 
   def __post_init__(self):
     validation.require_positive('capture.max_satellite_spread_m', self.max_satellite_spread_m)
     validation.require_positive('capture.max_relative_speed_m_s', self.max_relative_speed_m_s)
     validation.require_int_at_least('capture.hold_steps', self.hold_steps, 1)
+    validation.require_choice('capture.barycentre', self.barycentre, BARYCENTRES)
 
 
 def satellite_spread(corners_m: np.ndarray) -> np.ndarray:

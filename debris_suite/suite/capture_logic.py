@@ -122,8 +122,11 @@ class CaptureLogic:
       self.first_contact_s = np.where(first, time_s, self.first_contact_s)
       area = capture.effective_area(corners, positions[:, 1:].mean(axis=1), positions[:, 0])
       self.effective_area_m2 = np.where(first, area, self.effective_area_m2)
-    net_velocity = (masses[:, 1:, None] * velocities[:, 1:]).sum(axis=1) / \
-        masses[:, 1:].sum(axis=1, keepdims=True)
+    if self._criteria.barycentre == 'system':
+      net_velocity = (masses[:, 1:, None] * velocities[:, 1:]).sum(axis=1) / \
+          masses[:, 1:].sum(axis=1, keepdims=True)
+    else:
+      net_velocity = velocities[:, 1:].mean(axis=1)
     met = capture.conditions_met(self._criteria, self.in_contact, corners, net_velocity,
                                  velocities[:, 0])
     self.hold = capture.update_hold(self.hold, met)
@@ -133,20 +136,23 @@ class CaptureLogic:
     self.time_to_capture_s = np.where(done, time_s - self._hold_time_s, self.time_to_capture_s)
     self.captured = self.captured | done
 
-  def control(self, qpos, rows=None) -> np.ndarray:
+  def control(self, qpos, qvel, rows=None) -> np.ndarray:
     """Advances the state machine one control step; the corner targets, (B, 4, 3) m.
 
     Args:
       qpos: (B, nq).
+      qvel: (B, nv).
       rows: Boolean mask (B,) of the episodes to advance; None for all.
     """
     before, machine_before = self._snapshot(rows)
     positions = self._spacecraft.index.positions(qpos)
+    velocities = self._spacecraft.index.velocities(qvel)
+    corners = self._spacecraft.corner_rows
     off_target = (None if self._machine_settings.loss_distance_m is None
                   else self.off_target(qpos))
-    self.targets = fsm.step(self._machine_settings, self.machine,
-                            positions[:, self._spacecraft.corner_rows], positions[:, 0],
-                            self.in_contact, self._side_length_m, off_target)
+    self.targets = fsm.step(self._machine_settings, self.machine, positions[:, corners],
+                            positions[:, 0], self.in_contact, self._side_length_m, off_target,
+                            velocities[:, corners] - velocities[:, :1])
     self._keep_rows(rows, before, machine_before)
     return self.targets
 

@@ -144,7 +144,7 @@ class CaptureTask(composer.Task):
     self.healthy_time_s = float(physics.data.time)
     self._dynamics.reset(physics)
     self._logic.reset(np.array([True]))
-    self._logic.control(physics.data.qpos[None])
+    self._logic.control(physics.data.qpos[None], physics.data.qvel[None])
 
   def before_step(self, physics, action, random_state):
     """The action is thrust, applied per physics step in `before_substep` (no actuators)."""
@@ -161,7 +161,7 @@ class CaptureTask(composer.Task):
                               self._dynamics.thrust_n[None])
 
   def after_step(self, physics, random_state):
-    self._logic.control(physics.data.qpos[None])
+    self._logic.control(physics.data.qpos[None], physics.data.qvel[None])
 
   @property
   def _captured(self) -> bool:

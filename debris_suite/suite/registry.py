@@ -15,7 +15,8 @@ builder. Parameters (all optional):
   replicate, replicate_shift_m (a replicate k > 0 moves the start by replicate_shift_m,
                 default 1e-6 m, along a direction drawn from k: the chaos band)
   guidance      'legacy' | 'paper' | 'improved' (`agents.guidance`), and dotted overrides
-                'fsm.<field>', 'pid.<field>', 'smc.<field>'
+                'fsm.<field>', 'pid.<field>', 'smc.<field>'; 'capture.<field>' for the
+                capture criteria (`suite.capture.CaptureCriteria`)
   static_capture only:    start (index 0..199) or start_direction (3 numbers);
                           start_set ('lattice' | 'random': which 200 directions `start` picks)
   tumbling_capture only:  spin_deg_s, alpha_deg, beta_deg, preset ('envisat_2013')
@@ -24,6 +25,7 @@ builder. Parameters (all optional):
 from __future__ import annotations
 
 import collections
+import dataclasses
 
 from dm_control import composer
 from dm_control.rl import control
@@ -32,7 +34,7 @@ from debris_suite.agents import guidance as guidance_presets
 from debris_suite.entities.net import NetSettings
 from debris_suite.physics import health
 from debris_suite.physics.orbit import OrbitSettings
-from debris_suite.suite import capture_task, starts
+from debris_suite.suite import capture, capture_task, starts
 from debris_suite.suite.capture_task import CaptureTask, TaskSettings
 from debris_suite.suite.scene import PhysicsSettings, SceneSettings, build_scene
 
@@ -80,7 +82,15 @@ def settings_for(name: str, params: dict):
     raise ValueError(f'unknown parameter(s) {", ".join(map(repr, unknown))} for {name!r}; '
                      f'allowed: {", ".join(sorted(allowed))}')
   p = {key: value for key, value in params.items() if key not in dotted}
+  criteria_fields = {key.split('.', 1)[1]: dotted.pop(key) for key in list(dotted)
+                     if key.startswith('capture.')}
   guidance = guidance_presets.resolve(p.pop('guidance', guidance_presets.DEFAULT), dotted)
+  try:
+    criteria = dataclasses.replace(capture.CaptureCriteria(), **criteria_fields)
+  except TypeError:
+    names = sorted(f.name for f in dataclasses.fields(capture.CaptureCriteria))
+    raise ValueError(f'unknown capture. parameter among {sorted(criteria_fields)}; '
+                     f'capture. fields: {", ".join(names)}') from None
   nodes = p.pop('nodes', 10)
   net_fields = {field: p.pop(key) for key, field in _NET_PARAMS.items() if key in p}
   physics_fields = {field: p.pop(key) for key, field in _PHYSICS_PARAMS.items() if key in p}
@@ -109,7 +119,8 @@ def settings_for(name: str, params: dict):
   task_settings = TaskSettings(start=start, controller=p.pop('controller', 'smc'),
                                control_timestep_s=p.pop('control_timestep_s', 0.02),
                                time_limit_s=p.pop('time_limit_s', 600.0),
-                               state_machine=guidance.fsm, pid_gains=guidance.pid,
+                               criteria=criteria, state_machine=guidance.fsm,
+                               pid_gains=guidance.pid,
                                smc_gains=guidance.smc)
   capture_task.physics_steps_per_control_step(task_settings.control_timestep_s,
                                               scene_settings.physics.timestep_s)
