@@ -24,7 +24,7 @@ import numpy as np
 from dm_control import composer, mjcf
 from dm_control.composer.observation import observable
 
-from debris_suite import constants, validation
+from debris_suite import constants, limits, validation
 from debris_suite.entities import collision
 from debris_suite.physics import materials
 
@@ -72,6 +72,7 @@ class NetSettings:
   def __post_init__(self):
     validation.require_int_at_least('net.rows', self.rows, 2)
     validation.require_int_at_least('net.columns', self.columns, 2)
+    limits.require_net_fits(self.rows, self.columns)
     validation.require_positive('net.side_length_m', self.side_length_m)
     validation.require_positive('net.mass_kg', self.mass_kg)
     validation.require_positive('net.node_radius_m', self.node_radius_m)

@@ -19,10 +19,12 @@ builder. Parameters (all optional):
 from __future__ import annotations
 
 import collections
+import math
 
 from dm_control import composer
 from dm_control.rl import control
 
+from debris_suite import limits
 from debris_suite.entities.net import NetSettings
 from debris_suite.physics import health
 from debris_suite.physics.orbit import OrbitSettings
@@ -49,6 +51,108 @@ _START_PARAMS = {
 }
 
 
+_NET_DEFAULTS, _PHYSICS_DEFAULTS = NetSettings(), PhysicsSettings()
+# Every parameter's default, once: `settings_for` fills these in and `canonical_params`
+# drops them. A default of None means "absent" (drawn from the seed, or no preset).
+DEFAULTS = {
+    'common': {
+        'net': _NET_DEFAULTS.material, 'nodes': _NET_DEFAULTS.rows, 'controller': 'smc',
+        'orbit': OrbitSettings().model, 'time_limit_s': 600.0, 'control_timestep_s': 0.02,
+        'physics_timestep_s': _PHYSICS_DEFAULTS.timestep_s, 'start_distance_m': 5.0,
+        'start_distance_mode': 'surface',
+        **{key: getattr(_PHYSICS_DEFAULTS, field) for key, field in _PHYSICS_PARAMS.items()},
+        **{key: getattr(_NET_DEFAULTS, field) for key, field in _NET_PARAMS.items()}},
+    'static_capture': {'start': None, 'start_direction': None},
+    'tumbling_capture': {'spin_deg_s': 1.0, 'alpha_deg': 0.0, 'beta_deg': 0.0,
+                         'preset': None},
+}
+# Parameters whose values are numbers in seconds, metres, degrees, ...: 5 and 5.0 are one value.
+_FLOATS = {'time_limit_s', 'control_timestep_s', 'physics_timestep_s', 'start_distance_m',
+           'solver_tolerance', 'node_radius_m', 'contact_margin_m', 'young_pa', 'damping',
+           'spin_deg_s', 'alpha_deg', 'beta_deg'}
+_INTS = {'nodes', 'solver_iterations', 'start'}
+_STRINGS = {'net', 'controller', 'orbit', 'start_distance_mode', 'integrator', 'solver',
+            'cone', 'preset'}
+_FLAGS = {'disable_flags', 'enable_flags'}
+
+
+def _is_number(value) -> bool:
+  return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _normalised(key: str, value):
+  """One canonical value of a parameter; raises ValueError naming it for a wrong type."""
+  if value is None and key in ('start', 'start_direction', 'preset'):
+    return None
+  if key in _FLOATS:
+    if not _is_number(value) or not math.isfinite(value):
+      raise ValueError(f'{key} must be a finite number, got {value!r}')
+    return float(value)
+  if key in _INTS:
+    if not isinstance(value, int) or isinstance(value, bool):
+      raise ValueError(f'{key} must be an integer, got {value!r}')
+    return int(value)
+  if key in _STRINGS:
+    if not isinstance(value, str):
+      raise ValueError(f'{key} must be a string, got {value!r}')
+    return value
+  if key in _FLAGS:
+    if isinstance(value, str) or not isinstance(value, (tuple, list)) or not all(
+        isinstance(flag, str) for flag in value):
+      raise ValueError(f'{key} must be a list of flag names, got {value!r}')
+    return tuple(sorted(set(value)))
+  if key == 'start_direction':
+    if (isinstance(value, str) or not isinstance(value, (tuple, list)) or
+        not all(_is_number(v) and math.isfinite(v) for v in value)):
+      raise ValueError(f'start_direction must be 3 finite numbers, got {value!r}')
+    return tuple(float(v) for v in value)
+  if key == 'self_collision':
+    if isinstance(value, bool):
+      return 'auto' if value else 'none'
+    if not isinstance(value, str):
+      raise ValueError(f'self_collision must be a mode name or a boolean, got {value!r}')
+    return value
+  return value
+
+
+def _allowed(name: str) -> set:
+  if name not in _FACTORIES:
+    raise ValueError(f'unknown task {name!r}; available: {", ".join(ALL)}')
+  return _COMMON | set(_PHYSICS_PARAMS) | set(_NET_PARAMS) | _START_PARAMS[name]
+
+
+def full_params(name: str, params: dict) -> dict:
+  """Every parameter of task `name`, normalised, with the defaults filled in.
+
+  A preset replaces `spin_deg_s`, which is then absent. The result is accepted by `load`.
+
+  Raises:
+    ValueError: For an unknown name or parameter, or a value of the wrong type (named).
+  """
+  allowed = _allowed(name)
+  unknown = sorted(set(params) - allowed)
+  if unknown:
+    raise ValueError(f'unknown parameter(s) {", ".join(map(repr, unknown))} for {name!r}; '
+                     f'allowed: {", ".join(sorted(allowed))}')
+  defaults = {**DEFAULTS['common'], **DEFAULTS[name]}
+  out = {key: _normalised(key, params.get(key, defaults[key])) for key in sorted(defaults)}
+  if out.get('preset') is not None and 'spin_deg_s' not in params:
+    del out['spin_deg_s']
+  return out
+
+
+def canonical_params(name: str, params: dict) -> dict:
+  """The parameters that differ from their defaults, normalised (5 -> 5.0 for floats).
+
+  Two parameter sets describe the same episode exactly when their canonical forms are
+  equal: a default given explicitly and one left out give the same result.
+  """
+  defaults = {key: _normalised(key, value) if value is not None else None
+              for key, value in {**DEFAULTS['common'], **DEFAULTS[name]}.items()}
+  return {key: value for key, value in full_params(name, params).items()
+          if value != defaults[key]}
+
+
 def _register(name, *tags):
   def decorator(factory):
     _FACTORIES[name] = factory
@@ -64,14 +168,12 @@ def settings_for(name: str, params: dict):
   Raises:
     ValueError: For an unknown name, or an unknown or invalid parameter (named).
   """
-  if name not in _FACTORIES:
-    raise ValueError(f'unknown task {name!r}; available: {", ".join(ALL)}')
-  allowed = _COMMON | set(_PHYSICS_PARAMS) | set(_NET_PARAMS) | _START_PARAMS[name]
-  unknown = sorted(set(params) - allowed)
-  if unknown:
-    raise ValueError(f'unknown parameter(s) {", ".join(map(repr, unknown))} for {name!r}; '
-                     f'allowed: {", ".join(sorted(allowed))}')
+  full_params(name, params)  # Names and types, each error naming its parameter.
   p = dict(params)
+  for key in ('time_limit_s', 'control_timestep_s'):
+    if key in p:
+      (limits.require_time_limit if key == 'time_limit_s' else limits.require_timestep)(
+          key, p[key])
   nodes = p.pop('nodes', 10)
   net_fields = {field: p.pop(key) for key, field in _NET_PARAMS.items() if key in p}
   physics_fields = {field: p.pop(key) for key, field in _PHYSICS_PARAMS.items() if key in p}

@@ -12,7 +12,7 @@ import mujoco
 import numpy as np
 from dm_control import composer, mjcf
 
-from debris_suite import constants, validation
+from debris_suite import constants, limits, validation
 from debris_suite.entities.debris import Envisat, EnvisatSettings
 from debris_suite.entities.net import Net, NetSettings
 from debris_suite.entities.satellite import SatelliteSettings, ThrusterSatellite
@@ -57,7 +57,7 @@ class PhysicsSettings:
   enable_flags: tuple = ()
 
   def __post_init__(self):
-    validation.require_positive('physics.timestep_s', self.timestep_s)
+    limits.require_timestep('physics.timestep_s', self.timestep_s)
     validation.require_choice('physics.integrator', self.integrator, INTEGRATORS)
     validation.require_choice('physics.solver', self.solver, SOLVERS)
     validation.require_int_at_least('physics.iterations', self.iterations, 1)
