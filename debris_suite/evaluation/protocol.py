@@ -17,14 +17,23 @@ A protocol file (read with the standard library's `tomllib`)::
                                     # or { linspace = [0.0, 3.0, 7] }
 
 Parameter names and values are those of `debris_suite.load` and are validated on load: an
-error names the file, the key and what is allowed.
+error names the file, the key and what is allowed. `name` must be a plain identifier (it
+names the results folder). Values are normalised (5 and 5.0 are one time limit) and episode
+ids name only the parameters that differ from their defaults, so a default written out and
+one left out give the same id; duplicate grid values are refused. The number of episodes is
+counted before any is built and bounded by `limits.MAX_EPISODES`.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
+import hashlib
 import itertools
+import json
+import math
 import pathlib
+import re
 
 try:
   import tomllib
@@ -33,10 +42,12 @@ except ModuleNotFoundError:  # Python 3.10.
 
 import numpy as np
 
+from debris_suite import limits
 from debris_suite.runners.batch import EpisodeSpec
 from debris_suite.suite import registry
 
 _TOP_LEVEL = {'name', 'task', 'description', 'seed', 'fixed', 'grid'}
+_NAME = re.compile(r'[A-Za-z_][A-Za-z0-9_]*\Z')
 
 
 class ProtocolError(ValueError):
@@ -66,11 +77,77 @@ class Protocol:
   path: str
 
   def episodes(self) -> list:
-    """The episode specs, in a stable order (grid keys sorted, values in file order)."""
+    """The episode specs, in a stable order (grid keys sorted, values in file order).
+
+    Each spec holds the canonical parameters (normalised, defaults left out), so its id is
+    the same however a default or a number was written.
+    """
     keys = sorted(self.grid)
     return [EpisodeSpec.make(self.task, seed=self.seed, protocol=self.name,
-                             **self.fixed, **dict(zip(keys, values)))
+                             **registry.canonical_params(
+                                 self.task, {**self.fixed, **dict(zip(keys, values))}))
             for values in itertools.product(*(self.grid[k] for k in keys))]
+
+  def count(self) -> int:
+    """The number of episodes, without building them."""
+    return math.prod(len(values) for values in self.grid.values())
+
+  def description_for_fingerprint(self) -> dict:
+    """What the fingerprint covers, in a form whose differences can be named."""
+    return dict(name=self.name, task=self.task, seed=self.seed,
+                fixed=_jsonable(registry.canonical_params(self.task, self.fixed)),
+                grid={key: _jsonable(list(values)) for key, values in sorted(self.grid.items())})
+
+  def fingerprint(self) -> str:
+    """SHA-256 of the expanded episodes: every id with its full parameters (defaults in)."""
+    return _fingerprint(self.task, self.seed, self.name, json.dumps(
+        {key: _jsonable(list(values)) for key, values in sorted(self.grid.items())}),
+        json.dumps(_jsonable(self.fixed), sort_keys=True))
+
+
+@functools.lru_cache(maxsize=8)
+def _fingerprint(task, seed, name, grid_json, fixed_json) -> str:
+  grid, fixed = json.loads(grid_json), json.loads(fixed_json)
+  digest = hashlib.sha256()
+  keys = sorted(grid)
+  for values in itertools.product(*(grid[k] for k in keys)):
+    params = {**fixed, **dict(zip(keys, values))}
+    spec = EpisodeSpec.make(task, seed=seed, protocol=name,
+                            **registry.canonical_params(task, params))
+    digest.update(json.dumps([spec.id, _jsonable(registry.full_params(task, params))],
+                             sort_keys=True).encode() + b'\n')
+  return digest.hexdigest()
+
+
+def _jsonable(value):
+  """Tuples as lists, recursively (what JSON gives back)."""
+  if isinstance(value, (list, tuple)):
+    return [_jsonable(v) for v in value]
+  if isinstance(value, dict):
+    return {k: _jsonable(v) for k, v in value.items()}
+  return value
+
+
+def changes(old: dict, new: dict) -> list:
+  """Lines naming what differs between two `description_for_fingerprint` dicts."""
+  lines = []
+  for key in ('name', 'task', 'seed'):
+    if old.get(key) != new.get(key):
+      lines.append(f'{key}: {old.get(key)!r} -> {new.get(key)!r}')
+  for table in ('fixed', 'grid'):
+    a, b = old.get(table, {}), new.get(table, {})
+    for key in sorted(set(a) | set(b)):
+      if a.get(key) != b.get(key):
+        lines.append(f'[{table}].{key}: {_short(a.get(key, "(default)"))} -> '
+                     f'{_short(b.get(key, "(default)"))}')
+  return lines
+
+
+def _short(value) -> str:
+  text = repr(value)
+  if isinstance(value, list) and len(text) > 60:
+    text = f'{len(value)} values {_short(value[:3])[:-1]}, ...]'
+  return text
 
   def configurations(self) -> list:
     """Names of the grid parameters other than the per-episode sweep ones."""
@@ -82,6 +159,9 @@ def _grid_values(path, key, value):
   if isinstance(value, list):
     if not value:
       raise ProtocolError(f'{where}: the list of values is empty')
+    if len(value) > limits.MAX_EPISODES:
+      raise ProtocolError(f'{where}: {len(value)} values, more than the bound of '
+                          f'{limits.MAX_EPISODES} episodes')
     return tuple(value)
   if isinstance(value, dict) and set(value) == {'range'}:
     bounds = value['range']
@@ -90,12 +170,21 @@ def _grid_values(path, key, value):
         bounds[0] >= bounds[1] or (len(bounds) == 3 and bounds[2] < 1)):
       raise ProtocolError(f'{where}: range must be [first, stop) or [first, stop, step] '
                           f'integers with first < stop and step >= 1, got {bounds!r}')
+    if len(range(*bounds)) > limits.MAX_EPISODES:
+      raise ProtocolError(f'{where}: range {bounds!r} has {len(range(*bounds))} values, more '
+                          f'than the bound of {limits.MAX_EPISODES} episodes')
     return tuple(range(*bounds))
   if isinstance(value, dict) and set(value) == {'linspace'}:
     spec = value['linspace']
     if (not isinstance(spec, list) or len(spec) != 3 or not isinstance(spec[2], int) or
-        spec[2] < 1):
-      raise ProtocolError(f'{where}: linspace must be [start, stop, count >= 1], got {spec!r}')
+        isinstance(spec[2], bool) or spec[2] < 1 or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+            for v in spec[:2])):
+      raise ProtocolError(f'{where}: linspace must be [start, stop, count >= 1] with finite '
+                          f'numbers start and stop and an integer count, got {spec!r}')
+    if spec[2] > limits.MAX_EPISODES:
+      raise ProtocolError(f'{where}: linspace count {spec[2]} is more than the bound of '
+                          f'{limits.MAX_EPISODES} episodes')
     return tuple(float(v) for v in np.linspace(spec[0], spec[1], spec[2]))
   raise ProtocolError(f'{where}: must be a list of values, {{ range = [a, b] }} or '
                       f'{{ linspace = [a, b, n] }}, got {value!r}')
@@ -109,9 +198,21 @@ def load(path) -> Protocol:
   """
   path = pathlib.Path(path)
   try:
-    data = tomllib.loads(path.read_text())
+    if path.is_dir():
+      raise ProtocolError(f'{path}: is a directory, not a protocol file')
+    with open(path, 'rb') as handle:
+      raw = handle.read(limits.MAX_PROTOCOL_BYTES + 1)
+    if len(raw) > limits.MAX_PROTOCOL_BYTES:
+      raise ProtocolError(f'{path}: larger than the bound of {limits.MAX_PROTOCOL_BYTES} bytes')
+    data = tomllib.loads(raw.decode('utf-8'))
   except FileNotFoundError:
     raise ProtocolError(f'{path}: no such protocol file') from None
+  except UnicodeDecodeError as error:
+    raise ProtocolError(f'{path}: not UTF-8 text (byte {error.start}); protocol files are '
+                        f'UTF-8 TOML') from None
+  except OSError as error:
+    raise ProtocolError(f'{path}: cannot read the protocol file: '
+                        f'{error.strerror or error}') from None
   except tomllib.TOMLDecodeError as error:
     raise ProtocolError(f'{path}: not valid TOML: {error}') from None
   unknown = sorted(set(data) - _TOP_LEVEL)
@@ -121,12 +222,17 @@ def load(path) -> Protocol:
   for key in ('name', 'task'):
     if not isinstance(data.get(key), str) or not data[key]:
       raise ProtocolError(f'{path}: {key} must be a non-empty string')
+  if not _NAME.match(data['name']):
+    raise ProtocolError(f'{path}: name must be a plain identifier (letters, digits, _; it '
+                        f'names the results folder), got {data["name"]!r}')
   if data['task'] not in registry.ALL:
     raise ProtocolError(f'{path}: task must be one of {", ".join(registry.ALL)}, '
                         f'got {data["task"]!r}')
   seed = data.get('seed', 0)
-  if not isinstance(seed, int) or seed < 0:
-    raise ProtocolError(f'{path}: seed must be an integer >= 0, got {seed!r}')
+  if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed < 2**32:
+    raise ProtocolError(f'{path}: seed must be an integer in [0, 2**32), got {seed!r}')
+  if not isinstance(data.get('description', ''), str):
+    raise ProtocolError(f'{path}: description must be a string')
   fixed = data.get('fixed', {})
   grid_table = data.get('grid', {})
   for table, value in (('fixed', fixed), ('grid', grid_table)):
@@ -136,7 +242,25 @@ def load(path) -> Protocol:
   if both:
     raise ProtocolError(f'{path}: {", ".join(both)} in both [fixed] and [grid]')
   grid = {key: _grid_values(path, key, value) for key, value in grid_table.items()}
-  protocol = Protocol(data['name'], data['task'], data.get('description', ''), seed, fixed,
+  count = math.prod(len(values) for values in grid.values())
+  if count > limits.MAX_EPISODES:
+    raise ProtocolError(f'{path}: the grid expands to {count} episodes ('
+                        f'{" x ".join(str(len(v)) for v in grid.values())}), more than the '
+                        f'bound of {limits.MAX_EPISODES}')
+  task = data['task']
+  for key, value in list(fixed.items()):
+    fixed[key] = _normalised(path, f'[fixed].{key}', task, key, value)
+  for key, values in grid.items():
+    canonical = tuple(_normalised(path, f'[grid].{key}', task, key, v) for v in values)
+    seen = {}
+    for value, given in zip(canonical, values):
+      marker = json.dumps(_jsonable(value))
+      if marker in seen:
+        raise ProtocolError(f'{path}: [grid].{key}: duplicate value {given!r} (same as '
+                            f'{seen[marker]!r}); each episode must be distinct')
+      seen[marker] = given
+    grid[key] = canonical
+  protocol = Protocol(data['name'], task, data.get('description', ''), seed, fixed,
                       grid, str(path))
   # Validate every value through the registry, naming the key: each grid value alone, then
   # the first full combination.
@@ -149,3 +273,12 @@ def load(path) -> Protocol:
       except ValueError as error:
         raise ProtocolError(f'{path}: {key} = {value!r}: {error}') from None
   return protocol
+
+
+def _normalised(path, where, task, key, value):
+  """A parameter's canonical value (5 -> 5.0 for floats); errors name file and key."""
+  try:
+    full = registry.full_params(task, {key: value})
+  except ValueError as error:
+    raise ProtocolError(f'{path}: {where} = {value!r}: {error}') from None
+  return full.get(key, value)
