@@ -200,12 +200,31 @@ def record_trajectory(task: str, params: dict, seed: int, path) -> dict:
   return env.task.metrics()
 
 
+def _with_defaults(record) -> dict:
+  """The record with every parameter's default filled in (older stores kept only the given
+  ones), a preset's spin rate included, so figures can group by any parameter."""
+  from debris_suite.suite import registry, starts
+  try:
+    params = registry.full_params(record['task'], record['params'])
+  except ValueError:
+    return record
+  if params.get('preset') == 'envisat_2013':
+    params['spin_deg_s'] = starts.ENVISAT_2013_SPIN_DEG_S
+  return dict(record, params=params)
+
+
 def write_report(folder, out=None) -> str:
-  """Prints and returns the summary table; writes the figures into `folder`."""
+  """Prints and returns the summary table; writes the figures into `folder`.
+
+  The folder may hold the SQLite store or an exported `episodes.jsonl` (`results.read`).
+  """
   folder = pathlib.Path(folder)
-  records = read(folder)
+  if not folder.is_dir():
+    raise ValueError(f'no results in {folder}: no such folder')
+  records = [_with_defaults(r) for r in read(folder)]
   if not records:
-    raise ValueError(f'no results in {folder} (expected {folder}/episodes.jsonl)')
+    raise ValueError(f'no results in {folder} (expected {folder}/episodes.sqlite or '
+                     f'{folder}/episodes.jsonl)')
   task = records[0]['task']
   protocol = records[0].get('protocol', '')
   text = (f'{protocol or task}: {len(records)} episodes\n\n' +

@@ -1,83 +1,530 @@
-"""The results store: one JSON line per finished episode, appended as it finishes.
+"""The results store: one SQLite row per finished episode, committed as it finishes.
 
-`results/<name>/episodes.jsonl` holds one object per line: `id`, `status` ('done' or
-'diverged'), `reason`, `task`, `seed`, `params` (every parameter), `metrics`, `steps` and
-`finished_unix_s` (wall clock when it was written, so a sweep's pace can be read back).
-Open it with the standard library (`json.loads` per line) or pandas
-(`pandas.read_json(path, lines=True)`).
+`results/<name>/episodes.sqlite` (the standard library's `sqlite3`, WAL journal, full sync)
+holds three tables:
 
-Each line is written with one `write` call and flushed and fsynced at once, so killing the
-process at any moment loses at most the episodes in flight; a line cut short by the kill is
-detected, dropped and overwritten when the store is opened again. Re-running a sweep skips
-every id already in the file.
+* `episodes`: one row per finished episode, `id` the primary key; `status` ('done' or
+  'diverged'), `reason`, `task`, `seed`, `protocol`, `params` (every parameter, defaults
+  filled in, as JSON), `metrics` (JSON), `steps`, `finished_unix_s` (wall clock at commit)
+  and `run` (the `runs` row that wrote it);
+* `runs`: one row per `evaluate` (or import) that wrote to the store: when, host, process,
+  command line, the protocol's file, its text and its fingerprint;
+* `meta`: `schema_version`, and the protocol's `fingerprint` and `description` that every
+  run into the folder must match.
+
+Each episode is inserted and committed in its own transaction, so killing the process at any
+moment loses at most the episodes in flight; SQLite's atomic commit and recovery replace
+hand-written repair, and no code path here truncates, rewrites or deletes a record. A store
+that fails SQLite's integrity check is refused, untouched, with a message.
+
+One writer at a time: a writer holds an OS lock (`flock`) on `writer.lock` in the folder for
+as long as it is open, and a second one fails at once naming the process that holds it.
+Readers never block and see every committed episode.
+
+Readable without the package: `sqlite3.connect(path)` or `pandas.read_sql('SELECT * FROM
+episodes', connection)`. `export` writes a flat JSONL or CSV table; `read` (and so `report`)
+accepts a folder holding either the database or an exported / older `episodes.jsonl`, and
+`import_jsonl` moves such a file into a database, keeping every record.
 """
 
 from __future__ import annotations
 
+import csv
+import datetime
+import errno
+import fcntl
 import json
 import os
 import pathlib
+import socket
+import sqlite3
+import sys
 import time
 
-FILE_NAME = 'episodes.jsonl'
+FILE_NAME = 'episodes.jsonl'  # An export, or the store of versions before SQLite.
+DB_NAME = 'episodes.sqlite'
+LOCK_NAME = 'writer.lock'
+SCHEMA_VERSION = '1'
+COLUMNS = ('id', 'status', 'reason', 'task', 'seed', 'protocol', 'params', 'metrics', 'steps',
+           'finished_unix_s')
+_JSON_COLUMNS = ('params', 'metrics')
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS runs (
+  run INTEGER PRIMARY KEY AUTOINCREMENT, started_unix_s REAL NOT NULL, host TEXT NOT NULL,
+  pid INTEGER NOT NULL, command TEXT NOT NULL, protocol_file TEXT, protocol_text TEXT,
+  fingerprint TEXT, source TEXT);
+CREATE TABLE IF NOT EXISTS episodes (
+  id TEXT PRIMARY KEY NOT NULL, status TEXT NOT NULL CHECK (status IN ('done', 'diverged')),
+  reason TEXT NOT NULL, task TEXT NOT NULL, seed INTEGER NOT NULL, protocol TEXT NOT NULL,
+  params TEXT NOT NULL, metrics TEXT NOT NULL, steps INTEGER NOT NULL,
+  finished_unix_s REAL NOT NULL, run INTEGER REFERENCES runs (run));
+"""
 
 
-def read(folder) -> list:
-  """The complete records in a results folder (a cut-short last line is ignored)."""
-  path = pathlib.Path(folder) / FILE_NAME
-  if not path.exists():
-    return []
-  records = []
-  for line in path.read_text().splitlines():
+class ResultsError(ValueError):
+  """A results folder cannot be read or written; the message names it and says why."""
+
+
+class StoreLockedError(ResultsError):
+  """Another process is writing to the results folder."""
+
+
+class ProtocolChangedError(ResultsError):
+  """The folder holds results of a protocol whose expanded episodes differ."""
+
+
+def db_path(folder) -> pathlib.Path:
+  return pathlib.Path(folder) / DB_NAME
+
+
+def _damaged(path, error) -> ResultsError:
+  return ResultsError(
+      f'{path} is damaged ({error}); nothing was changed. Keep a copy, then recover what '
+      f'SQLite can read with `sqlite3 {path} .recover` or rerun into a new folder')
+
+
+def _connect_read(path: pathlib.Path) -> sqlite3.Connection:
+  """A read-only connection that works beside a writer and in a read-only folder."""
+  uri = f'file:{path.resolve()}?mode=ro'
+  try:
+    connection = sqlite3.connect(uri, uri=True, timeout=30)
+    connection.execute('SELECT count(*) FROM sqlite_master').fetchone()
+    return connection
+  except sqlite3.OperationalError:
+    # WAL needs its -shm file; in a folder nobody can write to, nobody is writing either.
+    if os.access(path.parent, os.W_OK):
+      raise
+  connection = sqlite3.connect(f'file:{path.resolve()}?immutable=1', uri=True)
+  return connection
+
+
+def _row_record(row) -> dict:
+  record = dict(zip(COLUMNS, row))
+  for key in _JSON_COLUMNS:
+    record[key] = json.loads(record[key])
+  return record
+
+
+def read_db(path) -> list:
+  """Every record in an `episodes.sqlite`, in the order they were committed."""
+  path = pathlib.Path(path)
+  try:
+    connection = _connect_read(path)
     try:
-      records.append(json.loads(line))
-    except json.JSONDecodeError:
-      break  # Only the last line can be incomplete (a kill mid-write).
+      rows = connection.execute(
+          f'SELECT {", ".join(COLUMNS)} FROM episodes ORDER BY rowid').fetchall()
+    finally:
+      connection.close()
+  except sqlite3.DatabaseError as error:
+    raise _damaged(path, error) from None
+  return [_row_record(row) for row in rows]
+
+
+def read_jsonl(path, allow_torn_tail: bool = False) -> list:
+  """The records of a JSONL file (an export, or an older store), every line checked.
+
+  Blank lines are skipped. A line that is not a JSON record, or a repeated id, raises
+  `ResultsError` naming the file and line: nothing is dropped silently.
+
+  Args:
+    path: The file.
+    allow_torn_tail: Accept (and skip) a last line without its newline that does not
+      parse: the mark of an older store's writer killed in the middle of a write.
+  """
+  path = pathlib.Path(path)
+  try:
+    data = path.read_bytes()
+  except OSError as error:
+    raise ResultsError(f'{path}: cannot read: {error.strerror or error}') from None
+  lines = data.split(b'\n')
+  records, seen = [], {}
+  for number, line in enumerate(lines, 1):
+    if not line.strip():
+      continue
+    try:
+      record = json.loads(line.decode('utf-8'))
+      if not isinstance(record, dict) or not isinstance(record.get('id'), str):
+        raise ValueError('not a record with an id')
+      missing = [key for key in ('status', 'task', 'params', 'metrics') if key not in record]
+      if missing:
+        raise ValueError(f'missing {", ".join(missing)}')
+    except (ValueError, UnicodeDecodeError) as error:
+      if allow_torn_tail and number == len(lines) and not data.endswith(b'\n'):
+        break  # The cut-short last write of a killed writer.
+      raise ResultsError(f'{path}:{number}: not a valid episode record ({error}); fix or '
+                         f'remove that line, nothing was read') from None
+    if record['id'] in seen:
+      raise ResultsError(f'{path}:{number}: episode {record["id"]} already on line '
+                         f'{seen[record["id"]]}; a results file holds each episode once')
+    seen[record['id']] = number
+    records.append(record)
   return records
 
 
+def read(folder) -> list:
+  """The records in a results folder: its database, else its `episodes.jsonl`.
+
+  Raises:
+    ResultsError: For a damaged database or an invalid line (named).
+  """
+  folder = pathlib.Path(folder)
+  if db_path(folder).exists():
+    return read_db(db_path(folder))
+  if (folder / FILE_NAME).exists():
+    return read_jsonl(folder / FILE_NAME)
+  return []
+
+
+def _holder(lock_path) -> str:
+  try:
+    text = pathlib.Path(lock_path).read_text().strip()
+  except OSError:
+    text = ''
+  return text or 'another process'
+
+
+def _record(outcome) -> dict:
+  from debris_suite.suite import registry  # Imported here so readers stay light.
+  spec = outcome.spec
+  return dict(id=spec.id, status=outcome.status, reason=outcome.reason, task=spec.task,
+              seed=spec.seed, protocol=spec.protocol,
+              params=_jsonable(registry.full_params(spec.task, dict(spec.params))),
+              metrics=outcome.metrics, steps=int(outcome.steps), finished_unix_s=time.time())
+
+
+def _jsonable(value):
+  if isinstance(value, (list, tuple)):
+    return [_jsonable(v) for v in value]
+  if isinstance(value, dict):
+    return {k: _jsonable(v) for k, v in value.items()}
+  return value
+
+
 class ResultStore:
-  """Appends episode records to `folder/episodes.jsonl`, repairing a cut-short tail."""
+  """The single writer of a results folder's `episodes.sqlite`.
 
-  def __init__(self, folder):
+  Args:
+    folder: The results folder (created if absent; removed again if opening fails and it
+      was created here).
+    protocol: The `Protocol` being run, or None. Its fingerprint is stored with the first
+      run; a later run whose fingerprint differs is refused (`ProtocolChangedError`, naming
+      what changed). A store imported without a protocol takes the first protocol whose
+      episodes include every stored one with the same parameters.
+    source: Where the records come from, for the `runs` table (imports).
+
+  Raises:
+    StoreLockedError: Another process is writing the folder.
+    ProtocolChangedError: See `protocol`.
+    ResultsError: The folder cannot be written, holds an older `episodes.jsonl` store (import
+      it first), or its database is damaged.
+  """
+
+  def __init__(self, folder, protocol=None, source: str | None = None):
     self.folder = pathlib.Path(folder)
-    self.folder.mkdir(parents=True, exist_ok=True)
-    self.path = self.folder / FILE_NAME
-    self.records = read(self.folder)
-    self._repair()
-    self.done_ids = {record['id'] for record in self.records}
-    self._handle = open(self.path, 'a', encoding='utf-8')
+    self.path = db_path(self.folder)
+    self._lock = self._connection = None
+    created = not self.folder.exists()
+    try:
+      self._open(protocol, source)
+    except BaseException:
+      self.close()
+      if created:
+        for name in (LOCK_NAME, DB_NAME, DB_NAME + '-wal', DB_NAME + '-shm'):
+          try:
+            (self.folder / name).unlink()
+          except OSError:
+            pass
+        try:
+          self.folder.rmdir()
+        except OSError:
+          pass
+      raise
 
-  def _repair(self) -> None:
-    """Truncates the file after its last complete line."""
-    if not self.path.exists():
-      return
-    text = self.path.read_bytes()
-    keep = b''.join(line + b'\n' for line in text.split(b'\n')[:len(self.records)])
-    if keep != text:
-      with open(self.path, 'wb') as handle:
-        handle.write(keep)
-        handle.flush()
-        os.fsync(handle.fileno())
+  def _open(self, protocol, source) -> None:
+    folder = self.folder
+    try:
+      folder.mkdir(parents=True, exist_ok=True)
+      self._lock = open(folder / LOCK_NAME, 'a+', encoding='utf-8')
+    except OSError as error:
+      raise ResultsError(f'cannot write results to {folder}: '
+                         f'{error.strerror or error}') from None
+    try:
+      fcntl.flock(self._lock.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError as error:
+      if error.errno not in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
+        raise ResultsError(f'cannot lock {folder / LOCK_NAME}: {error}') from None
+      holder = _holder(folder / LOCK_NAME)
+      self._lock.close()
+      self._lock = None
+      raise StoreLockedError(f'{folder} is being written by {holder}; wait for it to '
+                             f'finish or use another --out') from None
+    command = ' '.join(sys.argv)
+    since = datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M:%S UTC')
+    try:
+      self._lock.seek(0)
+      self._lock.truncate()
+      self._lock.write(f'process {os.getpid()} on {socket.gethostname()} since {since} '
+                       f'({command})\n')
+      self._lock.flush()
+    except OSError as error:
+      raise ResultsError(f'cannot write results to {folder}: '
+                         f'{error.strerror or error}') from None
+    if not self.path.exists() and (folder / FILE_NAME).exists() and source is None:
+      raise ResultsError(f'{folder} holds {FILE_NAME} (an export, or a store written before '
+                         f'SQLite); import it first: debris-suite import {folder}')
+    try:
+      self._connection = sqlite3.connect(self.path, timeout=5, isolation_level=None)
+      connection = self._connection
+      check = connection.execute('PRAGMA quick_check').fetchone()[0]
+      if check != 'ok':  # Refused before anything is written to it.
+        raise _damaged(self.path, check)
+      connection.execute('PRAGMA journal_mode=WAL')
+      connection.execute('PRAGMA synchronous=FULL')
+      connection.executescript(_SCHEMA)
+      connection.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)",
+                         (SCHEMA_VERSION,))
+      self.records = [_row_record(row) for row in connection.execute(
+          f'SELECT {", ".join(COLUMNS)} FROM episodes ORDER BY rowid')]
+      self.done_ids = {record['id'] for record in self.records}
+      if protocol is not None:
+        self._check_protocol(protocol)
+      self.run = connection.execute(
+          'INSERT INTO runs (started_unix_s, host, pid, command, protocol_file, protocol_text, '
+          'fingerprint, source) VALUES (?, ?, ?, ?, ?, ?, ?, ?)',
+          (time.time(), socket.gethostname(), os.getpid(), command,
+           getattr(protocol, 'path', None), _protocol_text(protocol),
+           protocol.fingerprint() if protocol is not None else None, source)).lastrowid
+    except sqlite3.DatabaseError as error:
+      raise self._sqlite_error(error) from None
 
-  def append(self, outcome) -> dict:
-    """Writes one finished episode (a `runners.batch.EpisodeOutcome`) and returns its record."""
-    spec = outcome.spec
-    record = dict(id=spec.id, status=outcome.status, reason=outcome.reason, task=spec.task,
-                  seed=spec.seed, protocol=spec.protocol, params=dict(spec.params),
-                  metrics=outcome.metrics, steps=outcome.steps, finished_unix_s=time.time())
-    self._handle.write(json.dumps(record) + '\n')
-    self._handle.flush()
-    os.fsync(self._handle.fileno())
+  def _sqlite_error(self, error) -> ResultsError:
+    text = str(error)
+    if 'full' in text or 'disk' in text and 'image' not in text:
+      return ResultsError(f'cannot write {self.path}: {text} (no episode was lost; free space '
+                          f'and run again to go on)')
+    if 'readonly' in text or 'read-only' in text or 'unable to open' in text:
+      return ResultsError(f'cannot write results to {self.folder}: {text}')
+    if isinstance(error, sqlite3.OperationalError) and 'locked' in text:
+      return StoreLockedError(f'{self.path} is locked by another process ({text})')
+    return _damaged(self.path, text)
+
+  def _check_protocol(self, protocol) -> None:
+    from debris_suite.evaluation.protocol import changes  # Readers need not import it.
+    connection = self._connection
+    meta = dict(connection.execute('SELECT key, value FROM meta'))
+    fingerprint = protocol.fingerprint()
+    description = protocol.description_for_fingerprint()
+    stored = meta.get('fingerprint')
+    if stored is None and self.records:
+      expected = {spec.id: spec for spec in protocol.episodes()}
+      from debris_suite.suite import registry
+      for record in self.records:
+        spec = expected.get(record['id'])
+        if spec is None or _jsonable(registry.full_params(
+            spec.task, dict(spec.params))) != record['params']:
+          raise ProtocolChangedError(
+              f'{self.folder} holds episode {record["id"]}, which {protocol.path} '
+              f'{"does not contain" if spec is None else "runs with other parameters"}; '
+              f'use another --out (or --new-folder) for this protocol')
+    elif stored is not None and stored != fingerprint:
+      old = json.loads(meta.get('description', '{}'))
+      lines = changes(old, description) or [
+          'the expanded episodes differ (parameter defaults or ids changed in the package)']
+      raise ProtocolChangedError(
+          f'{self.folder} holds results of another version of protocol '
+          f'{old.get("name", "?")} ({meta.get("protocol_file", "?")}); changed: '
+          f'{"; ".join(lines)}. Use another --out (or --new-folder) for the changed protocol')
+    if stored is None:
+      with self._connection:
+        connection.execute('BEGIN IMMEDIATE')
+        for key, value in (('fingerprint', fingerprint),
+                           ('description', json.dumps(description, sort_keys=True)),
+                           ('protocol_file', str(protocol.path))):
+          connection.execute('INSERT OR REPLACE INTO meta VALUES (?, ?)', (key, value))
+
+  def insert(self, record: dict) -> dict:
+    """Commits one record (a dict with `COLUMNS`) in its own transaction."""
+    values = tuple(json.dumps(record[key]) if key in _JSON_COLUMNS else record[key]
+                   for key in COLUMNS)
+    try:
+      self._connection.execute(
+          f'INSERT INTO episodes ({", ".join(COLUMNS)}, run) VALUES '
+          f'({", ".join("?" * len(COLUMNS))}, ?)', values + (self.run,))
+    except sqlite3.IntegrityError:
+      raise ResultsError(f'episode {record["id"]} is already in {self.path}') from None
+    except sqlite3.DatabaseError as error:
+      raise self._sqlite_error(error) from None
     self.records.append(record)
-    self.done_ids.add(spec.id)
+    self.done_ids.add(record['id'])
     return record
 
+  def insert_all(self, records) -> None:
+    """Commits many records in one transaction (all or none)."""
+    try:
+      self._connection.execute('BEGIN IMMEDIATE')
+      for record in records:
+        self._connection.execute(
+            f'INSERT INTO episodes ({", ".join(COLUMNS)}, run) VALUES '
+            f'({", ".join("?" * len(COLUMNS))}, ?)',
+            tuple(json.dumps(record[key]) if key in _JSON_COLUMNS else record[key]
+                  for key in COLUMNS) + (self.run,))
+      self._connection.execute('COMMIT')
+    except sqlite3.DatabaseError as error:
+      if self._connection.in_transaction:
+        self._connection.execute('ROLLBACK')
+      if isinstance(error, sqlite3.IntegrityError):
+        raise ResultsError(f'{self.path}: an episode is already there ({error})') from None
+      raise self._sqlite_error(error) from None
+    for record in records:
+      self.records.append(record)
+      self.done_ids.add(record['id'])
+
+  def append(self, outcome) -> dict:
+    """Commits one finished episode (a `runners.batch.EpisodeOutcome`); returns its record."""
+    return self.insert(_record(outcome))
+
   def close(self) -> None:
-    self._handle.close()
+    if self._connection is not None:
+      try:  # Leave one self-contained file when idle (safe to copy; no -wal to forget).
+        self._connection.execute('PRAGMA wal_checkpoint(TRUNCATE)')
+        self._connection.execute('PRAGMA journal_mode=DELETE')
+      except sqlite3.Error:
+        pass  # A reader still has it open: the WAL stays, and SQLite reads it.
+      try:
+        self._connection.close()
+      except sqlite3.Error:
+        pass
+      self._connection = None
+    if self._lock is not None:
+      self._lock.close()  # Releases the flock.
+      self._lock = None
 
   def __enter__(self):
     return self
 
   def __exit__(self, *exc):
     self.close()
+
+
+def _protocol_text(protocol):
+  if protocol is None:
+    return None
+  try:
+    return pathlib.Path(protocol.path).read_text(encoding='utf-8')
+  except (OSError, UnicodeDecodeError):
+    return None
+
+
+def export(folder, path, fmt: str = 'jsonl') -> int:
+  """Writes a folder's records as a flat table; returns their number.
+
+  `jsonl`: one object per line with `COLUMNS` (params and metrics as objects), the format
+  `read` accepts. `csv`: one row per episode, `params.NAME` and `metrics.NAME` columns
+  (lists as JSON text). The file is written beside its destination and renamed into place.
+  """
+  if fmt not in ('jsonl', 'csv'):
+    raise ResultsError(f'format must be jsonl or csv, got {fmt!r}')
+  records = read(folder)
+  if not records:
+    raise ResultsError(f'no results in {folder} (expected {db_path(folder)})')
+  path = pathlib.Path(path)
+  partial = path.with_name(path.name + '.partial')
+  try:
+    with open(partial, 'w', encoding='utf-8', newline='') as handle:
+      if fmt == 'jsonl':
+        for record in records:
+          handle.write(json.dumps({key: record.get(key) for key in COLUMNS}) + '\n')
+      else:
+        params = sorted({k for r in records for k in r['params']})
+        metrics = sorted({k for r in records for k in r['metrics']})
+        writer = csv.writer(handle)
+        writer.writerow([c for c in COLUMNS if c not in _JSON_COLUMNS] +
+                        [f'params.{k}' for k in params] + [f'metrics.{k}' for k in metrics])
+        for r in records:
+          writer.writerow([r.get(c) for c in COLUMNS if c not in _JSON_COLUMNS] +
+                          [_cell(r['params'].get(k)) for k in params] +
+                          [_cell(r['metrics'].get(k)) for k in metrics])
+      handle.flush()
+      os.fsync(handle.fileno())
+    os.replace(partial, path)
+  except OSError as error:
+    try:
+      partial.unlink()
+    except OSError:
+      pass
+    raise ResultsError(f'cannot write {path}: {error.strerror or error}') from None
+  return len(records)
+
+
+def _cell(value):
+  if isinstance(value, (list, dict)):
+    return json.dumps(value)
+  return '' if value is None else value
+
+
+def import_jsonl(folder, source=None) -> dict:
+  """Moves a JSONL results file into the folder's database, keeping every record.
+
+  Each record keeps its fields; its id becomes the canonical id of its task, parameters and
+  seed (values normalised, defaults left out), its params get the defaults filled in, and
+  the id it had is kept in the `runs` table's source note only when it changed. Records
+  already in the database (same id, same metrics and status) are skipped; a conflicting one
+  is refused.
+
+  Args:
+    folder: The results folder (its database is created if absent).
+    source: The JSONL file (default `folder/episodes.jsonl`). A cut-short last line, the
+      mark of an older writer killed mid-write, is skipped and counted.
+
+  Returns:
+    Counts: `read`, `imported`, `already_there`, `torn_tail` (0 or 1), `renamed_ids`.
+  """
+  from debris_suite.evaluation.protocol import _jsonable as jsonable
+  from debris_suite.runners.batch import EpisodeSpec
+  from debris_suite.suite import registry
+  folder = pathlib.Path(folder)
+  source = pathlib.Path(source) if source is not None else folder / FILE_NAME
+  if not source.exists():
+    raise ResultsError(f'{source}: no such file to import')
+  data = source.read_bytes()
+  records = read_jsonl(source, allow_torn_tail=True)
+  torn = int(bool(data.strip()) and not data.endswith(b'\n') and
+             len([l for l in data.split(b'\n') if l.strip()]) > len(records))
+  converted, renamed, seen = [], 0, {}
+  for record in records:
+    try:
+      params = registry.canonical_params(record['task'], record['params'])
+      spec = EpisodeSpec.make(record['task'], seed=record.get('seed', 0),
+                              protocol=record.get('protocol', ''), **params)
+      full = jsonable(registry.full_params(record['task'], record['params']))
+    except ValueError as error:
+      raise ResultsError(f'{source}: episode {record["id"]}: {error}') from None
+    renamed += spec.id != record['id']
+    if spec.id in seen:
+      raise ResultsError(f'{source}: episodes {seen[spec.id]} and {record["id"]} are the same '
+                         f'episode ({spec.id}); remove one before importing')
+    seen[spec.id] = record['id']
+    converted.append(dict(id=spec.id, status=record['status'],
+                          reason=record.get('reason', ''), task=record['task'],
+                          seed=record.get('seed', 0), protocol=record.get('protocol', ''),
+                          params=full, metrics=record['metrics'],
+                          steps=int(record.get('steps', 0)),
+                          finished_unix_s=float(record.get('finished_unix_s', 0.0))))
+  counts = dict(read=len(records), imported=0, already_there=0, torn_tail=torn,
+                renamed_ids=renamed)
+  with ResultStore(folder, source=str(source)) as store:
+    existing = {r['id']: r for r in store.records}
+    new = []
+    for record in converted:
+      old = existing.get(record['id'])
+      if old is None:
+        new.append(record)
+      elif (old['metrics'], old['status']) != (record['metrics'], record['status']):
+        raise ResultsError(f'{source}: episode {record["id"]} differs from the one already '
+                           f'in {store.path}; nothing was imported')
+      else:
+        counts['already_there'] += 1
+    store.insert_all(new)  # One transaction: all of them or none.
+    counts['imported'] = len(new)
+  return counts

@@ -1,15 +1,46 @@
-"""Runs a protocol into a results folder, resumably, on the local batch runner or on Ray."""
+"""Runs a protocol into a results folder, resumably, on the local batch runner or on Ray.
+
+Every option is checked before any work starts (and before the results folder is created);
+the folder's store refuses a second writer and a protocol whose expanded episodes differ from
+the ones it holds (`results.ResultStore`).
+"""
 
 from __future__ import annotations
 
+import pathlib
 import sys
 import time
 
+from debris_suite import validation
 from debris_suite.evaluation.results import ResultStore
 from debris_suite.progress import ProgressBar
 from debris_suite.runners import batch
 
 BACKENDS = ('local', 'ray')
+
+
+def check_options(backend: str = 'local', address: str | None = None, nsim: int = 32,
+                  nthread: int = 0, chunk_size: int = 16) -> None:
+  """Raises ValueError naming the first bad option (the CLI's flag names in brackets)."""
+  if backend not in BACKENDS:
+    raise ValueError(f'backend must be one of {BACKENDS}, got {backend!r}')
+  validation.require_int_at_least('nsim (--nsim)', nsim, 1)
+  validation.require_int_at_least('nthread (--threads)', nthread, 0)
+  validation.require_int_at_least('chunk_size (--chunk)', chunk_size, 1)
+  if address is not None and backend != 'ray':
+    raise ValueError('address (--address) is for the ray backend; add --backend ray')
+  if address is not None and (not isinstance(address, str) or not address.strip()):
+    raise ValueError(f'address (--address) must be a Ray address, got {address!r}')
+
+
+def next_free_folder(out) -> pathlib.Path:
+  """`out` if it holds no results, else the first of `out-2`, `out-3`, ... that holds none."""
+  out = pathlib.Path(out)
+  candidate, n = out, 1
+  while candidate.exists() and any(candidate.iterdir()):
+    n += 1
+    candidate = out.with_name(f'{out.name}-{n}')
+  return candidate
 
 
 def evaluate(protocol, out, backend: str = 'local', address: str | None = None,
@@ -21,21 +52,28 @@ def evaluate(protocol, out, backend: str = 'local', address: str | None = None,
     protocol: A loaded `evaluation.protocol.Protocol`.
     out: The results folder.
     backend: 'local' (`runners.batch`) or 'ray' (`runners.ray_backend`).
-    address: Ray cluster address (ray backend; None starts a local instance).
+    address: Ray cluster address (ray backend; None starts a local instance). It must
+      accept a connection within `limits.RAY_CONNECT_TIMEOUT_S`.
     nsim: Simulations per batch.
     nthread: Batch threads for the local backend (0: all CPUs).
     chunk_size: Episodes per Ray task.
     progress: Print a progress bar on stderr.
+
+  Raises:
+    ValueError: A bad option (named), before anything is created.
+    results.StoreLockedError: Another process writes `out`.
+    results.ProtocolChangedError: `out` holds results of a different protocol.
   """
-  if backend not in BACKENDS:
-    raise ValueError(f'backend must be one of {BACKENDS}, got {backend!r}')
-  with ResultStore(out) as store:
+  check_options(backend, address, nsim, nthread, chunk_size)
+  if backend == 'ray':
+    from debris_suite.runners import ray_backend
+    ray_backend.check_available(address)
+  with ResultStore(out, protocol=protocol) as store:
     todo = [spec for spec in protocol.episodes() if spec.id not in store.done_ids]
     bar = ProgressBar(len(todo), label=protocol.name, stream=sys.stderr if progress else None)
     if backend == 'local':
       outcomes = batch.run(todo, nsim=nsim, nthread=nthread)
     else:
-      from debris_suite.runners import ray_backend
       outcomes = ray_backend.run(todo, address=address, chunk_size=chunk_size, nsim=nsim)
     done = captures = 0
     start = time.perf_counter()

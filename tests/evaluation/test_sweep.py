@@ -1,6 +1,6 @@
 """Sweeps: killed mid-run and resumed, nothing lost or repeated; the Ray backend agrees."""
 
-import json
+import sqlite3
 import os
 import pathlib
 import signal
@@ -38,13 +38,12 @@ def test_killed_sweep_resumes_without_loss_or_repeat(tmp_path):
   process.wait()
   finished = len(results.read(out))
   assert 3 <= finished < 12  # Killed mid-run.
-  with open(out / results.FILE_NAME, 'a') as handle:
-    handle.write('{"id": "smoke/cut-short')  # As if killed in the middle of a write.
   records = sweep.evaluate(loaded, out, nsim=2, nthread=1, progress=False)
   ids = [r['id'] for r in records]
   assert len(ids) == len(set(ids)) == 12
-  on_disk = [json.loads(line) for line in (out / results.FILE_NAME).read_text().splitlines()]
-  assert [r['id'] for r in on_disk] == ids  # The torn line is gone, every line parses.
+  with sqlite3.connect(out / results.DB_NAME) as connection:  # Readable without the package.
+    on_disk = [row[0] for row in connection.execute('SELECT id FROM episodes ORDER BY rowid')]
+  assert on_disk == ids
   clean = sweep.evaluate(loaded, tmp_path / 'clean', nsim=3, nthread=1, progress=False)
   assert {r['id']: r['metrics'] for r in clean} == {r['id']: r['metrics'] for r in records}
   again = sweep.evaluate(loaded, out, nsim=2, nthread=1, progress=False)
