@@ -271,6 +271,7 @@ def _run_group(scene_settings, task_settings, shared, nsim, nthread, timing, sto
                                     logic.machine.phase, control_dt)
     diverged = np.zeros(len(active), bool)
     reasons = {}
+    failed_at_s = {}  # Row -> start of the failing step (MuJoCo may have reset the clock).
     for _ in range(group.n_sub):
       stepping = active & ~diverged
       group.thrust = np.where(stepping[:, None, None],
@@ -285,6 +286,7 @@ def _run_group(scene_settings, task_settings, shared, nsim, nthread, timing, sto
                             np.isfinite(total).all(axis=(1, 2)))
       for sim in np.flatnonzero(broken):
         reasons[sim] = 'non-finite state or force'
+        failed_at_s[sim] = float(group.time[sim])
       diverged |= broken
       stepping &= ~broken
       before = group.time.copy()
@@ -296,6 +298,7 @@ def _run_group(scene_settings, task_settings, shared, nsim, nthread, timing, sto
         for sim in error.ids:
           diverged[sim] = True
           reasons[sim] = f'MuJoCo error: {group.batch.error(int(sim))}'
+          failed_at_s[sim] = float(before[sim])
       if timing is not None:
         timing['physics_s'] = timing.get('physics_s', 0.0) + time.perf_counter() - tick
         timing['steps'] = timing.get('steps', 0) + len(ids)
@@ -313,6 +316,7 @@ def _run_group(scene_settings, task_settings, shared, nsim, nthread, timing, sto
         reasons[sim] = ('non-finite state' if not np.isfinite(group.qpos[sim]).all()
                         else 'MuJoCo reset the state after a bad acceleration or velocity '
                         '(its clock went back)')
+        failed_at_s[sim] = float(before[sim])
       diverged |= bad
       stepping &= ~diverged
       group.steps += stepping
@@ -326,7 +330,7 @@ def _run_group(scene_settings, task_settings, shared, nsim, nthread, timing, sto
                      start_position_m=[float(x) for x in group.starts[row]])
       if diverged[row]:
         yield EpisodeOutcome(group.specs[row], 'diverged', metrics, int(group.steps[row]),
-                             f'{reasons[row]} at t = {group.time[row]:.3f} s')
+                             f'{reasons[row]} at t = {failed_at_s[row]:.3f} s')
       else:
         yield EpisodeOutcome(group.specs[row], 'done', metrics, int(group.steps[row]))
       member = shared.pop()
