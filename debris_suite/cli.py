@@ -6,6 +6,10 @@
   debris-suite view TASK ...                    the same in MuJoCo's interactive viewer
   debris-suite evaluate tasks/P.toml --out results/P [--backend ray]   a protocol sweep
   debris-suite report results/P                 table and figures from a results folder
+  debris-suite export results/P --format jsonl|csv   the store as a flat table
+  debris-suite import results/P [--from FILE]   an exported or older episodes.jsonl -> store
+
+Bad input (a parameter, a path, an option) exits with status 2 and one line naming it.
 """
 
 from __future__ import annotations
@@ -24,6 +28,8 @@ from debris_suite.suite.scene import PhysicsSettings, SceneSettings
 
 
 def _scene_command(args) -> int:
+  from debris_suite import limits
+  limits.require_time_limit('--duration', args.duration)
   settings = SceneSettings(
       net=NetSettings(rows=args.nodes, columns=args.nodes, material=args.material,
                       self_collision=not args.no_self_collision),
@@ -74,6 +80,7 @@ def _run_command(args) -> int:
 
 def _render_command(args) -> int:
   from debris_suite.render import video
+  video.check_output(args.out, args.width, args.height, args.fps)  # Before any work.
   env, agent, params = _load(args)
   result = video.render_episode(env, agent, args.out, width=args.width, height=args.height,
                                 fps=args.fps, camera=args.camera)
@@ -93,16 +100,53 @@ def _view_command(args) -> int:
 
 def _evaluate_command(args) -> int:
   from debris_suite.evaluation import protocol, report, sweep
+  sweep.check_options(args.backend, args.address, args.nsim, args.threads, args.chunk)
   loaded = protocol.load(args.protocol)
   out = pathlib.Path(args.out or pathlib.Path('results') / loaded.name)
+  if args.new_folder:
+    out = sweep.next_free_folder(out)
   records = sweep.evaluate(loaded, out, backend=args.backend, address=args.address,
                            nsim=args.nsim, nthread=args.threads, chunk_size=args.chunk)
-  example = next((r for r in records if r['metrics']['captured']), records[0] if records else None)
-  if example is not None and not (out / 'trajectory.npz').exists():
-    report.record_trajectory(example['task'], example['params'], example['seed'],
-                             out / 'trajectory.npz')
+  _record_a_trajectory(records, out)
   print(report.write_report(out))
   print(f'results and figures in {out}')
+  return 0
+
+
+def _record_a_trajectory(records, out, tries: int = 3) -> None:
+  """Records one episode's trajectory for the report: a capture if any, else a finished one.
+
+  An episode that diverges through the composer environment is reported on one line and the
+  next candidate is tried; the report is written either way.
+  """
+  from debris_suite.evaluation import report
+  if (out / 'trajectory.npz').exists():
+    return
+  candidates = sorted((r for r in records if r['status'] == 'done'),
+                      key=lambda r: not r['metrics']['captured'])
+  for record in candidates[:tries]:
+    try:
+      report.record_trajectory(record['task'], record['params'], record['seed'],
+                               out / 'trajectory.npz')
+      return
+    except health.SimulationDivergedError as error:
+      print(f'debris-suite: no trajectory from {record["id"]}: {error}', file=sys.stderr)
+
+
+def _export_command(args) -> int:
+  from debris_suite.evaluation import results
+  path = pathlib.Path(args.out or pathlib.Path(args.folder) / f'episodes.{args.format}')
+  count = results.export(args.folder, path, args.format)
+  print(f'wrote {count} episodes to {path}')
+  return 0
+
+
+def _import_command(args) -> int:
+  from debris_suite.evaluation import results
+  counts = results.import_jsonl(args.folder, args.source)
+  print(f'{results.db_path(args.folder)}: imported {counts["imported"]} of {counts["read"]} '
+        f'records ({counts["already_there"]} already there, {counts["renamed_ids"]} ids made '
+        f'canonical' + (', 1 cut-short last line skipped' if counts['torn_tail'] else '') + ')')
   return 0
 
 
@@ -162,19 +206,37 @@ def main(argv=None) -> int:
   evaluate.add_argument('--nsim', type=int, default=32, help='simulations per batch')
   evaluate.add_argument('--threads', type=int, default=0, help='threads in all (0: all CPUs), as up to 4 streams of batches')
   evaluate.add_argument('--chunk', type=int, default=16, help='episodes per Ray task')
+  evaluate.add_argument('--new-folder', action='store_true',
+                        help='if --out holds results, write to the first free OUT-2, OUT-3, ...')
   evaluate.set_defaults(handler=_evaluate_command)
   report = commands.add_parser('report', help='rebuild table and figures from results')
   report.add_argument('folder')
   report.set_defaults(handler=_report_command)
+  export = commands.add_parser('export', help='write a results store as a flat JSONL or CSV')
+  export.add_argument('folder')
+  export.add_argument('--format', choices=('jsonl', 'csv'), default='jsonl')
+  export.add_argument('--out', help='file to write (default FOLDER/episodes.FORMAT)')
+  export.set_defaults(handler=_export_command)
+  importer = commands.add_parser('import', help='move an episodes.jsonl into the SQLite store')
+  importer.add_argument('folder')
+  importer.add_argument('--from', dest='source', help='JSONL file (default FOLDER/episodes.jsonl)')
+  importer.set_defaults(handler=_import_command)
   args = parser.parse_args(argv)
   try:
     return args.handler(args)
   except ValueError as error:
-    parser.exit(2, f'debris-suite: error: {error}\n')
+    parser.exit(2, f'debris-suite: error: {_one_line(error)}\n')
+  except OSError as error:  # A path that cannot be read or written.
+    where = f'{error.filename}: ' if error.filename else ''
+    parser.exit(2, f'debris-suite: error: {where}{error.strerror or error}\n')
   except health.SimulationDivergedError as error:
-    parser.exit(3, f'debris-suite: {error}\n')
+    parser.exit(3, f'debris-suite: {_one_line(error)}\n')
   except RuntimeError as error:  # Rendering unavailable, or the render extra missing.
-    parser.exit(4, f'debris-suite: error: {error}\n')
+    parser.exit(4, f'debris-suite: error: {_one_line(error)}\n')
+
+
+def _one_line(error) -> str:
+  return ' '.join(str(error).split())
 
 
 if __name__ == '__main__':

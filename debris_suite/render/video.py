@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 from dm_control.mujoco import engine
 
+from debris_suite import limits
 from debris_suite.agents import fsm
 from debris_suite.progress import ProgressBar
 from debris_suite.runners.episode import EpisodeResult
@@ -89,11 +90,7 @@ def render_episode(env, agent, out_path, width: int = 640, height: int = 480,
   Returns:
     The episode's `EpisodeResult` (the same as without rendering).
   """
-  for name, value in (('width', width), ('height', height)):
-    if not isinstance(value, int) or value < 16:
-      raise ValueError(f'{name} must be an integer >= 16 pixels, got {value!r}')
-  if not fps > 0:
-    raise ValueError(f'fps must be > 0, got {fps!r}')
+  check_output(out_path, width, height, fps)
   try:
     import imageio.v2 as imageio  # The optional `render` extra.
   except ImportError as error:
@@ -108,9 +105,53 @@ def render_episode(env, agent, out_path, width: int = 640, height: int = 480,
                     stream=sys.stderr if progress else None)
   start = time.perf_counter()
   timestep = env.reset()
+  try:
+    writer = imageio.get_writer(out_path, fps=fps, codec='libx264', quality=7,
+                                macro_block_size=1)
+  except OSError as error:
+    raise ValueError(f'cannot write {out_path}: {error.strerror or error}') from None
+  try:
+    steps, frames, poster, total_reward = _write_frames(
+        env, agent, writer, imageio, out_path, camera, width, height, every, control_step,
+        bar, timestep)
+  except BaseException:
+    try:
+      writer.close()
+    except Exception:  # pylint: disable=broad-except  (the first error is the one raised)
+      pass
+    try:
+      out_path.unlink()  # No empty or half-written video is left behind.
+    except OSError:
+      pass
+    raise
+  if poster is not None:
+    imageio.imwrite(out_path.with_suffix('.png'), poster)
+  bar.close()
+  return EpisodeResult(env.task.metrics(), steps, time.perf_counter() - start, [],
+                       total_reward)
+
+
+def check_output(out_path, width, height, fps) -> None:
+  """Raises ValueError for a bad output path, frame size or rate, before anything runs."""
+  limits.require_render_size('width', width)
+  limits.require_render_size('height', height)
+  limits.require_fps(fps)
+  out_path = pathlib.Path(out_path)
+  if out_path.suffix.lower() != '.mp4':
+    raise ValueError(f'--out must be a video file ending in .mp4, got {str(out_path)!r}')
+  if out_path.is_dir():
+    raise ValueError(f'--out {out_path} is a directory; give a file ending in .mp4')
+  folder = out_path.parent
+  while not folder.exists() and folder != folder.parent:
+    folder = folder.parent
+  if not os.access(folder, os.W_OK | os.X_OK):
+    raise ValueError(f'cannot write {out_path}: {folder} is not writable')
+
+
+def _write_frames(env, agent, writer, imageio, out_path, camera, width, height, every,
+                  control_step, bar, timestep):
   steps, total_reward, frames = 0, 0.0, 0
-  with imageio.get_writer(out_path, fps=fps, codec='libx264', quality=7,
-                          macro_block_size=1) as writer:
+  with writer:
     poster = render_frame(env, camera, width, height)
     writer.append_data(poster)
     frames += 1
@@ -127,8 +168,4 @@ def render_episode(env, agent, out_path, width: int = 640, height: int = 480,
           imageio.imwrite(out_path.with_suffix('.png'), frame)  # The net wrapping Envisat.
           poster = None
         bar.update(steps, f'frames {frames}')
-  if poster is not None:
-    imageio.imwrite(out_path.with_suffix('.png'), poster)
-  bar.close()
-  return EpisodeResult(env.task.metrics(), steps, time.perf_counter() - start, [],
-                       total_reward)
+  return steps, frames, poster, total_reward

@@ -9,9 +9,42 @@ and returns its outcomes; results reach the caller chunk by chunk as tasks finis
 from __future__ import annotations
 
 import itertools
+import socket
 from typing import Iterator, Sequence
 
+from debris_suite import limits
 from debris_suite.runners import batch
+
+
+def check_available(address: str | None = None,
+                    timeout_s: float = limits.RAY_CONNECT_TIMEOUT_S) -> None:
+  """Raises before any work starts if Ray is missing or `address` does not answer.
+
+  An address `host:port` or `ray://host:port` must accept a TCP connection within
+  `timeout_s` (ray.init itself would wait without a bound); 'auto' and 'local' are left to
+  Ray.
+
+  Raises:
+    RuntimeError: Ray is not installed.
+    ValueError: The address is malformed or did not answer in time.
+  """
+  try:
+    import ray  # noqa: F401
+  except ImportError as error:
+    raise RuntimeError("the ray backend needs the cluster extra: pip install "
+                       "'debris_suite[cluster]'") from error
+  if address is None or address in ('auto', 'local'):
+    return
+  hostport = address.split('://', 1)[1] if '://' in address else address
+  host, _, port = hostport.rpartition(':')
+  if not host or not port.isdigit() or not 0 < int(port) < 65536:
+    raise ValueError(f"--address must be 'auto', HOST:PORT or ray://HOST:PORT, got {address!r}")
+  try:
+    with socket.create_connection((host.strip('[]'), int(port)), timeout=timeout_s):
+      pass
+  except OSError as error:
+    raise ValueError(f'Ray address {address} did not answer within {timeout_s:g} s '
+                     f'({error.strerror or error}); is the cluster running?') from None
 
 
 def _run_chunk(chunk, nsim):
