@@ -33,6 +33,7 @@ import csv
 import datetime
 import errno
 import fcntl
+import hashlib
 import json
 import os
 import pathlib
@@ -58,7 +59,7 @@ CREATE TABLE IF NOT EXISTS episodes (
   id TEXT PRIMARY KEY NOT NULL, status TEXT NOT NULL CHECK (status IN ('done', 'diverged')),
   reason TEXT NOT NULL, task TEXT NOT NULL, seed INTEGER NOT NULL, protocol TEXT NOT NULL,
   params TEXT NOT NULL, metrics TEXT NOT NULL, steps INTEGER NOT NULL,
-  finished_unix_s REAL NOT NULL, run INTEGER REFERENCES runs (run));
+  finished_unix_s REAL NOT NULL, run INTEGER REFERENCES runs (run), digest TEXT NOT NULL);
 """
 
 
@@ -99,11 +100,32 @@ def _connect_read(path: pathlib.Path) -> sqlite3.Connection:
   return connection
 
 
-def _row_record(row) -> dict:
-  record = dict(zip(COLUMNS, row))
-  for key in _JSON_COLUMNS:
-    record[key] = json.loads(record[key])
+def _values(record) -> tuple:
+  """A record's column values, params and metrics as JSON text."""
+  return tuple(json.dumps(record[key]) if key in _JSON_COLUMNS else record[key]
+               for key in COLUMNS)
+
+
+def _digest(values) -> str:
+  """SHA-256 of a row's values: SQLite has no checksum of its own, so a damaged byte in a
+  record would otherwise read back as a wrong number."""
+  return hashlib.sha256(json.dumps(list(values)).encode()).hexdigest()
+
+
+def _row_record(row, path='') -> dict:
+  values, digest = tuple(row[:len(COLUMNS)]), row[len(COLUMNS)]
+  try:
+    if digest != _digest(values):
+      raise ValueError('its checksum does not match')
+    record = dict(zip(COLUMNS, values))
+    for key in _JSON_COLUMNS:
+      record[key] = json.loads(record[key])
+  except (ValueError, TypeError) as error:
+    raise _damaged(path, f'episode {values[0]!r}: {error}') from None
   return record
+
+
+_SELECT = f'SELECT {", ".join(COLUMNS)}, digest FROM episodes ORDER BY rowid'
 
 
 def read_db(path) -> list:
@@ -112,13 +134,12 @@ def read_db(path) -> list:
   try:
     connection = _connect_read(path)
     try:
-      rows = connection.execute(
-          f'SELECT {", ".join(COLUMNS)} FROM episodes ORDER BY rowid').fetchall()
+      rows = connection.execute(_SELECT).fetchall()
     finally:
       connection.close()
   except sqlite3.DatabaseError as error:
     raise _damaged(path, error) from None
-  return [_row_record(row) for row in rows]
+  return [_row_record(row, path) for row in rows]
 
 
 def read_jsonl(path, allow_torn_tail: bool = False) -> list:
@@ -230,7 +251,7 @@ class ResultStore:
     except BaseException:
       self.close()
       if created:
-        for name in (LOCK_NAME, DB_NAME, DB_NAME + '-wal', DB_NAME + '-shm'):
+        for name in (LOCK_NAME, DB_NAME, DB_NAME + '-wal', DB_NAME + '-shm', DB_NAME + '.new'):
           try:
             (self.folder / name).unlink()
           except OSError:
@@ -274,18 +295,21 @@ class ResultStore:
       raise ResultsError(f'{folder} holds {FILE_NAME} (an export, or a store written before '
                          f'SQLite); import it first: debris-suite import {folder}')
     try:
+      if not self.path.exists():
+        _create(self.path)
       self._connection = sqlite3.connect(self.path, timeout=5, isolation_level=None)
       connection = self._connection
       check = connection.execute('PRAGMA quick_check').fetchone()[0]
       if check != 'ok':  # Refused before anything is written to it.
         raise _damaged(self.path, check)
+      tables = {row[0] for row in connection.execute(
+          "SELECT name FROM sqlite_master WHERE type = 'table'")}
+      if not {'meta', 'runs', 'episodes'} <= tables:  # Always there: see `_create`.
+        raise _damaged(self.path, 'its tables are missing')
       connection.execute('PRAGMA journal_mode=WAL')
       connection.execute('PRAGMA synchronous=FULL')
-      connection.executescript(_SCHEMA)
-      connection.execute("INSERT OR IGNORE INTO meta VALUES ('schema_version', ?)",
-                         (SCHEMA_VERSION,))
-      self.records = [_row_record(row) for row in connection.execute(
-          f'SELECT {", ".join(COLUMNS)} FROM episodes ORDER BY rowid')]
+      self.records = [_row_record(row, self.path) for row in connection.execute(_SELECT)]
+      self._inode = os.stat(self.path).st_ino
       self.done_ids = {record['id'] for record in self.records}
       if protocol is not None:
         self._check_protocol(protocol)
@@ -343,14 +367,24 @@ class ResultStore:
                            ('protocol_file', str(protocol.path))):
           connection.execute('INSERT OR REPLACE INTO meta VALUES (?, ?)', (key, value))
 
+  def _check_still_there(self) -> None:
+    try:
+      same = os.stat(self.path).st_ino == self._inode
+    except OSError:
+      same = False
+    if not same:  # Writing on would put every later episode in a file nobody can open.
+      raise ResultsError(f'{self.path} was deleted or replaced while this run wrote to it; '
+                         f'stopped. Run again to write the episodes it lacks')
+
+  _INSERT = (f'INSERT INTO episodes ({", ".join(COLUMNS)}, run, digest) VALUES '
+             f'({", ".join("?" * (len(COLUMNS) + 2))})')
+
   def insert(self, record: dict) -> dict:
     """Commits one record (a dict with `COLUMNS`) in its own transaction."""
-    values = tuple(json.dumps(record[key]) if key in _JSON_COLUMNS else record[key]
-                   for key in COLUMNS)
+    self._check_still_there()
+    values = _values(record)
     try:
-      self._connection.execute(
-          f'INSERT INTO episodes ({", ".join(COLUMNS)}, run) VALUES '
-          f'({", ".join("?" * len(COLUMNS))}, ?)', values + (self.run,))
+      self._connection.execute(self._INSERT, values + (self.run, _digest(values)))
     except sqlite3.IntegrityError:
       raise ResultsError(f'episode {record["id"]} is already in {self.path}') from None
     except sqlite3.DatabaseError as error:
@@ -361,14 +395,12 @@ class ResultStore:
 
   def insert_all(self, records) -> None:
     """Commits many records in one transaction (all or none)."""
+    self._check_still_there()
     try:
       self._connection.execute('BEGIN IMMEDIATE')
       for record in records:
-        self._connection.execute(
-            f'INSERT INTO episodes ({", ".join(COLUMNS)}, run) VALUES '
-            f'({", ".join("?" * len(COLUMNS))}, ?)',
-            tuple(json.dumps(record[key]) if key in _JSON_COLUMNS else record[key]
-                  for key in COLUMNS) + (self.run,))
+        values = _values(record)
+        self._connection.execute(self._INSERT, values + (self.run, _digest(values)))
       self._connection.execute('COMMIT')
     except sqlite3.DatabaseError as error:
       if self._connection.in_transaction:
@@ -405,6 +437,33 @@ class ResultStore:
 
   def __exit__(self, *exc):
     self.close()
+
+
+def _create(path: pathlib.Path) -> None:
+  """Creates an empty store atomically: built beside `path`, synced, renamed into place.
+
+  So a file at `path` always holds the schema, and one that does not is damage (an empty
+  or cut-short file is refused, not taken for a new store).
+  """
+  partial = path.with_name(path.name + '.new')
+  for stale in (partial, partial.with_name(partial.name + '-journal')):
+    if stale.exists():
+      stale.unlink()
+  connection = sqlite3.connect(partial, isolation_level=None)
+  try:
+    connection.execute('PRAGMA journal_mode=DELETE')
+    connection.executescript(_SCHEMA)
+    connection.execute("INSERT INTO meta VALUES ('schema_version', ?)", (SCHEMA_VERSION,))
+  finally:
+    connection.close()
+  with open(partial, 'rb') as handle:
+    os.fsync(handle.fileno())
+  os.replace(partial, path)
+  directory = os.open(path.parent, os.O_RDONLY)
+  try:
+    os.fsync(directory)
+  finally:
+    os.close(directory)
 
 
 def _protocol_text(protocol):
