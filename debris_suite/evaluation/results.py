@@ -86,18 +86,25 @@ def _damaged(path, error) -> ResultsError:
 
 
 def _connect_read(path: pathlib.Path) -> sqlite3.Connection:
-  """A read-only connection that works beside a writer and in a read-only folder."""
-  uri = f'file:{path.resolve()}?mode=ro'
-  try:
-    connection = sqlite3.connect(uri, uri=True, timeout=30)
-    connection.execute('SELECT count(*) FROM sqlite_master').fetchone()
-    return connection
-  except sqlite3.OperationalError:
-    # WAL needs its -shm file; in a folder nobody can write to, nobody is writing either.
-    if os.access(path.parent, os.W_OK):
-      raise
-  connection = sqlite3.connect(f'file:{path.resolve()}?immutable=1', uri=True)
-  return connection
+  """A connection for reading that works beside a writer, after a kill, and read-only.
+
+  Read-write where the folder allows it (after a kill SQLite must replay the last commits
+  from the WAL before it can read them, which a read-only connection cannot); else read-only;
+  else, in a folder nobody can write to (so nobody is writing), as an immutable file.
+  """
+  resolved = path.resolve()
+  last = None
+  for mode in ('rw', 'ro', None):
+    uri = f'file:{resolved}?mode={mode}' if mode else f'file:{resolved}?immutable=1'
+    try:
+      connection = sqlite3.connect(uri, uri=True, timeout=30)
+      connection.execute('SELECT count(*) FROM episodes').fetchone()
+      return connection
+    except sqlite3.OperationalError as error:
+      if 'no such table' in str(error):
+        raise
+      last = error
+  raise last
 
 
 def _values(record) -> tuple:
@@ -306,9 +313,10 @@ class ResultStore:
           "SELECT name FROM sqlite_master WHERE type = 'table'")}
       if not {'meta', 'runs', 'episodes'} <= tables:  # Always there: see `_create`.
         raise _damaged(self.path, 'its tables are missing')
+      # Every record read and checked before anything (even the journal mode) is written.
+      self.records = [_row_record(row, self.path) for row in connection.execute(_SELECT)]
       connection.execute('PRAGMA journal_mode=WAL')
       connection.execute('PRAGMA synchronous=FULL')
-      self.records = [_row_record(row, self.path) for row in connection.execute(_SELECT)]
       self._inode = os.stat(self.path).st_ino
       self.done_ids = {record['id'] for record in self.records}
       if protocol is not None:

@@ -1,0 +1,449 @@
+"""Fault injection for the results store: what was tried, what was lost.
+
+Run: `python bench/faults.py` (writes `bench/results/faults.md`; `--kills N` and `--damage N`
+set the number of tries). `tests/evaluation/test_faults.py` runs the same faults with fewer
+tries and requires 0 records lost or duplicated and a clear message for each.
+
+The faults are injected into `debris-suite evaluate`'s own code path (`sweep.evaluate` and
+the SQLite store) run in a child process, with the batch runner replaced by one that yields a
+made-up outcome every `--sleep` seconds, so that a fault can land at any moment of a run
+without minutes of simulation. (`tests/evaluation/test_sweep.py` kills a real simulating
+`evaluate` too.) After each fault the run is repeated without it and the folder checked: every
+episode of the protocol there exactly once, and every record committed before the fault
+unchanged.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import pathlib
+import random
+import resource
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from debris_suite.evaluation import protocol as protocol_lib  # noqa: E402
+from debris_suite.evaluation import results, sweep  # noqa: E402
+from debris_suite.runners import batch  # noqa: E402
+
+EPISODES = 40
+METRICS = dict(captured=True, time_to_capture_s=28.3, first_contact_s=15.3,
+               effective_area_m2=137.2, retries=0, peak_thrust_n=20.0,
+               propellant_used_kg=[0.24, 0.22, 0.19, 0.21], total_propellant_kg=0.86,
+               start_position_m=[0.0, 0.0, 7.6], phase=2)
+
+
+def write_protocol(folder, episodes: int = EPISODES, time_limit_s: float = 1.0):
+  """A protocol of `episodes` static episodes (start 0..; x 3 nets x 2 controllers past 200)."""
+  path = pathlib.Path(folder) / 'faults.toml'
+  configs = 1 if episodes <= 200 else 6
+  grid = (f'start = {{ range = [0, {episodes}] }}\n' if configs == 1 else
+          f'net = ["edges", "shell", "elasticity"]\ncontroller = ["pid", "smc"]\n'
+          f'start = {{ range = [0, {episodes // configs}] }}\n')
+  fixed = 'net = "edges"\ncontroller = "pid"\n' if configs == 1 else ''
+  path.write_text(f'name = "faults"\ntask = "static_capture"\n[fixed]\n'
+                  f'time_limit_s = {time_limit_s}\n{fixed}[grid]\n{grid}')
+  return path
+
+
+def fake_run(sleep_s: float):
+  """A stand-in for `batch.run`: one made-up outcome per spec, every `sleep_s` seconds."""
+  def run(specs, **_):
+    for spec in specs:
+      if sleep_s:
+        time.sleep(sleep_s)
+      yield batch.EpisodeOutcome(spec, 'done', dict(METRICS, time_to_capture_s=float(
+          dict(spec.params).get('start', 0))), 50)
+  return run
+
+
+def evaluate_fake(protocol_path, out, sleep_s: float = 0.0) -> list:
+  """`sweep.evaluate` with the stand-in runner, in this process."""
+  real = batch.run
+  batch.run = fake_run(sleep_s)
+  try:
+    return sweep.evaluate(protocol_lib.load(protocol_path), out, nthread=1, progress=False)
+  finally:
+    batch.run = real
+
+
+def _child(argv) -> int:
+  """`python bench/faults.py --child PROTOCOL OUT SLEEP`: one run, CLI-style errors."""
+  path, out, sleep_s = argv[0], argv[1], float(argv[2])
+  try:
+    evaluate_fake(path, out, sleep_s)
+  except ValueError as error:
+    print(f'debris-suite: error: {" ".join(str(error).split())}', file=sys.stderr)
+    return 2
+  except OSError as error:
+    print(f'debris-suite: error: {error}', file=sys.stderr)
+    return 2
+  return 0
+
+
+def spawn(protocol_path, out, sleep_s: float, preexec_fn=None, prefix=()):
+  command = [*prefix, sys.executable, str(pathlib.Path(__file__).resolve()), '--child',
+             str(protocol_path), str(out), str(sleep_s)]
+  return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                          preexec_fn=preexec_fn, cwd=ROOT)
+
+
+def _ids(protocol_path) -> set:
+  return {spec.id for spec in protocol_lib.load(protocol_path).episodes()}
+
+
+def _count(out) -> int:
+  try:
+    return len(results.read(out))
+  except results.ResultsError:
+    return -1
+
+
+def check_final(protocol_path, out, before=()) -> dict:
+  """Runs the protocol again without the fault; counts lost, duplicated and changed records."""
+  records = evaluate_fake(protocol_path, out)
+  ids = [r['id'] for r in records]
+  expected = _ids(protocol_path)
+  on_disk = {r['id']: r for r in results.read(out)}
+  changed = sum(on_disk.get(r['id']) != r for r in before)
+  return dict(final=len(ids), lost=len(expected - set(ids)) + changed,
+              duplicated=len(ids) - len(set(ids)))
+
+
+def _row(fault, tries, lost=0, duplicated=0, ended='', notes=''):
+  return dict(fault=fault, tries=tries, lost=lost, duplicated=duplicated, ended=ended,
+              notes=notes)
+
+
+def sigkill(tmp, points: int = 20, rng=None) -> dict:
+  """SIGKILL of a run at `points` random moments (from start-up to the last commit)."""
+  rng = rng or random.Random(0)
+  protocol_path = write_protocol(tmp)
+  lost = duplicated = 0
+  landed = []
+  for k in range(points):
+    # Kills come in pairs on one folder: the second hits a run resumed after the first.
+    out = pathlib.Path(tmp) / f'kill{k // 2}'
+    before = results.read(out) if results.db_path(out).exists() else []
+    child = spawn(protocol_path, out, 0.015)
+    if k % 5 == 4:  # During start-up: imports, lock, opening the store.
+      time.sleep(rng.uniform(0.0, 0.7))
+    else:  # While it commits: the store is open once its lock file names the process.
+      while child.poll() is None and not (out / results.LOCK_NAME).exists():
+        time.sleep(0.005)
+      time.sleep(rng.uniform(0.0, 0.8))
+    child.send_signal(signal.SIGKILL)
+    child.wait()
+    committed = results.read(out) if results.db_path(out).exists() else []
+    landed.append(len(committed))
+    lost += sum(r not in committed for r in before)  # Nothing committed may go.
+    if k % 2 or k == points - 1:
+      final = check_final(protocol_path, out, committed)
+      lost += final['lost']
+      duplicated += final['duplicated']
+  notes = (f'kills landed after {min(landed)}-{max(landed)} of {EPISODES} commits '
+           f'({sum(0 < n < EPISODES for n in landed)} mid-run); each run resumed to '
+           f'{EPISODES}')
+  return _row('SIGKILL of evaluate at a random moment', points, lost, duplicated,
+              'resumed; committed records unchanged', notes)
+
+
+def two_writers(tmp, tries: int = 2) -> dict:
+  """Two runs started at once on one folder."""
+  protocol_path = write_protocol(tmp)
+  lost = duplicated = 0
+  message = ''
+  refused = 0
+  for k in range(tries):
+    out = pathlib.Path(tmp) / f'two{k}'
+    first = spawn(protocol_path, out, 0.05)
+    while _count(out) < 1 and first.poll() is None:  # The first holds the folder.
+      time.sleep(0.01)
+    second = spawn(protocol_path, out, 0.05)
+    codes = (first.wait(), second.wait())
+    _, err = second.communicate()
+    if codes == (0, 2) and 'being written by process' in err:
+      refused += 1
+      message = err.strip().splitlines()[-1]
+    final = check_final(protocol_path, out)
+    lost += final['lost']
+    duplicated += final['duplicated']
+  return _row('two evaluate runs on one folder', tries, lost, duplicated,
+              f'second refused at once in {refused} of {tries}: `{_short(message)}`')
+
+
+def reader_while_writing(tmp, episodes: int = 300) -> dict:
+  """Reads, and attempts to open a second writer, while a run appends."""
+  protocol_path = write_protocol(tmp, episodes=episodes)
+  out = pathlib.Path(tmp) / 'reader'
+  child = spawn(protocol_path, out, 0.0)
+  reads = refused = bad = 0
+  seen = {}
+  while child.poll() is None:
+    if not results.db_path(out).exists():
+      time.sleep(0.01)
+      continue
+    try:
+      records = results.read(out)
+    except results.ResultsError:
+      bad += 1
+      continue
+    reads += 1
+    ids = [r['id'] for r in records]
+    bad += len(ids) != len(set(ids)) or len(ids) < len(seen)
+    bad += sum(seen.get(r['id'], r) != r for r in records)
+    seen.update({r['id']: r for r in records})
+    try:
+      with results.ResultStore(out):
+        bad += _count(out) != episodes  # Gets in only once the run has finished.
+    except results.StoreLockedError:
+      refused += 1
+  final = check_final(protocol_path, out, list(seen.values()))
+  return _row('a reader (and a would-be writer) while a run appends', reads,
+              final['lost'] + bad, final['duplicated'],
+              f'{reads} reads all consistent; second writer refused {refused} times',
+              f'{episodes} episodes appended')
+
+
+def folder_deleted(tmp) -> dict:
+  """The results folder removed while a run writes to it."""
+  protocol_path = write_protocol(tmp)
+  out = pathlib.Path(tmp) / 'deleted'
+  child = spawn(protocol_path, out, 0.02)
+  while _count(out) < 5 and child.poll() is None:
+    time.sleep(0.02)
+  shutil.rmtree(out)
+  code = child.wait()
+  message = child.communicate()[1].strip().splitlines()[-1:] or ['']
+  final = check_final(protocol_path, out)
+  return _row('results folder deleted mid-run', 1, final['lost'], final['duplicated'],
+              f'exit {code}: `{_short(message[0])}`; rerun wrote all {final["final"]}')
+
+
+def disk_full(tmp, limit_bytes: int = 96 * 1024) -> dict:
+  """The file-size limit (RLIMIT_FSIZE) reached mid-run, as on a full disk."""
+  protocol_path = write_protocol(tmp)
+  out = pathlib.Path(tmp) / 'full'
+
+  def limit():
+    resource.setrlimit(resource.RLIMIT_FSIZE, (limit_bytes, limit_bytes))
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+
+  child = spawn(protocol_path, out, 0.0, preexec_fn=limit)
+  code = child.wait()
+  message = child.communicate()[1].strip().splitlines()[-1:] or ['']
+  before = results.read(out)
+  final = check_final(protocol_path, out, before)
+  return _row(f'disk full (RLIMIT_FSIZE {limit_bytes // 1024} KiB)', 1, final['lost'],
+              final['duplicated'],
+              f'exit {code} after {len(before)} commits: `{_short(message[0])}`; rerun '
+              f'wrote the other {EPISODES - len(before)}')
+
+
+def read_only(tmp) -> dict:
+  """A results folder nobody may write: evaluate refuses, read and report's reader work."""
+  protocol_path = write_protocol(tmp)
+  out = pathlib.Path(tmp) / 'readonly'
+  evaluate_fake(protocol_path, out)
+  before = results.read(out)
+  data = results.db_path(out).read_bytes()
+  paths = [out, *out.iterdir()]
+  for path in paths:
+    path.chmod(0o555 if path.is_dir() else 0o444)
+  prefix = _without_root_override()
+  try:
+    child = spawn(protocol_path, out, 0.0, prefix=prefix)
+    code = child.wait()
+    message = child.communicate()[1].strip().splitlines()[-1:] or ['']
+    reader = subprocess.run([*prefix, sys.executable, '-c',
+                             'import sys; from debris_suite.evaluation import results; '
+                             'print(len(results.read(sys.argv[1])))', str(out)],
+                            capture_output=True, text=True, cwd=ROOT)
+  finally:
+    for path in paths:
+      path.chmod(0o755 if path.is_dir() else 0o644)
+  unchanged = results.db_path(out).read_bytes() == data
+  final = check_final(protocol_path, out, before)
+  return _row('read-only results folder', 1, final['lost'] + (not unchanged),
+              final['duplicated'],
+              f'evaluate exit {code}: `{_short(message[0])}`; a reader read '
+              f'{reader.stdout.strip() or reader.stderr.strip()[-80:]} of {len(before)}')
+
+
+def _without_root_override():
+  """A command prefix that makes root obey file modes (setpriv), or () for other users."""
+  if os.geteuid() != 0:
+    return ()
+  if shutil.which('setpriv') is None:
+    raise RuntimeError('running as root without setpriv: cannot make a folder read-only')
+  return ('setpriv', '--bounding-set=-dac_override,-dac_read_search,-fowner')
+
+
+def damaged_database(tmp, tries: int = 40, rng=None) -> dict:
+  """Garbage bytes written at, or the file cut at, a random offset of a finished store."""
+  rng = rng or random.Random(1)
+  protocol_path = write_protocol(tmp)
+  clean = pathlib.Path(tmp) / 'clean'
+  evaluate_fake(protocol_path, clean)
+  good = results.read(clean)
+  data = results.db_path(clean).read_bytes()
+  intact = refused = wrong = crashed = rewritten = 0
+  message = ''
+  for k in range(tries):
+    out = pathlib.Path(tmp) / f'damaged{k}'
+    out.mkdir()
+    offset = rng.randrange(len(data))
+    if k % 2:
+      damaged = data[:offset]
+    else:
+      junk = bytes(rng.randrange(256) for _ in range(rng.choice((1, 16, 256))))
+      damaged = data[:offset] + junk + data[offset + len(junk):]
+    results.db_path(out).write_bytes(damaged)
+    try:
+      records = results.read(out)
+      if records == good:
+        intact += 1
+      else:
+        wrong += 1
+    except results.ResultsError as error:
+      refused += 1
+      message = str(error)
+      try:  # A writer must refuse too, and leave the file as it found it.
+        with results.ResultStore(out):
+          pass
+        wrong += 1
+      except results.ResultsError:
+        rewritten += results.db_path(out).read_bytes() != damaged
+    except Exception:  # pylint: disable=broad-except  (counted: must be none)
+      crashed += 1
+  return _row('garbage or truncation at a random offset of episodes.sqlite', tries,
+              wrong + crashed + rewritten, 0,
+              f'{refused} refused as damaged (file left as found), {intact} read back all '
+              f'{len(good)} intact, {wrong} read back wrong, {crashed} crashed: '
+              f'`{_short(message, 110)}`',
+              'a refused store is left byte for byte as found, its records in it; what the '
+              'damaged bytes held is gone (the store keeps no second copy: keep exports or '
+              'backups). A damaged record is caught by its checksum, never returned')
+
+
+def damaged_jsonl(tmp, tries: int = 40, rng=None) -> dict:
+  """A blank line, a garbage line, garbage bytes, or a cut, anywhere in an exported JSONL."""
+  rng = rng or random.Random(2)
+  protocol_path = write_protocol(tmp)
+  clean = pathlib.Path(tmp) / 'jsonl_clean'
+  evaluate_fake(protocol_path, clean)
+  good = results.read(clean)
+  export = pathlib.Path(tmp) / 'export.jsonl'
+  results.export(clean, export)
+  data = export.read_bytes()
+  lines = data.split(b'\n')
+  intact = refused = silent = crashed = at_boundary = 0
+  message = ''
+  for k in range(tries):
+    kind = k % 4
+    if kind == 0:
+      at = rng.randrange(len(lines))
+      damaged = b'\n'.join(lines[:at] + [b''] + lines[at:])
+    elif kind == 1:
+      at = rng.randrange(len(lines))
+      damaged = b'\n'.join(lines[:at] + [b'#garbage{'] + lines[at:])
+    elif kind == 2:
+      offset = rng.randrange(len(data) - 1)
+      damaged = data[:offset] + b'\x00\xff{' + data[offset + 3:]
+    else:
+      offset = rng.randrange(1, len(data) - 1)
+      at_boundary += data[offset - 1:offset] == b'\n'
+      damaged = data[:offset]
+    path = pathlib.Path(tmp) / f'damaged{k}.jsonl'
+    path.write_bytes(damaged)
+    try:
+      records = results.read_jsonl(path)
+      if [r['id'] for r in records] == [r['id'] for r in good]:
+        intact += 1
+      else:
+        silent += 1
+    except results.ResultsError as error:
+      refused += 1
+      message = str(error)
+    except Exception:  # pylint: disable=broad-except
+      crashed += 1
+  return _row('blank line, garbage line, garbage bytes or a cut anywhere in an exported '
+              'episodes.jsonl', tries, silent + crashed, 0,
+              f'{refused} refused naming the line, {intact} read all {len(good)} (blank '
+              f'lines): `{_short(message, 110)}`',
+              f'{at_boundary} cut(s) fell exactly on a line end, which leaves a shorter valid '
+              f'JSONL (a format without a count cannot tell): the store of record is the '
+              f'database' if at_boundary else 'nothing is read from a file with a bad line')
+
+
+def _short(text, width: int = 150) -> str:
+  text = ' '.join(str(text).split()).replace('|', '/')
+  return text if len(text) <= width else text[:width - 3] + '...'
+
+
+def run_all(tmp, kills: int = 20, damage: int = 40) -> list:
+  tmp = pathlib.Path(tmp)
+  faults = [lambda d: sigkill(d, kills), two_writers, reader_while_writing, folder_deleted,
+            disk_full, read_only, lambda d: damaged_database(d, damage),
+            lambda d: damaged_jsonl(d, damage)]
+  rows = []
+  for k, fault in enumerate(faults):
+    folder = tmp / f'fault{k}'
+    folder.mkdir()
+    start = time.perf_counter()
+    row = fault(folder)
+    row['wall_s'] = time.perf_counter() - start
+    row['ended'] = row['ended'].replace(str(folder), 'TMP')  # Stable across runs.
+    rows.append(row)
+  return rows
+
+
+def markdown(rows, command: str) -> str:
+  lines = ['# Fault injection: the results store', '',
+           f'Regenerate: `{command}` (tests: `python -m pytest -q tests/evaluation/'
+           f'test_faults.py`). A "record lost" is an episode of the protocol missing after '
+           f'the run is repeated without the fault, or a record committed before the fault '
+           f'that changed; for the damage rows, a wrong record returned or a damaged file '
+           f'written to.', '',
+           '| fault | tries | records lost | duplicated | how it ended | wall s |',
+           '|---|---|---|---|---|---|']
+  for row in rows:
+    lines.append(f'| {row["fault"]} | {row["tries"]} | {row["lost"]} | {row["duplicated"]} | '
+                 f'{row["ended"]} | {row["wall_s"]:.1f} |')
+  lines += ['', 'Notes:']
+  lines += [f'- {row["fault"]}: {row["notes"]}' for row in rows if row['notes']]
+  lines += ['', f'In all: {sum(r["lost"] for r in rows)} records lost, '
+            f'{sum(r["duplicated"] for r in rows)} duplicated over '
+            f'{sum(r["tries"] for r in rows)} tries.', '']
+  return '\n'.join(lines)
+
+
+def main() -> int:
+  if len(sys.argv) > 1 and sys.argv[1] == '--child':
+    return _child(sys.argv[2:])
+  parser = argparse.ArgumentParser(description=__doc__)
+  parser.add_argument('--kills', type=int, default=20)
+  parser.add_argument('--damage', type=int, default=40)
+  parser.add_argument('--out', default=str(ROOT / 'bench' / 'results' / 'faults.md'))
+  args = parser.parse_args()
+  with tempfile.TemporaryDirectory() as tmp:
+    rows = run_all(tmp, args.kills, args.damage)
+  text = markdown(rows, 'python bench/faults.py' + (
+      f' --kills {args.kills}' if args.kills != 20 else '') + (
+      f' --damage {args.damage}' if args.damage != 40 else ''))
+  pathlib.Path(args.out).write_text(text)
+  print(text)
+  return 0 if all(r['lost'] == r['duplicated'] == 0 for r in rows) else 1
+
+
+if __name__ == '__main__':
+  sys.exit(main())
