@@ -171,9 +171,16 @@ def _add_episode_arguments(parser) -> None:
   parser.add_argument('--seed', type=int, default=0)
 
 
+class _Parser(argparse.ArgumentParser):
+  """argparse with its errors on one line (no usage block), exit status 2."""
+
+  def error(self, message):
+    self.exit(2, f'{self.prog}: error: {" ".join(message.split())} (see {self.prog} -h)\n')
+
+
 def main(argv=None) -> int:
-  parser = argparse.ArgumentParser(prog='debris-suite', description=__doc__)
-  commands = parser.add_subparsers(dest='command', required=True)
+  parser = _Parser(prog='debris-suite', description=__doc__)
+  commands = parser.add_subparsers(dest='command', required=True, parser_class=_Parser)
   scene = commands.add_parser('scene', help='build the capture scene and step it open loop')
   scene.add_argument('--material', choices=MATERIALS, default='shell')
   scene.add_argument('--nodes', type=int, default=10, help='nodes per side of the net')

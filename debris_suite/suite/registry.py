@@ -21,6 +21,7 @@ from __future__ import annotations
 import collections
 import math
 
+import numpy as np
 from dm_control import composer
 from dm_control.rl import control
 
@@ -256,6 +257,10 @@ def build_environment(name: str, seed=None, params: dict | None = None,
       default; no capture task changes its MJCF between episodes, so it is compiled once
       (bench/skips.py measures the saving and checks the episodes are bit-identical).
   """
+  if not (seed is None or isinstance(seed, np.random.RandomState) or (
+      isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) and
+      0 <= seed < 2**32)):
+    raise ValueError(f'seed must be None or an integer in [0, 2**32), got {seed!r}')
   scene_settings, task_settings = settings_for(name, dict(params or {}))
   task = CaptureTask(build_scene(scene_settings), task_settings)
   label = f'{name}(seed={seed}' + ''.join(f', {k}={v!r}' for k, v in sorted(
