@@ -5,8 +5,9 @@ holds three tables:
 
 * `episodes`: one row per finished episode, `id` the primary key; `status` ('done' or
   'diverged'), `reason`, `task`, `seed`, `protocol`, `params` (every parameter, defaults
-  filled in, as JSON), `metrics` (JSON), `steps`, `finished_unix_s` (wall clock at commit)
-  and `run` (the `runs` row that wrote it);
+  filled in, as JSON), `metrics` (JSON), `steps`, `finished_unix_s` (wall clock at commit;
+  NULL for imported records that had none), `run` (the `runs` row that wrote it) and
+  `digest` (SHA-256 of the row's values, checked on every read);
 * `runs`: one row per `evaluate` (or import) that wrote to the store: when, host, process,
   command line, the protocol's file, its text and its fingerprint;
 * `meta`: `schema_version`, and the protocol's `fingerprint` and `description` that every
@@ -59,7 +60,7 @@ CREATE TABLE IF NOT EXISTS episodes (
   id TEXT PRIMARY KEY NOT NULL, status TEXT NOT NULL CHECK (status IN ('done', 'diverged')),
   reason TEXT NOT NULL, task TEXT NOT NULL, seed INTEGER NOT NULL, protocol TEXT NOT NULL,
   params TEXT NOT NULL, metrics TEXT NOT NULL, steps INTEGER NOT NULL,
-  finished_unix_s REAL NOT NULL, run INTEGER REFERENCES runs (run), digest TEXT NOT NULL);
+  finished_unix_s REAL, run INTEGER REFERENCES runs (run), digest TEXT NOT NULL);
 """
 
 
@@ -577,7 +578,7 @@ def import_jsonl(folder, source=None) -> dict:
                           seed=record.get('seed', 0), protocol=record.get('protocol', ''),
                           params=full, metrics=record['metrics'],
                           steps=int(record.get('steps', 0)),
-                          finished_unix_s=float(record.get('finished_unix_s', 0.0))))
+                          finished_unix_s=record.get('finished_unix_s')))
   counts = dict(read=len(records), imported=0, already_there=0, torn_tail=torn,
                 renamed_ids=renamed)
   with ResultStore(folder, source=str(source)) as store:
