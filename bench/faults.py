@@ -309,7 +309,10 @@ def damaged_database(tmp, tries: int = 40, rng=None) -> dict:
       damaged = data[:offset] + junk + data[offset + len(junk):]
     results.db_path(out).write_bytes(damaged)
     try:
-      records = results.read(out)
+      try:
+        records = results.read(out)
+      finally:
+        rewritten += results.db_path(out).read_bytes() != damaged  # Readers never write.
       if records == good:
         intact += 1
       else:

@@ -105,6 +105,11 @@ def _connect_read(path: pathlib.Path) -> sqlite3.Connection:
       if 'no such table' in str(error):
         raise
       last = error
+    wal = path.with_name(path.name + '-wal')
+    if mode == 'ro' and wal.exists() and wal.stat().st_size:
+      raise ResultsError(f'{path}: its last commits are still in {wal.name} (a writer was '
+                         f'killed) and this folder cannot be written to replay them; make it '
+                         f'writable and read again')
   raise last
 
 
