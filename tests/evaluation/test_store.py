@@ -245,3 +245,21 @@ def test_evaluate_reports_when_the_trajectory_episode_diverges(tmp_path, monkeyp
     assert _cli(['evaluate', str(path), '--out', str(tmp_path / 'r')], stub=True) == 0
     captured = capsys.readouterr()
     assert 'no trajectory from' in captured.err and 'faults: 4 episodes' in captured.out
+
+
+def test_report_export_and_import_at_the_command_line(tmp_path, capsys):
+  out = tmp_path / 'tumbling_sample'
+  out.mkdir()
+  shutil.copy(ROOT / 'bench/results/tumbling_sample/episodes.jsonl', out / results.FILE_NAME)
+  assert _cli(['report', str(out)]) == 0  # The committed JSONL, as it is.
+  assert capsys.readouterr().out.startswith('tumbling: 42 episodes')
+  assert _cli(['import', str(out)]) == 0
+  assert 'imported 42 of 42 records' in capsys.readouterr().out
+  assert _cli(['report', str(out)]) == 0  # The database now; the same table.
+  assert capsys.readouterr().out.startswith('tumbling: 42 episodes')
+  for fmt in ('jsonl', 'csv'):
+    target = tmp_path / f'x.{fmt}'
+    assert _cli(['export', str(out), '--format', fmt, '--out', str(target)]) == 0
+    assert f'wrote 42 episodes to {target}' in capsys.readouterr().out
+  assert [r['id'] for r in results.read_jsonl(tmp_path / 'x.jsonl')] == [
+      r['id'] for r in results.read(out)]
