@@ -14,6 +14,7 @@ the bound and (for the net) the estimated memory, before anything is built or co
   before any spec is built; at most `MAX_PROTOCOL_BYTES` of TOML.
 * Video: width and height even, in [`MIN_RENDER_PIXELS`, `MAX_RENDER_PIXELS`]; fps in
   [`MIN_FPS`, `MAX_FPS`].
+* Sweeps: at most `MAX_NSIM` simulations per batch.
 * Ray: a cluster address must accept a connection within `RAY_CONNECT_TIMEOUT_S`.
 """
 
@@ -33,6 +34,7 @@ MAX_RENDER_PIXELS = 4096
 MIN_FPS = 1.0
 MAX_FPS = 240.0
 RAY_CONNECT_TIMEOUT_S = 10.0
+MAX_NSIM = 4096
 
 
 def net_memory_bytes(node_count: int) -> int:

@@ -11,7 +11,7 @@ import pathlib
 import sys
 import time
 
-from debris_suite import validation
+from debris_suite import limits, validation
 from debris_suite.evaluation.results import ResultStore
 from debris_suite.progress import ProgressBar
 from debris_suite.runners import batch
@@ -25,6 +25,8 @@ def check_options(backend: str = 'local', address: str | None = None, nsim: int 
   if backend not in BACKENDS:
     raise ValueError(f'backend must be one of {BACKENDS}, got {backend!r}')
   validation.require_int_at_least('nsim (--nsim)', nsim, 1)
+  if nsim > limits.MAX_NSIM:
+    raise ValueError(f'nsim (--nsim) must be an integer in [1, {limits.MAX_NSIM}], got {nsim!r}')
   validation.require_int_at_least('nthread (--threads)', nthread, 0)
   validation.require_int_at_least('chunk_size (--chunk)', chunk_size, 1)
   if address is not None and backend != 'ray':
