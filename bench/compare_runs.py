@@ -14,26 +14,28 @@ from __future__ import annotations
 
 import argparse
 import collections
-import json
 import pathlib
 
-from debris_suite.evaluation import stats
+from debris_suite.evaluation import results, stats
+from debris_suite.suite import registry
 
 IDENTITY = ('controller', 'net', 'start', 'start_set', 'spin_deg_s', 'alpha_deg', 'beta_deg',
             'start_distance_m')
 
 
+def _identity(value):
+  return float(value) if isinstance(value, int) and not isinstance(value, bool) else value
+
+
 def load(path) -> dict:
-  """Episode identity -> record, from a results folder or a JSONL file."""
+  """Episode identity -> record, from a results folder (SQLite or JSONL) or a JSONL file."""
   path = pathlib.Path(path)
-  if path.is_dir():
-    path = path / 'episodes.jsonl'
-  rows = {}
-  for line in path.read_text().splitlines():
-    if line.strip():
-      row = json.loads(line)
-      rows[tuple(row['params'].get(k) for k in IDENTITY)] = row
-  return rows
+  records = results.read(path) if path.is_dir() else results.read_jsonl(path)
+  keyed = {}
+  for record in records:
+    params = registry.full_params(record['task'], record['params'])  # Defaults filled in.
+    keyed[tuple(_identity(params.get(k)) for k in IDENTITY)] = record
+  return keyed
 
 
 def _mean(values):

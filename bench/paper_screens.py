@@ -1,0 +1,69 @@
+"""The screening table of the paper-fidelity readings, from committed screen results.
+
+Run: `python bench/paper_screens.py` -> `bench/results/paper_screens/screens.md`.
+
+Each screen is `tasks/static_sphere_screen.toml`'s sample (every 5th start: an unbiased 40 of
+the 200, shell net, PID and SMC) run with one guidance variant; `legacy_r0` is the committed
+full static_sphere run (the same starts) and `legacy_r1` the same starts moved by 1 um, so the
+flips between those two are the chaos band a variant must beat. A variant's folder is
+`bench/results/paper_screens/NAME/` (SQLite, or an exported `episodes.jsonl`); rerun one with
+`python bench/paper_screens.py --run NAME` (about 15 min on 2 cores).
+"""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+import sys
+
+sys.path.insert(0, str(pathlib.Path(__file__).parent))
+import compare_runs  # noqa: E402  (bench helper)
+
+ROOT = pathlib.Path(__file__).parent / 'results' / 'paper_screens'
+BASE = pathlib.Path(__file__).parent / 'results' / 'static_sphere'
+# Variant -> (guidance, dotted overrides), in the order they were screened.
+VARIANTS = {
+    'legacy_r1': ('legacy', {'replicate': 1}),
+    'paper_debris': ('paper', {}),
+    'paper_centroid': ('paper', {'fsm.capture_target': 'centroid'}),
+    'improved': ('improved', {}),
+}
+
+
+def run(name: str) -> None:
+  """Runs one variant's screen into its folder (resumable)."""
+  from debris_suite.evaluation import protocol, sweep
+  guidance, overrides = VARIANTS[name]
+  base = protocol.load(pathlib.Path(__file__).parents[1] / 'tasks' / 'static_sphere_screen.toml')
+  fixed = {**base.fixed, 'guidance': guidance, **overrides}
+  grid = {key: values for key, values in base.grid.items() if key != 'replicate'}
+  screen = protocol.Protocol(name, base.task, base.description, base.seed, fixed, grid,
+                             base.path)
+  sweep.evaluate(screen, ROOT / name, progress=True)
+
+
+def main():
+  parser = argparse.ArgumentParser(description=__doc__,
+                                   formatter_class=argparse.RawDescriptionHelpFormatter)
+  parser.add_argument('--run', choices=sorted(VARIANTS), help='run this screen first')
+  args = parser.parse_args()
+  if args.run:
+    run(args.run)
+  base = compare_runs.load(BASE)
+  replicate = compare_runs.load(ROOT / 'legacy_r1')
+  lines = ['# Paper-fidelity screens (shell net, 40 starts: every 5th)', '',
+           'Base: the committed full run (`legacy`), same starts. The replicate band is the '
+           'number of outcomes that flip when those starts move by 1 um (`legacy_r1`).', '']
+  for name, (guidance, overrides) in VARIANTS.items():
+    folder = ROOT / name
+    if not folder.exists():
+      continue
+    lines += [f'## {name}: guidance `{guidance}` {overrides or ""}', '',
+              compare_runs.table(base, compare_runs.load(folder), replicate), '']
+  text = '\n'.join(lines)
+  print(text)
+  (ROOT / 'screens.md').write_text(text + '\n')
+
+
+if __name__ == '__main__':
+  main()
