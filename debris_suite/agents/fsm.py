@@ -51,8 +51,9 @@ class StateMachineSettings:
     envelop_spread_m: Once capturing, in contact and with the satellites within this spread
       (m), the net counts as enveloping the target: each corner's target freezes where the
       corner is, relative to the target, so the closing thrust falls to zero (the paper:
-      capture is confirmed "by the applied thrust reaching zero"). None: never (the corners
-      keep pressing towards `capture_target`).
+      capture is confirmed "by the applied thrust reaching zero"). After
+      `contact_loss_steps` without contact the hold is released and the corners close again.
+      None: never (the corners keep pressing towards `capture_target`).
     envelop_speed_m_s: ... and with every corner slower than this relative to the target
       (m/s), so the corners are frozen where they come to rest (at a turning point of their
       motion) and not where they fly through. None: no speed condition.
@@ -236,7 +237,10 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
           settings.envelop_speed_m_s
     state.hold_offsets_m = np.where(now[:, None, None], corners_m - target_m[:, None],
                                     state.hold_offsets_m)
-    state.enveloped = (state.enveloped | now) & capturing
+    # Contact gone for `contact_loss_steps` while the net still lies on the target: the
+    # hold is released and the corners close again, until contact comes back.
+    released = state.steps_without_contact >= settings.contact_loss_steps
+    state.enveloped = (state.enveloped | now) & capturing & ~released
   approach = centroid[:, None] + spokes + (target_m - centroid)[:, None]
   meeting_point = (centroid if settings.capture_target == 'centroid' else
                    target_m if settings.capture_target == 'debris' else

@@ -152,3 +152,18 @@ def test_distance_to_rotated_boxes():
   distance = geometry.distance_to_boxes(points, np.zeros((1, 3)), np.array([[1.0, 1.0, 1.0]]),
                                         rotation[None])
   np.testing.assert_allclose(distance, [3.0 - np.sqrt(2.0), 0.0, 1.5])
+
+
+def test_the_hold_is_released_when_contact_is_gone_and_the_corners_close_again():
+  settings = fsm.StateMachineSettings(envelop_spread_m=7.5, contact_loss_steps=2,
+                                      loss_distance_m=1.0)
+  target = np.zeros((1, 3))
+  closed = _square([0, 0, -1], side=5.0)[None]
+  on_target = np.array([False])
+  state = _capturing(settings, closed, target, on_target)
+  fsm.step(settings, state, closed, target, np.array([True]), SIDE, on_target)
+  assert state.enveloped[0]
+  for _ in range(2):  # Resting on the target without touching it: no retry, hold released.
+    targets = fsm.step(settings, state, closed, target, np.array([False]), SIDE, on_target)
+  assert state.phase[0] == fsm.CAPTURING and not state.enveloped[0]
+  np.testing.assert_allclose(targets[0], np.zeros((4, 3)))  # Closing on the target again.
