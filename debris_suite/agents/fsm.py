@@ -54,6 +54,10 @@ class StateMachineSettings:
       capture is confirmed "by the applied thrust reaching zero"). After
       `contact_loss_steps` without contact the hold is released and the corners close again.
       None: never (the corners keep pressing towards `capture_target`).
+    envelop_squeeze_m: The frozen corner targets lie this far (m) inside where the corners
+      were, towards the closing point, so the net keeps a light hold on the target: with no
+      force at all a resting net's contacts flicker and the capture test's 200 consecutive
+      steps in contact are never met. 0: frozen exactly where they were.
     envelop_speed_m_s: ... and with every corner slower than this relative to the target
       (m/s), so the corners are frozen where they come to rest (at a turning point of their
       motion) and not where they fly through. None: no speed condition.
@@ -72,6 +76,7 @@ class StateMachineSettings:
   closing_depth_m: float = 3.0
   envelop_spread_m: float | None = None
   envelop_speed_m_s: float | None = None
+  envelop_squeeze_m: float = 0.0
   loss_distance_m: float | None = None
   anchor_orienting: bool = False
 
@@ -83,6 +88,7 @@ class StateMachineSettings:
     validation.require_positive('fsm.closing_depth_m', self.closing_depth_m)
     validation.require_positive_or_none('fsm.envelop_spread_m', self.envelop_spread_m)
     validation.require_positive_or_none('fsm.envelop_speed_m_s', self.envelop_speed_m_s)
+    validation.require_non_negative('fsm.envelop_squeeze_m', self.envelop_squeeze_m)
     validation.require_positive_or_none('fsm.loss_distance_m', self.loss_distance_m)
     validation.require_bool('fsm.anchor_orienting', self.anchor_orienting)
 
@@ -168,6 +174,15 @@ def alignment(corners_m: np.ndarray, target_m: np.ndarray):
   return theta, normal, towards
 
 
+def _closing_point(settings, state, centroid, target_m):
+  """Where the corners close while capturing, (B, 3) m."""
+  if settings.capture_target == 'centroid':
+    return centroid
+  if settings.capture_target == 'debris':
+    return target_m
+  return target_m + state.closing_point_m
+
+
 def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndarray,
          target_m: np.ndarray, in_contact: np.ndarray, stretched_side_m: float,
          off_target: np.ndarray | None = None,
@@ -235,16 +250,18 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
     if settings.envelop_speed_m_s is not None:
       now &= np.linalg.norm(corner_velocities_m_s, axis=-1).max(axis=-1) <= \
           settings.envelop_speed_m_s
-    state.hold_offsets_m = np.where(now[:, None, None], corners_m - target_m[:, None],
-                                    state.hold_offsets_m)
+    held = corners_m - target_m[:, None]
+    if settings.envelop_squeeze_m:
+      inward = geometry.unit(_closing_point(settings, state, centroid, target_m)[:, None] -
+                             corners_m)
+      held = held + settings.envelop_squeeze_m * inward
+    state.hold_offsets_m = np.where(now[:, None, None], held, state.hold_offsets_m)
     # Contact gone for `contact_loss_steps` while the net still lies on the target: the
     # hold is released and the corners close again, until contact comes back.
     released = state.steps_without_contact >= settings.contact_loss_steps
     state.enveloped = (state.enveloped | now) & capturing & ~released
   approach = centroid[:, None] + spokes + (target_m - centroid)[:, None]
-  meeting_point = (centroid if settings.capture_target == 'centroid' else
-                   target_m if settings.capture_target == 'debris' else
-                   target_m + state.closing_point_m)
+  meeting_point = _closing_point(settings, state, centroid, target_m)
   closing = np.broadcast_to(meeting_point[:, None], corners_m.shape)
   closing = np.where(state.enveloped[:, None, None], target_m[:, None] + state.hold_offsets_m,
                      closing)

@@ -29,18 +29,26 @@ class CaptureCriteria:
       nodes with the satellites they carry, mass-weighted: 1400 of its 1410 kg are the
       satellites) or 'net' (the net's nodes alone, each of equal mass). The paper says "the
       barycenter velocities of the net and Envisat".
+    contact_distance_m: None: contact is MuJoCo's (a node's sphere touching the target).
+      A distance (m): the net also counts as in contact while a node's centre lies within it
+      of the target's surface. A net resting on the target, pressed by no thrust, touches it
+      only intermittently in MuJoCo (its nodes bounce by millimetres from one 20 ms step to
+      the next), so the 200 consecutive steps of contact are never met although the net
+      envelops the target.
   """
 
   max_satellite_spread_m: float = 8.0
   max_relative_speed_m_s: float = 0.1
   hold_steps: int = 200
   barycentre: str = 'system'
+  contact_distance_m: float | None = None
 
   def __post_init__(self):
     validation.require_positive('capture.max_satellite_spread_m', self.max_satellite_spread_m)
     validation.require_positive('capture.max_relative_speed_m_s', self.max_relative_speed_m_s)
     validation.require_int_at_least('capture.hold_steps', self.hold_steps, 1)
     validation.require_choice('capture.barycentre', self.barycentre, BARYCENTRES)
+    validation.require_positive_or_none('capture.contact_distance_m', self.contact_distance_m)
 
 
 def satellite_spread(corners_m: np.ndarray) -> np.ndarray:

@@ -49,8 +49,10 @@ class CaptureLogic:
     self.peak_thrust_n = np.zeros(batch)
     self.targets = np.zeros((batch, 4, 3))
     self._target_boxes = target_boxes
-    if self._machine_settings.loss_distance_m is not None and target_boxes is None:
-      raise ValueError('target_boxes are needed when fsm.loss_distance_m is set')
+    if target_boxes is None and (self._machine_settings.loss_distance_m is not None or
+                                 self._criteria.contact_distance_m is not None):
+      raise ValueError('target_boxes are needed when fsm.loss_distance_m or '
+                       'capture.contact_distance_m is set')
     self._target_quaternion_addresses = spacecraft.index.qpos_addresses[0, 0] + np.arange(3, 7)
 
   def reset(self, rows: np.ndarray) -> None:
@@ -90,14 +92,17 @@ class CaptureLogic:
       return None, None
     return {name: getattr(self, name).copy() for name in self._STATE}, self.machine.copy()
 
-  def off_target(self, qpos: np.ndarray) -> np.ndarray:
-    """No net node within `loss_distance_m` of the target's surface, (B,) bool."""
+  def net_distance(self, qpos: np.ndarray) -> np.ndarray:
+    """Distance from the nearest net node's centre to the target's surface, (B,) m."""
     positions = self._spacecraft.index.positions(qpos)
     rotation = geometry.quaternion_to_matrix(qpos[:, self._target_quaternion_addresses])
     relative = positions[:, 1:] - positions[:, :1]
     local = (relative[..., :, None] * rotation[:, None]).sum(axis=-2)  # R^T (p - c).
-    distance = geometry.distance_to_boxes(local, *self._target_boxes).min(axis=-1)
-    return distance > self._machine_settings.loss_distance_m
+    return geometry.distance_to_boxes(local, *self._target_boxes).min(axis=-1)
+
+  def off_target(self, qpos: np.ndarray) -> np.ndarray:
+    """No net node within `loss_distance_m` of the target's surface, (B,) bool."""
+    return self.net_distance(qpos) > self._machine_settings.loss_distance_m
 
   def after_physics(self, qpos, qvel, body_mass, sensordata, time_s, thrust_n,
                     rows=None) -> None:
@@ -127,7 +132,10 @@ class CaptureLogic:
           masses[:, 1:].sum(axis=1, keepdims=True)
     else:
       net_velocity = velocities[:, 1:].mean(axis=1)
-    met = capture.conditions_met(self._criteria, self.in_contact, corners, net_velocity,
+    touching = self.in_contact
+    if self._criteria.contact_distance_m is not None:
+      touching = touching | (self.net_distance(qpos) <= self._criteria.contact_distance_m)
+    met = capture.conditions_met(self._criteria, touching, corners, net_velocity,
                                  velocities[:, 0])
     self.hold = capture.update_hold(self.hold, met)
     self.peak_thrust_n = np.maximum(self.peak_thrust_n,

@@ -14,7 +14,7 @@ builder. Parameters (all optional):
   start_distance_m, start_distance_mode ('surface' | 'centre')
   replicate, replicate_shift_m (a replicate k > 0 moves the start by replicate_shift_m,
                 default 1e-6 m, along a direction drawn from k: the chaos band)
-  guidance      'legacy' | 'paper' | 'improved' (`agents.guidance`), and dotted overrides
+  guidance      'legacy' | 'paper' | 'improved' (`suite.guidance`), and dotted overrides
                 'fsm.<field>', 'pid.<field>', 'smc.<field>'; 'capture.<field>' for the
                 capture criteria (`suite.capture.CaptureCriteria`)
   static_capture only:    start (index 0..199) or start_direction (3 numbers);
@@ -33,7 +33,7 @@ from dm_control import composer
 from dm_control.rl import control
 
 from debris_suite import limits
-from debris_suite.agents import guidance as guidance_presets
+from debris_suite.suite import guidance as guidance_presets
 from debris_suite.entities.net import NetSettings
 from debris_suite.physics import health
 from debris_suite.physics.orbit import OrbitSettings
@@ -138,17 +138,9 @@ def _dotted(params: dict) -> dict:
 
 
 def _guidance_and_criteria(name, dotted: dict):
-  """The guidance preset with its dotted overrides, and the capture criteria with theirs."""
-  dotted = dict(dotted)
-  criteria_fields = {key.split('.', 1)[1]: dotted.pop(key) for key in list(dotted)
-                     if key.startswith('capture.')}
+  """The guidance preset with its dotted overrides, and its capture criteria."""
   guidance = guidance_presets.resolve(name, dotted)
-  names = sorted(f.name for f in dataclasses.fields(capture.CaptureCriteria))
-  unknown = sorted(set(criteria_fields) - set(names))
-  if unknown:
-    raise ValueError(f'unknown parameter(s) {", ".join("capture." + k for k in unknown)}; '
-                     f'capture. fields: {", ".join(names)}')
-  return guidance, dataclasses.replace(capture.CaptureCriteria(), **criteria_fields)
+  return guidance, guidance.capture
 
 
 def _normalised_dotted(key: str, value):

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from debris_suite import geometry
-from debris_suite.agents import fsm, guidance, tracking
+from debris_suite.agents import fsm, tracking
+from debris_suite.suite import guidance
 
 SIDE = 12.0
 

@@ -178,3 +178,32 @@ def test_replicates_move_the_start_by_the_shift_and_random_sets_differ_from_the_
     debris_suite.load('static_capture', start_set='grid')
   with pytest.raises(ValueError, match='replicate'):
     debris_suite.load('static_capture', replicate=-1)
+
+
+def test_net_distance_to_the_target_surface_follows_its_boxes_and_attitude():
+  import debris_suite
+  env = debris_suite.load('static_capture', seed=0, start_direction=(0.0, 0.0, 1.0),
+                          start_distance_m=2.0, time_limit_s=1.0, guidance='paper')
+  env.reset()
+  logic, physics = env.task._logic, env.physics
+  qpos = physics.data.qpos[None].copy()
+  # 2 m above the bus's top face; the solar array lies lower and farther.
+  np.testing.assert_allclose(logic.net_distance(qpos), [2.0], atol=1e-9)
+  np.testing.assert_array_equal(logic.off_target(qpos), [True])  # Farther than 1 m.
+  # Envisat turned about x: its solar array now stands 2.5 m tall, under the net's edge.
+  # MuJoCo's own geom distances (node spheres of 5 cm) give the reference.
+  angle = np.deg2rad(70.0)
+  qpos[0, logic._target_quaternion_addresses] = [np.cos(angle / 2), np.sin(angle / 2), 0, 0]
+  physics.data.qpos[:] = qpos[0]
+  physics.forward()
+  data = physics.data
+  envisat = physics.bind(env.task.scene.envisat.body).element_id
+  nodes = env.task.dynamics.index.positions(data.qpos)[1:]
+  reference = np.inf
+  for geom in np.flatnonzero(physics.model.geom_bodyid == envisat):  # MuJoCo's own poses.
+    local = (nodes - data.geom_xpos[geom]) @ data.geom_xmat[geom].reshape(3, 3)
+    outside = np.maximum(np.abs(local) - physics.model.geom_size[geom], 0.0)
+    reference = min(reference, np.linalg.norm(outside, axis=1).min())
+  distance = logic.net_distance(qpos)[0]
+  assert distance < 1.9  # The array came closer than the bus.
+  np.testing.assert_allclose(distance, reference, atol=1e-6)

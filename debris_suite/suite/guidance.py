@@ -12,7 +12,8 @@ reading is a parameter, and a guidance preset fixes them all at once:
   damped PID and a faster sliding surface.
 
 `load(..., guidance='paper', **{'fsm.envelop_spread_m': 7.0, 'pid.kd': 0.2})` starts from a
-preset and overrides single fields (dotted names: `fsm.`, `pid.`, `smc.` + the field).
+preset and overrides single fields (dotted names: `fsm.`, `pid.`, `smc.`, `capture.` + the
+field).
 """
 
 from __future__ import annotations
@@ -21,25 +22,31 @@ import dataclasses
 
 from debris_suite.agents.fsm import StateMachineSettings
 from debris_suite.agents.tracking import PidGains, SmcGains
+from debris_suite.suite.capture import CaptureCriteria
 
 
 @dataclasses.dataclass(frozen=True)
 class Guidance:
-  """A complete reading: the state machine's settings and both trackers' gains."""
+  """A complete reading: the state machine, both trackers' gains and the capture test."""
 
   fsm: StateMachineSettings = StateMachineSettings()
   pid: PidGains = PidGains()
   smc: SmcGains = SmcGains()
+  capture: CaptureCriteria = CaptureCriteria()
 
 
 _PAPER_FSM = StateMachineSettings(envelop_spread_m=7.5, envelop_speed_m_s=0.1,
                                   loss_distance_m=1.0, anchor_orienting=True)
 
+# A net lying on the target counts as touching it for the capture test (node centres within
+# 10 cm of the surface: the 5 cm node radius and 5 cm of bounce); see CaptureCriteria.
+_PAPER_CAPTURE = CaptureCriteria(contact_distance_m=0.1)
+
 PRESETS = {
     'legacy': Guidance(),
-    'paper': Guidance(fsm=_PAPER_FSM),
+    'paper': Guidance(fsm=_PAPER_FSM, capture=_PAPER_CAPTURE),
     'improved': Guidance(fsm=_PAPER_FSM, pid=PidGains(kp=1e-2, ki=0.0, kd=0.2),
-                         smc=SmcGains(slope=5e-2)),
+                         smc=SmcGains(slope=5e-2), capture=_PAPER_CAPTURE),
 }
 DEFAULT = 'legacy'
 GROUPS = tuple(field.name for field in dataclasses.fields(Guidance))
