@@ -20,10 +20,12 @@ class TrackingAgent:
     controller: 'pid' or 'smc'.
     control_timestep_s: The environment's control step, s.
     gains: `PidGains` or `SmcGains`; the paper's by default.
+    thrust_limit_n: The thrusters' limit, N (the PID's anti-windup).
   """
 
-  def __init__(self, controller: str, control_timestep_s: float, gains=None):
-    self._tracker = tracking.make_tracker(controller, gains)
+  def __init__(self, controller: str, control_timestep_s: float, gains=None,
+               thrust_limit_n: float = 20.0):
+    self._tracker = tracking.make_tracker(controller, gains, thrust_limit_n)
     self.controller = controller
     self._timestep_s = control_timestep_s
 
@@ -42,4 +44,4 @@ def make_agent(env) -> TrackingAgent:
   """The agent a loaded environment's task was configured for (its `controller`)."""
   task = env.task
   return TrackingAgent(task.settings.controller, task.settings.control_timestep_s,
-                       task.settings.gains)
+                       task.settings.gains, task.scene.settings.satellite.thrust_limit_n)

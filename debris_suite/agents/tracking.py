@@ -38,17 +38,23 @@ class PidGains:
     kd: Derivative gain, 1/s per unit mass (N s/m).
     per_unit_mass: F = m (Kp e + ...) when True; F = Kp e + ... (the paper's numbers read
       as newtons per metre) when False.
+    anti_windup: Integrate a corner's error only while its command is within the thrust
+      limit (conditional integration, the usual guard of a PID whose actuator saturates; the
+      paper is silent). Without it, an error the corners cannot remove (pressing on the
+      target while capturing) winds the integral up until the thrusters sit at the limit.
   """
 
   kp: float = 1e-2
   ki: float = 1e-4
   kd: float = 1e-3
   per_unit_mass: bool = True
+  anti_windup: bool = False
 
   def __post_init__(self):
     for name in ('kp', 'ki', 'kd'):
       validation.require_non_negative(f'pid.{name}', getattr(self, name))
     validation.require_bool('pid.per_unit_mass', self.per_unit_mass)
+    validation.require_bool('pid.anti_windup', self.anti_windup)
 
   @property
   def damping_ratio(self) -> float:
@@ -121,11 +127,17 @@ class _Tracker:
 
 
 class PidTracker(_Tracker):
-  """F = m (Kp e + Ki integral(e) dt + Kd de/dt)."""
+  """F = m (Kp e + Ki integral(e) dt + Kd de/dt).
 
-  def __init__(self, gains: PidGains = PidGains()):
+  Args:
+    gains: The gains.
+    thrust_limit_n: The thrusters' limit, N (for `gains.anti_windup`).
+  """
+
+  def __init__(self, gains: PidGains = PidGains(), thrust_limit_n: float = 20.0):
     super().__init__()
     self.gains = gains
+    self.thrust_limit_n = thrust_limit_n
     self._integral = 0.0
 
   def reset(self) -> None:
@@ -142,10 +154,16 @@ class PidTracker(_Tracker):
     self._begin(phase)
     error = targets_m - corners_m
     rate = self._difference('error', error, timestep_s)
-    self._integral = self._integral + error * timestep_s
     g = self.gains
-    acceleration = g.kp * error + g.ki * self._integral + g.kd * rate
-    return masses_kg[..., None] * acceleration if g.per_unit_mass else acceleration
+    integral = self._integral + error * timestep_s
+    scale = masses_kg[..., None] if g.per_unit_mass else 1.0
+    command = scale * (g.kp * error + g.ki * integral + g.kd * rate)
+    if g.anti_windup:
+      within = np.linalg.norm(command, axis=-1, keepdims=True) <= self.thrust_limit_n
+      integral = np.where(within, integral, self._integral + 0.0 * error)
+      command = scale * (g.kp * error + g.ki * integral + g.kd * rate)
+    self._integral = integral
+    return command
 
 
 class SmcTracker(_Tracker):
@@ -174,8 +192,10 @@ class SmcTracker(_Tracker):
 CONTROLLERS = {'pid': (PidTracker, PidGains), 'smc': (SmcTracker, SmcGains)}
 
 
-def make_tracker(controller: str, gains=None) -> _Tracker:
+def make_tracker(controller: str, gains=None, thrust_limit_n: float = 20.0) -> _Tracker:
   """A tracker by name ('pid' or 'smc') with `gains` (its gains class; default: the paper's).
+
+  `thrust_limit_n` (N) is the thrusters' limit, for the PID's anti-windup.
 
   Raises:
     ValueError: For an unknown controller or gains of the other controller's class.
@@ -186,4 +206,4 @@ def make_tracker(controller: str, gains=None) -> _Tracker:
   if not isinstance(gains, gains_class):
     raise ValueError(f'gains for {controller!r} must be a {gains_class.__name__}, '
                      f'got {gains!r}')
-  return tracker_class(gains)
+  return PidTracker(gains, thrust_limit_n) if controller == 'pid' else tracker_class(gains)

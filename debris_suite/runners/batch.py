@@ -116,7 +116,8 @@ class _Group:
     self.logic = CaptureLogic(self.spacecraft, task_settings, scene_settings.net.side_length_m,
                               self.scene.contact_sensor_addresses(self.physics), nsim,
                               target_boxes=self.scene.target_boxes(self.physics))
-    self.tracker = tracking.make_tracker(task_settings.controller, task_settings.gains)
+    self.tracker = tracking.make_tracker(task_settings.controller, task_settings.gains,
+                                         scene_settings.satellite.thrust_limit_n)
     self.propellant = self.spacecraft.initial_propellant(nsim)
     self.thrust = np.zeros((nsim, 4, 3))
     self.specs = [None] * nsim

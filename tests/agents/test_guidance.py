@@ -168,3 +168,18 @@ def test_the_hold_is_released_when_contact_is_gone_and_the_corners_close_again()
     targets = fsm.step(settings, state, closed, target, np.array([False]), SIDE, on_target)
   assert state.phase[0] == fsm.CAPTURING and not state.enveloped[0]
   np.testing.assert_allclose(targets[0], np.zeros((4, 3)))  # Closing on the target again.
+
+
+def test_pid_anti_windup_stops_integrating_while_the_command_is_saturated():
+  corners, targets = np.zeros((1, 4, 3)), np.full((1, 4, 3), 100.0)  # Far: saturated.
+  masses, phase = np.full((1, 4), 350.0), np.zeros(1, int)
+  plain = tracking.make_tracker('pid', tracking.PidGains(kd=0.0))
+  guarded = tracking.make_tracker('pid', tracking.PidGains(kd=0.0, anti_windup=True), 20.0)
+  for _ in range(100):
+    plain.command(corners, targets, masses, phase, 0.02)
+    guarded.command(corners, targets, masses, phase, 0.02)
+  assert np.all(plain._integral > 1.9) and np.all(guarded._integral == 0.0)
+  near = np.full((1, 4, 3), 0.01)  # Within the limit: both integrate the same error.
+  before = guarded._integral.copy()
+  guarded.command(corners, near, masses, phase, 0.02)
+  np.testing.assert_allclose(guarded._integral - before, 0.01 * 0.02)
