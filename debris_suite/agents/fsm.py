@@ -67,6 +67,11 @@ class StateMachineSettings:
     anchor_orienting: Orienting turns the net about a centre held fixed relative to the
       target, latched when orienting begins (at the start, and at each retry), instead of
       about the corners' current centroid, so that a retry stops the net's drift.
+    closing_timeout_steps: A capture attempt that has not enveloped the target after this
+      many control steps of capturing is abandoned (a retry): the net is pressed on the
+      target in a pose it cannot close from. None: never (the paper).
+    retreat_m: At a retry, the orienting centre is latched this much farther from the target
+      than the net is (m), so the net backs off before it turns and approaches again.
   """
 
   max_alignment_deg: float = 36.0
@@ -79,6 +84,8 @@ class StateMachineSettings:
   envelop_squeeze_m: float = 0.0
   loss_distance_m: float | None = None
   anchor_orienting: bool = False
+  closing_timeout_steps: int | None = None
+  retreat_m: float = 0.0
 
   def __post_init__(self):
     validation.require_choice('fsm.capture_target', self.capture_target, CAPTURE_TARGETS)
@@ -91,6 +98,9 @@ class StateMachineSettings:
     validation.require_non_negative('fsm.envelop_squeeze_m', self.envelop_squeeze_m)
     validation.require_positive_or_none('fsm.loss_distance_m', self.loss_distance_m)
     validation.require_bool('fsm.anchor_orienting', self.anchor_orienting)
+    if self.closing_timeout_steps is not None:
+      validation.require_int_at_least('fsm.closing_timeout_steps', self.closing_timeout_steps, 1)
+    validation.require_non_negative('fsm.retreat_m', self.retreat_m)
 
 
 @dataclasses.dataclass
@@ -106,6 +116,10 @@ class MachineState:
       ('contact_centroid', 'beyond').
     enveloped: (B,) the net envelops the target (corner targets frozen).
     hold_offsets_m: (B, 4, 3) m, the frozen corner targets relative to the target.
+    capturing_steps: (B,) control steps since the current capture attempt began.
+    backing_off: (B,) an abandoned attempt: contact does not start capturing, nor does
+      orienting turn into approaching, until the net has been out of contact for
+      `contact_loss_steps`.
   """
 
   phase: np.ndarray
@@ -115,12 +129,15 @@ class MachineState:
   closing_point_m: np.ndarray
   enveloped: np.ndarray
   hold_offsets_m: np.ndarray
+  capturing_steps: np.ndarray
+  backing_off: np.ndarray
 
   @classmethod
   def initial(cls, batch: int) -> 'MachineState':
     return cls(np.full(batch, ORIENTING), np.zeros(batch, int), np.zeros(batch, int),
                np.full((batch, 3), np.nan), np.full((batch, 3), np.nan),
-               np.zeros(batch, bool), np.zeros((batch, 4, 3)))
+               np.zeros(batch, bool), np.zeros((batch, 4, 3)), np.zeros(batch, int),
+               np.zeros(batch, bool))
 
   def reset(self, rows) -> None:
     """Starts new episodes in `rows` (a boolean mask or indices)."""
@@ -226,20 +243,32 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
   lost = (state.phase == CAPTURING) & (state.steps_without_contact >= settings.contact_loss_steps)
   if off_target is not None and settings.loss_distance_m is not None:
     lost &= np.asarray(off_target, dtype=bool)
+  if settings.closing_timeout_steps is not None:
+    stalled = (state.phase == CAPTURING) & ~state.enveloped & (
+        state.capturing_steps >= settings.closing_timeout_steps)
+    lost |= stalled
+    state.backing_off = (state.backing_off | stalled) & (
+        state.steps_without_contact < settings.contact_loss_steps)
   state.retries = state.retries + lost
   phase = np.where(lost, ORIENTING, state.phase)
-  phase = np.where(in_contact, CAPTURING, phase)
+  phase = np.where(in_contact & ~state.backing_off, CAPTURING, phase)
   if settings.anchor_orienting:
     latch = (phase == ORIENTING) & (lost | np.isnan(state.anchor_m).any(axis=-1))
-    state.anchor_m = np.where(latch[:, None], centroid - target_m, state.anchor_m)
+    anchor = centroid - target_m
+    if settings.retreat_m:
+      anchor = np.where(lost[:, None], anchor + settings.retreat_m * geometry.unit(anchor),
+                        anchor)
+    state.anchor_m = np.where(latch[:, None], anchor, state.anchor_m)
     oriented = (target_m + state.anchor_m)[:, None] + spokes
   else:
     oriented = centroid[:, None] + spokes
-  phase = np.where((phase == ORIENTING) & aligned & area_ok, APPROACHING, phase)
+  phase = np.where((phase == ORIENTING) & aligned & area_ok & ~state.backing_off,
+                   APPROACHING, phase)
   state.phase = phase
 
   capturing = phase == CAPTURING
   began = capturing & (previous_phase != CAPTURING)
+  state.capturing_steps = np.where(capturing & ~began, state.capturing_steps + 1, 0)
   if settings.capture_target in ('contact_centroid', 'beyond'):
     latched = (centroid - target_m if settings.capture_target == 'contact_centroid' else
                settings.closing_depth_m * geometry.unit(target_m - centroid))

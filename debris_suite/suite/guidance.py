@@ -8,8 +8,10 @@ reading is a parameter, and a guidance preset fixes them all at once:
   the corners' current centroid.
 * `paper`: our faithful reading: closing thrust that falls to zero once the net envelops the
   target, a retry only when the net is off the target, orienting about a held centre.
-* `improved`: ours, beyond the paper (documented as such): the `paper` state machine with a
-  damped PID and a faster sliding surface.
+* `improved`: ours, beyond the paper (documented as such): the `paper` state machine that
+  also abandons a capture attempt that has not closed after 60 s and backs off 3 m before it
+  tries again, a critically damped PID (Kd = 2 sqrt(Kp), no integral) and a sliding surface
+  5x steeper (lambda 0.05 1/s).
 
 `load(..., guidance='paper', **{'fsm.envelop_spread_m': 7.0, 'pid.kd': 0.2})` starts from a
 preset and overrides single fields (dotted names: `fsm.`, `pid.`, `smc.`, `capture.` + the
@@ -45,8 +47,10 @@ _PAPER_CAPTURE = CaptureCriteria(contact_distance_m=0.1)
 PRESETS = {
     'legacy': Guidance(),
     'paper': Guidance(fsm=_PAPER_FSM, capture=_PAPER_CAPTURE),
-    'improved': Guidance(fsm=_PAPER_FSM, pid=PidGains(kp=1e-2, ki=0.0, kd=0.2),
-                         smc=SmcGains(slope=5e-2), capture=_PAPER_CAPTURE),
+    'improved': Guidance(
+        fsm=dataclasses.replace(_PAPER_FSM, closing_timeout_steps=3000, retreat_m=3.0),
+        pid=PidGains(kp=1e-2, ki=0.0, kd=0.2), smc=SmcGains(slope=5e-2),
+        capture=_PAPER_CAPTURE),
 }
 DEFAULT = 'legacy'
 GROUPS = tuple(field.name for field in dataclasses.fields(Guidance))

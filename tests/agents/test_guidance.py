@@ -183,3 +183,25 @@ def test_pid_anti_windup_stops_integrating_while_the_command_is_saturated():
   before = guarded._integral.copy()
   guarded.command(corners, near, masses, phase, 0.02)
   np.testing.assert_allclose(guarded._integral - before, 0.01 * 0.02)
+
+
+def test_a_capture_that_cannot_close_is_abandoned_and_the_net_backs_off():
+  settings = fsm.StateMachineSettings(envelop_spread_m=7.5, closing_timeout_steps=3,
+                                      anchor_orienting=True, retreat_m=2.0,
+                                      loss_distance_m=1.0, contact_loss_steps=2)
+  target = np.zeros((1, 3))
+  wide = _square([0, 0, 1])[None]  # Spread 17 m: never envelops.
+  on_target = np.array([False])
+  state = _capturing(settings, wide, target, on_target)
+  for _ in range(4):
+    fsm.step(settings, state, wide, target, np.array([True]), SIDE, on_target)
+  # Abandoned although still touching: orienting about a centre 2 m farther out.
+  assert state.retries[0] == 1 and state.phase[0] == fsm.ORIENTING and state.backing_off[0]
+  np.testing.assert_allclose(state.anchor_m[0], [0.0, 0.0, 3.0])  # 1 m out, plus 2 m.
+  fsm.step(settings, state, wide, target, np.array([True]), SIDE, on_target)
+  assert state.phase[0] == fsm.ORIENTING  # Contact does not restart capturing yet ...
+  for _ in range(settings.contact_loss_steps):
+    fsm.step(settings, state, wide + [0, 0, 3], target, np.array([False]), SIDE, on_target)
+  assert not state.backing_off[0]  # ... until the net has been clear of the target.
+  fsm.step(settings, state, wide, target, np.array([True]), SIDE, on_target)
+  assert state.phase[0] == fsm.CAPTURING
