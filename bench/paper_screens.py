@@ -6,8 +6,8 @@ Each screen is `tasks/static_sphere_screen.toml`'s sample (every 5th start: an u
 the 200, shell net, PID and SMC) run with one guidance variant; `legacy_r0` is the committed
 full static_sphere run (the same starts) and `legacy_r1` the same starts moved by 1 um, so the
 flips between those two are the chaos band a variant must beat. A variant's folder is
-`bench/results/paper_screens/NAME/` (SQLite, or an exported `episodes.jsonl`); rerun one with
-`python bench/paper_screens.py --run NAME` (about 15 min on 2 cores).
+`bench/results/paper_screens/NAME/` (an exported `episodes.jsonl`); rerun one with
+`python bench/paper_screens.py --run NAME` (7-20 min on 2 cores) into `NAME.rerun/`.
 """
 
 from __future__ import annotations
@@ -24,22 +24,27 @@ BASE = pathlib.Path(__file__).parent / 'results' / 'static_sphere'
 # Variant -> (guidance, dotted overrides), in the order they were screened.
 VARIANTS = {
     'legacy_r1': ('legacy', {'replicate': 1}),
-    'paper_debris': ('paper', {}),
-    'paper_centroid': ('paper', {'fsm.capture_target': 'centroid'}),
-    'improved': ('improved', {}),
+    'paper_v2': ('paper', {'pid.anti_windup': False}),
+    'paper_v2_aw': ('paper', {}),
+    'paper_v2_literal': ('paper', {'pid.per_unit_mass': False, 'smc.per_unit_mass': False}),
+    'paper_v2_centroid': ('paper', {'fsm.capture_target': 'centroid'}),
+    'improved': ('improved', {'fsm.closing_timeout_steps': None, 'fsm.retreat_m': 0.0}),
+    'improved_v2': ('improved', {}),
 }
+CONTROLLERS = {'paper_v2_aw': ('pid',)}  # Screens of one controller only.
 
 
 def run(name: str) -> None:
-  """Runs one variant's screen into its folder (resumable)."""
+  """Runs one variant's screen into `NAME.rerun/` beside the committed one (resumable)."""
   from debris_suite.evaluation import protocol, sweep
   guidance, overrides = VARIANTS[name]
   base = protocol.load(pathlib.Path(__file__).parents[1] / 'tasks' / 'static_sphere_screen.toml')
   fixed = {**base.fixed, 'guidance': guidance, **overrides}
   grid = {key: values for key, values in base.grid.items() if key != 'replicate'}
+  grid['controller'] = CONTROLLERS.get(name, grid['controller'])
   screen = protocol.Protocol(name, base.task, base.description, base.seed, fixed, grid,
                              base.path)
-  sweep.evaluate(screen, ROOT / name, progress=True)
+  sweep.evaluate(screen, ROOT / f'{name}.rerun', progress=True)
 
 
 def main():

@@ -7,7 +7,9 @@ reading is a parameter, and a guidance preset fixes them all at once:
   of mass while capturing, never easing off; retry on 2 s without contact; orienting about
   the corners' current centroid.
 * `paper`: our faithful reading: closing thrust that falls to zero once the net envelops the
-  target, a retry only when the net is off the target, orienting about a held centre.
+  target, a retry only when the net is off the target, orienting about a held centre, a net
+  resting on the target counted as touching it, and a PID integral that does not wind up
+  while the thrust is saturated; the paper's gains, per unit mass.
 * `improved`: ours, beyond the paper (documented as such): the `paper` state machine that
   also abandons a capture attempt that has not closed after 60 s and backs off 3 m before it
   tries again, a critically damped PID (Kd = 2 sqrt(Kp), no integral) and a sliding surface
@@ -46,7 +48,7 @@ _PAPER_CAPTURE = CaptureCriteria(contact_distance_m=0.1)
 
 PRESETS = {
     'legacy': Guidance(),
-    'paper': Guidance(fsm=_PAPER_FSM, capture=_PAPER_CAPTURE),
+    'paper': Guidance(fsm=_PAPER_FSM, pid=PidGains(anti_windup=True), capture=_PAPER_CAPTURE),
     'improved': Guidance(
         fsm=dataclasses.replace(_PAPER_FSM, closing_timeout_steps=3000, retreat_m=3.0),
         pid=PidGains(kp=1e-2, ki=0.0, kd=0.2), smc=SmcGains(slope=5e-2),
