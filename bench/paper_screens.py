@@ -32,6 +32,13 @@ VARIANTS = {
     'improved_v2': ('improved', {}),
 }
 CONTROLLERS = {'paper_v2_aw': ('pid',)}  # Screens of one controller only.
+# Screens of earlier states of the `paper` reading, kept as measured; the code that ran them
+# is the commit named (their settings no longer exist as such).
+HISTORY = {
+    'paper_v1': '243e7fc: envelop-and-hold (7.5 m, 0.1 m/s), retry off target (1 m), '
+                'anchored orienting; no hold release, MuJoCo contacts only',
+    'paper_release': '947702d: paper_v1 and the hold released after 2 s without contact',
+}
 
 
 def run(name: str) -> None:
@@ -59,11 +66,14 @@ def main():
   lines = ['# Paper-fidelity screens (shell net, 40 starts: every 5th)', '',
            'Base: the committed full run (`legacy`), same starts. The replicate band is the '
            'number of outcomes that flip when those starts move by 1 um (`legacy_r1`).', '']
-  for name, (guidance, overrides) in VARIANTS.items():
+  titles = {name: f'guidance `{guidance}` {overrides or ""}'
+            for name, (guidance, overrides) in VARIANTS.items()}
+  titles.update({name: f'commit {text}' for name, text in HISTORY.items()})
+  for name in ('legacy_r1', *HISTORY, *[n for n in VARIANTS if n != 'legacy_r1']):
     folder = ROOT / name
     if not folder.exists():
       continue
-    lines += [f'## {name}: guidance `{guidance}` {overrides or ""}', '',
+    lines += [f'## {name}: {titles[name]}', '',
               compare_runs.table(base, compare_runs.load(folder), replicate), '']
   text = '\n'.join(lines)
   print(text)
