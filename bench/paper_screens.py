@@ -30,7 +30,11 @@ VARIANTS = {
     'paper_v2_centroid': ('paper', {'fsm.capture_target': 'centroid'}),
     'improved': ('improved', {'fsm.closing_timeout_steps': None, 'fsm.retreat_m': 0.0}),
     'improved_v2': ('improved', {}),
+    # Another start set: 40 uniformly random directions (`start_set = "random"`).
+    'random_legacy': ('legacy', {'start_set': 'random'}),
+    'random_improved': ('improved', {'start_set': 'random'}),
 }
+RANDOM_START_RANGE = (0, 40)
 CONTROLLERS = {'paper_v2_aw': ('pid',)}  # Screens of one controller only.
 # Screens of earlier states of the `paper` reading, kept as measured; the code that ran them
 # is the commit named (their settings no longer exist as such).
@@ -49,6 +53,8 @@ def run(name: str) -> None:
   fixed = {**base.fixed, 'guidance': guidance, **overrides}
   grid = {key: values for key, values in base.grid.items() if key != 'replicate'}
   grid['controller'] = CONTROLLERS.get(name, grid['controller'])
+  if name.startswith('random_'):
+    grid['start'] = tuple(range(*RANDOM_START_RANGE))
   screen = protocol.Protocol(name, base.task, base.description, base.seed, fixed, grid,
                              base.path)
   sweep.evaluate(screen, ROOT / f'{name}.rerun', progress=True)
@@ -69,12 +75,17 @@ def main():
   titles = {name: f'guidance `{guidance}` {overrides or ""}'
             for name, (guidance, overrides) in VARIANTS.items()}
   titles.update({name: f'commit {text}' for name, text in HISTORY.items()})
-  for name in ('legacy_r1', *HISTORY, *[n for n in VARIANTS if n != 'legacy_r1']):
+  lattice = [n for n in VARIANTS if n != 'legacy_r1' and not n.startswith('random_')]
+  for name in ('legacy_r1', *HISTORY, *lattice):
     folder = ROOT / name
     if not folder.exists():
       continue
     lines += [f'## {name}: {titles[name]}', '',
               compare_runs.table(base, compare_runs.load(folder), replicate), '']
+  if (ROOT / 'random_legacy').exists() and (ROOT / 'random_improved').exists():
+    lines += ['## Another start set: 40 random directions, `improved` against `legacy`', '',
+              compare_runs.table(compare_runs.load(ROOT / 'random_legacy'),
+                                 compare_runs.load(ROOT / 'random_improved')), '']
   text = '\n'.join(lines)
   print(text)
   (ROOT / 'screens.md').write_text(text + '\n')
