@@ -28,14 +28,16 @@ VARIANTS = {
     'paper_v2_aw': ('paper', {}),
     'paper_v2_literal': ('paper', {'pid.per_unit_mass': False, 'smc.per_unit_mass': False}),
     'paper_v2_centroid': ('paper', {'fsm.capture_target': 'centroid'}),
-    'improved': ('improved', {'fsm.closing_timeout_steps': None, 'fsm.retreat_m': 0.0}),
-    'improved_v2': ('improved', {}),
+    'improved': ('improved', {'fsm.closing_timeout_steps': None, 'fsm.retreat_m': 0.0,
+                              'smc.boundary': 0.01}),
+    'improved_v2': ('improved', {'smc.boundary': 0.01}),
+    'improved_v3_smc': ('improved', {}),
     # Another start set: 40 uniformly random directions (`start_set = "random"`).
     'random_legacy': ('legacy', {'start_set': 'random'}),
     'random_improved': ('improved', {'start_set': 'random'}),
 }
 RANDOM_START_RANGE = (0, 40)
-CONTROLLERS = {'paper_v2_aw': ('pid',)}  # Screens of one controller only.
+CONTROLLERS = {'paper_v2_aw': ('pid',), 'improved_v3_smc': ('smc',)}  # Screens of one controller only.
 # Screens of earlier states of the `paper` reading, kept as measured; the code that ran them
 # is the commit named (their settings no longer exist as such).
 HISTORY = {
