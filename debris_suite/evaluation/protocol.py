@@ -43,6 +43,7 @@ except ModuleNotFoundError:  # Python 3.10.
 import numpy as np
 
 from debris_suite import limits
+from debris_suite.evaluation.results import jsonable
 from debris_suite.runners.batch import EpisodeSpec
 from debris_suite.suite import registry
 
@@ -95,14 +96,14 @@ class Protocol:
   def description_for_fingerprint(self) -> dict:
     """What the fingerprint covers, in a form whose differences can be named."""
     return dict(name=self.name, task=self.task, seed=self.seed,
-                fixed=_jsonable(registry.canonical_params(self.task, self.fixed)),
-                grid={key: _jsonable(list(values)) for key, values in sorted(self.grid.items())})
+                fixed=jsonable(registry.canonical_params(self.task, self.fixed)),
+                grid={key: jsonable(list(values)) for key, values in sorted(self.grid.items())})
 
   def fingerprint(self) -> str:
     """SHA-256 of the expanded episodes: every id with its full parameters (defaults in)."""
     return _fingerprint(self.task, self.seed, self.name, json.dumps(
-        {key: _jsonable(list(values)) for key, values in sorted(self.grid.items())}),
-        json.dumps(_jsonable(self.fixed), sort_keys=True))
+        {key: jsonable(list(values)) for key, values in sorted(self.grid.items())}),
+        json.dumps(jsonable(self.fixed), sort_keys=True))
 
 
 @functools.lru_cache(maxsize=8)
@@ -114,18 +115,9 @@ def _fingerprint(task, seed, name, grid_json, fixed_json) -> str:
     params = {**fixed, **dict(zip(keys, values))}
     spec = EpisodeSpec.make(task, seed=seed, protocol=name,
                             **registry.canonical_params(task, params))
-    digest.update(json.dumps([spec.id, _jsonable(registry.full_params(task, params))],
+    digest.update(json.dumps([spec.id, jsonable(registry.full_params(task, params))],
                              sort_keys=True).encode() + b'\n')
   return digest.hexdigest()
-
-
-def _jsonable(value):
-  """Tuples as lists, recursively (what JSON gives back)."""
-  if isinstance(value, (list, tuple)):
-    return [_jsonable(v) for v in value]
-  if isinstance(value, dict):
-    return {k: _jsonable(v) for k, v in value.items()}
-  return value
 
 
 def changes(old: dict, new: dict) -> list:
@@ -254,7 +246,7 @@ def load(path) -> Protocol:
     canonical = tuple(_normalised(path, f'[grid].{key}', task, key, v) for v in values)
     seen = {}
     for value, given in zip(canonical, values):
-      marker = json.dumps(_jsonable(value))
+      marker = json.dumps(jsonable(value))
       if marker in seen:
         raise ProtocolError(f'{path}: [grid].{key}: duplicate value {given!r} (same as '
                             f'{seen[marker]!r}); each episode must be distinct')

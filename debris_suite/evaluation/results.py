@@ -218,21 +218,23 @@ def _holder(lock_path) -> str:
   return text or 'another process'
 
 
+def jsonable(value):
+  """Tuples as lists, recursively (what JSON gives back)."""
+  if isinstance(value, (list, tuple)):
+    return [jsonable(v) for v in value]
+  if isinstance(value, dict):
+    return {k: jsonable(v) for k, v in value.items()}
+  return value
+
+
 def _record(outcome) -> dict:
   from debris_suite.suite import registry  # Imported here so readers stay light.
   spec = outcome.spec
   return dict(id=spec.id, status=outcome.status, reason=outcome.reason, task=spec.task,
               seed=spec.seed, protocol=spec.protocol,
-              params=_jsonable(registry.full_params(spec.task, dict(spec.params))),
+              params=jsonable(registry.full_params(spec.task, dict(spec.params))),
               metrics=outcome.metrics, steps=int(outcome.steps), finished_unix_s=time.time())
 
-
-def _jsonable(value):
-  if isinstance(value, (list, tuple)):
-    return [_jsonable(v) for v in value]
-  if isinstance(value, dict):
-    return {k: _jsonable(v) for k, v in value.items()}
-  return value
 
 
 class ResultStore:
@@ -359,7 +361,7 @@ class ResultStore:
       from debris_suite.suite import registry
       for record in self.records:
         spec = expected.get(record['id'])
-        if spec is None or _jsonable(registry.full_params(
+        if spec is None or jsonable(registry.full_params(
             spec.task, dict(spec.params))) != record['params']:
           raise ProtocolChangedError(
               f'{self.folder} holds episode {record["id"]}, which {protocol.path} '
@@ -553,7 +555,6 @@ def import_jsonl(folder, source=None) -> dict:
   Returns:
     Counts: `read`, `imported`, `already_there`, `torn_tail` (0 or 1), `renamed_ids`.
   """
-  from debris_suite.evaluation.protocol import _jsonable as jsonable
   from debris_suite.runners.batch import EpisodeSpec
   from debris_suite.suite import registry
   folder = pathlib.Path(folder)
