@@ -16,7 +16,6 @@ unchanged.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import os
 import pathlib
 import random

@@ -25,7 +25,6 @@ builder. Parameters (all optional):
 from __future__ import annotations
 
 import collections
-import dataclasses
 import math
 
 import numpy as np
