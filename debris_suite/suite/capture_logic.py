@@ -85,12 +85,15 @@ class CaptureLogic:
       new = getattr(self, name)
       mask = rows.reshape(rows.shape + (1,) * (new.ndim - 1))
       setattr(self, name, np.where(mask, new, old))
-    self.machine.keep(rows, machine_before)
+    if machine_before is not None:
+      self.machine.keep(rows, machine_before)
 
-  def _snapshot(self, rows):
+  def _snapshot(self, rows, machine: bool = True):
+    """The state to restore outside `rows`; the machine's too unless `machine` is False."""
     if rows is None:
       return None, None
-    return {name: getattr(self, name).copy() for name in self._STATE}, self.machine.copy()
+    return ({name: getattr(self, name).copy() for name in self._STATE},
+            self.machine.copy() if machine else None)
 
   def net_distance(self, qpos: np.ndarray) -> np.ndarray:
     """Distance from the nearest net node's centre to the target's surface, (B,) m."""
@@ -111,7 +114,7 @@ class CaptureLogic:
     Args:
       rows: Boolean mask (B,) of the episodes that stepped; None for all.
     """
-    before, machine_before = self._snapshot(rows)
+    before, machine_before = self._snapshot(rows, machine=False)  # It does not change the machine.
     self._after_physics(qpos, qvel, body_mass, sensordata, time_s, thrust_n)
     self._keep_rows(rows, before, machine_before)
 
