@@ -8,6 +8,9 @@ full static_sphere run (the same starts) and `legacy_r1` the same starts moved b
 flips between those two are the chaos band a variant must beat. A variant's folder is
 `bench/results/paper_screens/NAME/` (an exported `episodes.jsonl`); rerun one with
 `python bench/paper_screens.py --run NAME` (7-20 min on 2 cores) into `NAME.rerun/`.
+A rerun's episode ids may differ from the committed ones where a preset has since absorbed an
+override (`smc.boundary = 0.05` is now part of `improved`): ids name the overrides given, and
+`compare_runs` pairs episodes by what they are, not by id.
 """
 
 from __future__ import annotations
