@@ -1,0 +1,118 @@
+"""The paper's qualitative findings on the static sphere, checked on committed full runs.
+
+Run: `python bench/paper_findings.py [FOLDER ...]` -> `bench/results/paper_findings.md`
+(default folders: every committed full static_sphere run that exists: `static_sphere`
+(legacy), `static_sphere_paper`, `static_sphere_improved`).
+
+The paper's findings ("Results", static case), one table each:
+1. SMC captures more often than PID, in every material.
+2. More compliance captures more often: edges < shell < elasticity ("the Saint-Venant
+   formulation reaching up to 100 %").
+3. SMC is slower than PID and meets Envisat with a larger effective area.
+4. SMC is much slower "when approaching Envisat from above and from the sides", less so from
+   below (the paper attributes this to the solar array).
+
+Rates carry 95 % Wilson intervals; means of time and area carry a 95 % normal interval
+(1.96 standard errors). "Above" is a start direction more than 30 deg above Envisat's
+horizontal plane (unit z > 0.5), "below" more than 30 deg under it, "sides" the rest.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import math
+import pathlib
+import sys
+
+sys.path.insert(0, str(pathlib.Path(__file__).parent))
+import compare_runs  # noqa: E402  (bench helper)
+
+from debris_suite.evaluation import stats  # noqa: E402
+
+RESULTS = pathlib.Path(__file__).parent / 'results'
+DEFAULT_RUNS = ('static_sphere', 'static_sphere_paper', 'static_sphere_improved')
+NETS = ('edges', 'shell', 'elasticity')
+CONTROLLERS = ('pid', 'smc')
+BANDS = ('above', 'sides', 'below')
+
+
+def band(start_position_m) -> str:
+  """'above', 'sides' or 'below' from the start position relative to Envisat, m."""
+  z = start_position_m[2] / math.sqrt(sum(c * c for c in start_position_m))
+  return 'above' if z > 0.5 else 'below' if z < -0.5 else 'sides'
+
+
+def _mean(values) -> str:
+  """'mean [low, high]' with a 95 % normal interval, or '-' for no values."""
+  if not values:
+    return '-'
+  mean = sum(values) / len(values)
+  if len(values) < 2:
+    return f'{mean:.1f}'
+  sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (len(values) - 1))
+  half = 1.96 * sd / math.sqrt(len(values))
+  return f'{mean:.1f} [{mean - half:.1f}, {mean + half:.1f}]'
+
+
+def _rate(records) -> str:
+  return stats.format_rate(sum(bool(r['metrics']['captured']) for r in records), len(records))
+
+
+def findings(name: str, records: list) -> list:
+  """Markdown lines of the four findings for one run's records."""
+  by = collections.defaultdict(list)
+  for record in records:
+    p = record['params']
+    by[p['controller'], p['net']].append(record)
+    by[p['controller'], None].append(record)
+    by[None, p['net']].append(record)
+    by[p['controller'], band(record['metrics']['start_position_m'])].append(record)
+  captured = lambda rs: [r for r in rs if r['metrics']['captured']]  # noqa: E731
+  lines = [f'## {name} ({len(records)} episodes)', '',
+           '1-2. Capture rate by controller and material:', '',
+           '| controller | ' + ' | '.join(NETS) + ' | all |', '|---' * (len(NETS) + 2) + '|']
+  for controller in CONTROLLERS:
+    lines.append(f'| {controller.upper()} | ' + ' | '.join(
+        _rate(by[controller, net]) for net in NETS) + f' | {_rate(by[controller, None])} |')
+  lines.append('| both | ' + ' | '.join(_rate(by[None, net]) for net in NETS) + ' | |')
+  lines += ['', '3. Captures only: time to capture and effective area at first contact:', '',
+            '| controller | captures | time to capture s | effective area m^2 |',
+            '|---|---|---|---|']
+  for controller in CONTROLLERS:
+    won = captured(by[controller, None])
+    lines.append(f'| {controller.upper()} | {len(won)} | '
+                 f'{_mean([r["metrics"]["time_to_capture_s"] for r in won])} | '
+                 f'{_mean([r["metrics"]["effective_area_m2"] for r in won])} |')
+  lines += ['', '4. By start direction (all materials): capture rate and time to capture s:', '',
+            '| controller | ' + ' | '.join(f'{b} captured | {b} time s' for b in BANDS) + ' |',
+            '|---' * (2 * len(BANDS) + 1) + '|']
+  for controller in CONTROLLERS:
+    cells = []
+    for b in BANDS:
+      group = by[controller, b]
+      cells += [_rate(group),
+                _mean([r['metrics']['time_to_capture_s'] for r in captured(group)])]
+    lines.append(f'| {controller.upper()} | ' + ' | '.join(cells) + ' |')
+  return lines + ['']
+
+
+def main():
+  parser = argparse.ArgumentParser(description=__doc__,
+                                   formatter_class=argparse.RawDescriptionHelpFormatter)
+  parser.add_argument('folders', nargs='*', help='results folders (default: the committed runs)')
+  parser.add_argument('--out', default=str(RESULTS / 'paper_findings.md'))
+  args = parser.parse_args()
+  folders = [pathlib.Path(f) for f in args.folders] or [
+      RESULTS / name for name in DEFAULT_RUNS if (RESULTS / name).exists()]
+  lines = ['# The paper\'s qualitative findings on the full static sphere', '',
+           'From `python bench/paper_findings.py` (see its docstring for the definitions).', '']
+  for folder in folders:
+    lines += findings(folder.name, list(compare_runs.load(folder).values()))
+  text = '\n'.join(lines)
+  pathlib.Path(args.out).write_text(text)
+  print(text)
+
+
+if __name__ == '__main__':
+  main()
