@@ -1,0 +1,314 @@
+"""The MuJoCo Warp backend: many capture episodes of one scene as worlds of one Warp model.
+
+`mujoco_warp` (extra `gpu`: `pip install '.[gpu]'`) steps `nworld` copies of one compiled
+model at once, on a CUDA GPU or on Warp's CPU device (slow: for tests). This runner mirrors
+`runners.batch._run_group` step for step, with the same batched numpy code on the host:
+`SpacecraftModel` (thrust clipping, orbital force, propellant), `CaptureLogic` (contact,
+capture, metrics, state machine) and the PID/SMC trackers. Per physics step there is one
+round trip between host and device: the forces (`xfrc_applied`) and the satellites' masses
+go up, the state (`qpos`, `qvel`, `sensordata`, the overflow flags) comes down.
+
+* **Per-world masses.** `body_mass` and `body_inertia` are Model fields with a leading batch
+  axis in MuJoCo Warp (array spec `("*", "nbody")`, read as `field[worldid % shape[0]]`).
+  `put_model(mjm, batch_sizes={'body_mass': nworld, 'body_inertia': nworld})` gives them
+  one row per world, and every step writes the satellites' new masses and inertias there,
+  exactly as the batch runner writes `mujoco.batch`'s expanded `body_mass`.
+* **Episode starts** go through `starts.initialize` on a scratch CPU physics, as in both
+  CPU runners; the worlds that start are cleared with `mujoco_warp.reset_data(..., reset=mask)`
+  and get the start's `qpos` and `qvel`.
+* **float32.** MuJoCo Warp computes in float32. The host keeps float64 copies of the state it
+  reads; the clock is kept on the host in float64 (`time += dt`, as `mj_step` does) because a
+  float32 clock drifts by up to milliseconds over a 600 s episode.
+* **Failures.** A non-finite state or force, or a world whose contacts or constraints
+  overflowed MuJoCo Warp's fixed buffers (`Data.overflow`; raise `nconmax`/`njmax`), ends
+  that episode as `diverged` with the reason and the time; the other worlds go on.
+
+Every world steps on every call (MuJoCo Warp has no per-world step mask); worlds without an
+episode are held at the model's reference state.
+"""
+
+from __future__ import annotations
+
+import collections
+import time
+from typing import Iterable, Iterator
+
+import numpy as np
+
+from debris_suite.agents import tracking
+from debris_suite.physics.dynamics import SpacecraftDynamics
+from debris_suite.runners.batch import EpisodeOutcome, EpisodeSpec, _group_key
+from debris_suite.suite import capture_task, registry, starts
+from debris_suite.suite.capture_logic import CaptureLogic
+from debris_suite.suite.scene import build_scene
+
+INSTALL_HINT = "the warp backend needs MuJoCo Warp: pip install '.[gpu]' (mujoco-warp, warp-lang)"
+
+# Per-world buffer sizes. On CPU MuJoCo the shell net pressed on Envisat peaks at about 63
+# contacts and 513 constraint rows (edges 57 / 489, elasticity 89 / 356), over the 512 rows
+# MuJoCo Warp would allocate by default for a flex model.
+DEFAULT_NCONMAX = 256
+DEFAULT_NJMAX = 1024
+
+
+def check_available() -> None:
+  """Raises ImportError with the install command when MuJoCo Warp is missing."""
+  try:
+    import mujoco_warp  # noqa: F401  pylint: disable=import-outside-toplevel,unused-import
+    import warp  # noqa: F401  pylint: disable=import-outside-toplevel,unused-import
+  except ImportError as error:
+    raise ImportError(INSTALL_HINT) from error
+
+
+def _modules():
+  check_available()
+  import mujoco_warp as mjw  # pylint: disable=import-outside-toplevel
+  import warp as wp  # pylint: disable=import-outside-toplevel
+  wp.config.quiet = True
+  wp.init()
+  return wp, mjw
+
+
+def default_device() -> str:
+  """'cuda:0' when Warp sees a GPU, else 'cpu'."""
+  wp, _ = _modules()
+  return str(wp.get_preferred_device())
+
+
+class WarpGroup:
+  """One MuJoCo Warp model with `nworld` worlds and the host-side state of their episodes.
+
+  The attribute names follow `runners.batch._Group`; `qpos`, `qvel`, `time`, `sensordata`,
+  `body_mass`, `body_inertia` and `xfrc` are float64 host arrays with a leading world axis.
+  """
+
+  def __init__(self, scene_settings, task_settings, nworld: int, device: str | None = None,
+               nconmax: int | None = None, njmax: int | None = None):
+    self.wp, self.mjw = _modules()
+    self.device = device or str(self.wp.get_preferred_device())
+    self.scene = build_scene(scene_settings)
+    self.physics = self.scene.compile()  # Scratch: episode starts are built here.
+    self.model = self.physics.model.ptr
+    self.dynamics = SpacecraftDynamics(self.scene, self.physics)
+    self.spacecraft = self.dynamics.model
+    self.task_settings = task_settings
+    self.dt = scene_settings.physics.timestep_s
+    self.n_sub = capture_task.physics_steps_per_control_step(
+        task_settings.control_timestep_s, scene_settings.physics.timestep_s)
+    self.nworld = nworld
+    model = self.model
+    with self.wp.ScopedDevice(self.device):
+      self.mjw_model = self.mjw.put_model(
+          model, batch_sizes={'body_mass': nworld, 'body_inertia': nworld})
+      self.mjw_data = self.mjw.put_data(model, self.physics.data.ptr, nworld=nworld,
+                                        nconmax=nconmax or DEFAULT_NCONMAX,
+                                        njmax=njmax or DEFAULT_NJMAX)
+    self.qpos = np.tile(model.qpos0, (nworld, 1))
+    self.qvel = np.zeros((nworld, model.nv))
+    self.time = np.zeros(nworld)
+    self.sensordata = np.zeros((nworld, model.nsensordata))
+    self.overflow = np.zeros(nworld, int)
+    self.xfrc = np.zeros((nworld, model.nbody, 6))
+    self.m0_mass = model.body_mass.copy()
+    self.m0_inertia = model.body_inertia.copy()
+    self.body_mass = np.tile(self.m0_mass, (nworld, 1))
+    self.body_inertia = np.tile(self.m0_inertia, (nworld, 1, 1))
+    self.logic = CaptureLogic(self.spacecraft, task_settings, scene_settings.net.side_length_m,
+                              self.scene.contact_sensor_addresses(self.physics), nworld,
+                              target_boxes=self.scene.target_boxes(self.physics))
+    self.tracker = tracking.make_tracker(task_settings.controller, task_settings.gains,
+                                         scene_settings.satellite.thrust_limit_n)
+    self.propellant = self.spacecraft.initial_propellant(nworld)
+    self.thrust = np.zeros((nworld, 4, 3))
+    self.specs = [None] * nworld
+    self.limits = np.zeros(nworld)
+    self.steps = np.zeros(nworld, int)
+    self.starts = np.zeros((nworld, 3))
+    self.timing = collections.Counter()
+
+  # Host <-> device. -----------------------------------------------------------------------
+
+  def upload_state(self, rows: np.ndarray) -> None:
+    """Clears the worlds in `rows` (bool mask) and writes their host qpos, qvel, masses."""
+    tick = time.perf_counter()
+    wp, mjw, data = self.wp, self.mjw, self.mjw_data
+    with wp.ScopedDevice(self.device):
+      mjw.reset_data(self.mjw_model, data, reset=wp.array(rows.astype(bool), dtype=bool))
+      data.qpos.assign(self.qpos.astype(np.float32))
+      data.qvel.assign(self.qvel.astype(np.float32))
+      self._upload_masses()
+    self.timing['transfer_s'] += time.perf_counter() - tick
+
+  def _upload_masses(self) -> None:
+    self.mjw_model.body_mass.assign(self.body_mass.astype(np.float32))
+    self.mjw_model.body_inertia.assign(self.body_inertia.astype(np.float32))
+
+  def step(self) -> None:
+    """Forces and masses up, one `mujoco_warp.step` of every world, the state down."""
+    wp, data = self.wp, self.mjw_data
+    tick = time.perf_counter()
+    with wp.ScopedDevice(self.device):
+      data.xfrc_applied.assign(self.xfrc.astype(np.float32))
+      self._upload_masses()
+      wp.synchronize()
+      tock = time.perf_counter()
+      self.mjw.step(self.mjw_model, data)
+      wp.synchronize()
+      tack = time.perf_counter()
+      self.qpos = data.qpos.numpy().astype(np.float64)  # Copies (on the CPU device a view).
+      self.qvel = data.qvel.numpy().astype(np.float64)
+      self.sensordata = data.sensordata.numpy().astype(np.float64)
+      self.overflow = data.overflow.numpy().copy()
+    self.timing['physics_s'] += tack - tock
+    self.timing['transfer_s'] += (tock - tick) + (time.perf_counter() - tack)
+    self.timing['world_steps'] += self.nworld
+
+  # Episodes. ------------------------------------------------------------------------------
+
+  def start(self, row: int, spec: EpisodeSpec, task_settings) -> None:
+    """Starts `spec` in world `row` on the host side; `upload_state` sends it."""
+    physics = self.physics
+    physics.reset()
+    self.starts[row] = starts.initialize(physics, self.scene, task_settings.start,
+                                         np.random.RandomState(spec.seed))
+    self.qpos[row] = physics.data.qpos
+    self.qvel[row] = physics.data.qvel
+    self.time[row] = physics.data.time
+    self.body_mass[row] = self.m0_mass
+    self.body_inertia[row] = self.m0_inertia
+    self.propellant[row] = self.spacecraft.satellite.propellant_kg
+    self.thrust[row] = 0.0
+    self.specs[row] = spec
+    self.limits[row] = registry.episode_time_limit(task_settings)
+    self.steps[row] = 0
+    rows = np.zeros(self.nworld, bool)
+    rows[row] = True
+    self.logic.reset(rows)
+    self.tracker.reset_rows(rows)
+    self.logic.control(self.qpos, self.qvel, rows=rows)
+
+  def park(self, row: int) -> None:
+    """World `row` holds no episode: the model's reference state, no force."""
+    self.qpos[row] = self.model.qpos0
+    self.qvel[row] = 0.0
+    self.xfrc[row] = 0.0
+    self.specs[row] = None
+
+
+def run(specs: Iterable[EpisodeSpec], nworld: int = 256, device: str | None = None,
+        timing: dict | None = None, nconmax: int | None = None,
+        njmax: int | None = None) -> Iterator[EpisodeOutcome]:
+  """Runs episodes as MuJoCo Warp worlds and yields each outcome as it finishes.
+
+  Args:
+    specs: The episodes; those that share a scene, controller and control step (the batch
+      runner's groups) share one model, groups run one after the other.
+    nworld: Worlds per model (at most the group's episode count); an episode that ends is
+      replaced by the group's next one.
+    device: A Warp device ('cuda:0', 'cpu'); default the preferred one (a GPU if any).
+    timing: If given, accumulates 'physics_s' (`mujoco_warp.step`), 'transfer_s' (host <->
+      device copies), 'host_s' (the numpy between steps), 'world_steps' (worlds x steps,
+      idle worlds included) and 'steps' (episode steps taken).
+    nconmax, njmax: MuJoCo Warp's per-world contact and constraint-row buffers.
+  """
+  if int(nworld) < 1:
+    raise ValueError(f'nworld must be an integer >= 1, got {nworld!r}')
+  groups = collections.OrderedDict()
+  for spec in specs:
+    scene_settings, task_settings = spec.settings()
+    groups.setdefault(_group_key(scene_settings, task_settings), []).append(
+        (spec, task_settings))
+  for key, members in groups.items():
+    yield from _run_group(key[0], members[0][1], collections.deque(members), int(nworld),
+                          device, timing, nconmax, njmax)
+
+
+def _run_group(scene_settings, task_settings, members, nworld, device, timing, nconmax,
+               njmax):
+  group = WarpGroup(scene_settings, task_settings, min(nworld, len(members)), device,
+                    nconmax, njmax)
+  active = np.zeros(group.nworld, bool)
+  for row in range(group.nworld):
+    group.start(row, *members.popleft())
+    active[row] = True
+  group.upload_state(np.ones(group.nworld, bool))
+  spacecraft, logic = group.spacecraft, group.logic
+  body_ids = spacecraft.index.body_ids
+  control_dt = group.task_settings.control_timestep_s
+  host = 0.0
+  try:
+    while np.any(active):
+      tick = time.perf_counter()
+      masses = spacecraft.satellite_masses(group.propellant)
+      command = group.tracker.command(logic.corners(group.qpos), logic.targets, masses,
+                                      logic.machine.phase, control_dt)
+      diverged = np.zeros(group.nworld, bool)
+      reasons, failed_at_s = {}, {}
+      for _ in range(group.n_sub):
+        stepping = active & ~diverged
+        group.thrust = np.where(stepping[:, None, None],
+                                spacecraft.clip(command, group.propellant), 0.0)
+        total, _ = spacecraft.forces(group.qpos, group.qvel, group.body_mass, group.time,
+                                     group.thrust)
+        group.xfrc[:, body_ids, :3] = np.where(stepping[:, None, None], total, 0.0)
+        broken = stepping & ~(np.isfinite(group.qpos).all(axis=1) &
+                              np.isfinite(group.qvel).all(axis=1) &
+                              np.isfinite(total).all(axis=(1, 2)))
+        for sim in np.flatnonzero(broken):
+          reasons[sim] = 'non-finite state or force'
+          failed_at_s[sim] = float(group.time[sim])
+        diverged |= broken
+        stepping &= ~broken
+        group.xfrc[broken] = 0.0
+        before = group.time.copy()
+        host += time.perf_counter() - tick
+        group.step()
+        tick = time.perf_counter()
+        group.time = np.where(stepping, group.time + group.dt, group.time)
+        group.propellant = np.where(stepping[:, None],
+                                    spacecraft.spend(group.propellant, group.thrust),
+                                    group.propellant)
+        masses = spacecraft.satellite_masses(group.propellant)
+        group.body_mass[:, group.dynamics.satellite_ids] = masses
+        group.body_inertia[:, group.dynamics.satellite_ids] = \
+            masses[..., None] * spacecraft.inertia_per_kg
+        finite = np.isfinite(group.qpos).all(axis=1) & np.isfinite(group.qvel).all(axis=1)
+        bad = stepping & (~finite | (group.overflow != 0))
+        for sim in np.flatnonzero(bad):
+          reasons[sim] = ('non-finite state' if not finite[sim] else
+                          f'MuJoCo Warp buffer overflow (flags {int(group.overflow[sim])}; '
+                          'raise nconmax/njmax)')
+          failed_at_s[sim] = float(before[sim])
+        diverged |= bad
+        stepping &= ~diverged
+        group.steps += stepping
+        logic.after_physics(group.qpos, group.qvel, group.body_mass, group.sensordata,
+                            group.time, group.thrust, rows=stepping)
+      logic.control(group.qpos, group.qvel, rows=active & ~diverged)
+      finished = active & (diverged | logic.captured | (group.time >= group.limits))
+      restart = np.zeros(group.nworld, bool)
+      for row in np.flatnonzero(finished):
+        used = spacecraft.satellite.propellant_kg - group.propellant[row]
+        metrics = dict(logic.metrics(row, used),
+                       start_position_m=[float(x) for x in group.starts[row]])
+        if diverged[row]:
+          yield EpisodeOutcome(group.specs[row], 'diverged', metrics, int(group.steps[row]),
+                               f'{reasons[row]} at t = {failed_at_s[row]:.3f} s')
+        else:
+          yield EpisodeOutcome(group.specs[row], 'done', metrics, int(group.steps[row]))
+        if timing is not None:
+          timing['steps'] = timing.get('steps', 0) + int(group.steps[row])
+        restart[row] = True
+        if members:
+          group.start(row, *members.popleft())
+        else:
+          active[row] = False
+          group.park(row)
+      if restart.any():
+        group.upload_state(restart)
+      host += time.perf_counter() - tick
+  finally:
+    if timing is not None:
+      timing['host_s'] = timing.get('host_s', 0.0) + host
+      for name, value in group.timing.items():
+        timing[name] = timing.get(name, 0) + value
