@@ -4,7 +4,7 @@
   debris-suite run TASK .. one episode of a registered task with the paper's controller
   debris-suite render TASK ... --out FILE.mp4   the same episode as an offscreen video
   debris-suite view TASK ...                    the same in MuJoCo's interactive viewer
-  debris-suite evaluate tasks/P.toml --out results/P [--backend ray]   a protocol sweep
+  debris-suite evaluate tasks/P.toml --out results/P [--backend ray|warp]   a protocol sweep
   debris-suite report results/P                 table and figures from a results folder
   debris-suite export results/P --format jsonl|csv   the store as a flat table
   debris-suite import results/P [--from FILE]   an exported or older episodes.jsonl -> store
@@ -208,7 +208,7 @@ def main(argv=None) -> int:
   evaluate = commands.add_parser('evaluate', help='run a protocol (resumable) and report it')
   evaluate.add_argument('protocol', help='a protocol file, e.g. tasks/static_sphere.toml')
   evaluate.add_argument('--out', help='results folder (default results/NAME)')
-  evaluate.add_argument('--backend', choices=('local', 'ray'), default='local')
+  evaluate.add_argument('--backend', choices=('local', 'ray', 'warp'), default='local')
   evaluate.add_argument('--address', help='Ray cluster address (default: start Ray here)')
   evaluate.add_argument('--nsim', type=int, default=32, help='simulations per batch')
   evaluate.add_argument('--threads', type=int, default=0, help='threads in all (0: all CPUs), as up to 4 streams of batches')

@@ -16,7 +16,7 @@ from debris_suite.evaluation.results import ResultStore
 from debris_suite.progress import ProgressBar
 from debris_suite.runners import batch
 
-BACKENDS = ('local', 'ray')
+BACKENDS = ('local', 'ray', 'warp')
 
 
 def check_options(backend: str = 'local', address: str | None = None, nsim: int = 32,
@@ -53,7 +53,8 @@ def evaluate(protocol, out, backend: str = 'local', address: str | None = None,
   Args:
     protocol: A loaded `evaluation.protocol.Protocol`.
     out: The results folder.
-    backend: 'local' (`runners.batch`) or 'ray' (`runners.ray_backend`).
+    backend: 'local' (`runners.batch`), 'ray' (`runners.ray_backend`) or 'warp'
+      (`runners.warp`, extra `gpu`).
     address: Ray cluster address (ray backend; None starts a local instance). It must
       accept a connection within `limits.RAY_CONNECT_TIMEOUT_S`.
     nsim: Simulations per batch.
@@ -70,11 +71,16 @@ def evaluate(protocol, out, backend: str = 'local', address: str | None = None,
   if backend == 'ray':
     from debris_suite.runners import ray_backend
     ray_backend.check_available(address)
+  if backend == 'warp':
+    from debris_suite.runners import warp
+    warp.check_available()
   with ResultStore(out, protocol=protocol) as store:
     todo = [spec for spec in protocol.episodes() if spec.id not in store.done_ids]
     bar = ProgressBar(len(todo), label=protocol.name, stream=sys.stderr if progress else None)
     if backend == 'local':
       outcomes = batch.run(todo, nsim=nsim, nthread=nthread)
+    elif backend == 'warp':  # nsim: worlds per MuJoCo Warp model.
+      outcomes = warp.run(todo, nworld=nsim)
     else:
       outcomes = ray_backend.run(todo, address=address, chunk_size=chunk_size, nsim=nsim)
     done = captures = 0

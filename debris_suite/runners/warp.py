@@ -52,12 +52,13 @@ DEFAULT_NJMAX = 1024
 
 
 def check_available() -> None:
-  """Raises ImportError with the install command when MuJoCo Warp is missing."""
+  """Raises RuntimeError with the install command when MuJoCo Warp is missing (the CLI
+  prints it on one line, as for the ray backend)."""
   try:
     import mujoco_warp  # noqa: F401  pylint: disable=import-outside-toplevel,unused-import
     import warp  # noqa: F401  pylint: disable=import-outside-toplevel,unused-import
   except ImportError as error:
-    raise ImportError(INSTALL_HINT) from error
+    raise RuntimeError(INSTALL_HINT) from error
 
 
 def _modules():
