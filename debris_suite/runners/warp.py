@@ -262,6 +262,7 @@ def _run_group(scene_settings, task_settings, members, nworld, device, timing, n
         stepping &= ~broken
         group.xfrc[broken] = 0.0
         before = group.time.copy()
+        previous = group.qpos, group.qvel
         host += time.perf_counter() - tick
         group.step()
         tick = time.perf_counter()
@@ -282,6 +283,10 @@ def _run_group(scene_settings, task_settings, members, nworld, device, timing, n
           failed_at_s[sim] = float(before[sim])
         diverged |= bad
         stepping &= ~diverged
+        # Every world stepped; the host keeps the last good state of those that should not
+        # have (no episode, or diverged), so the batched logic never sees their NaNs.
+        group.qpos = np.where(stepping[:, None], group.qpos, previous[0])
+        group.qvel = np.where(stepping[:, None], group.qvel, previous[1])
         group.steps += stepping
         logic.after_physics(group.qpos, group.qvel, group.body_mass, group.sensordata,
                             group.time, group.thrust, rows=stepping)

@@ -1,0 +1,263 @@
+"""The MuJoCo Warp backend on Warp's CPU device, against CPU MuJoCo and the batch runner.
+
+Needs the `gpu` extra (`pip install '.[gpu]'`); without it every test that steps MuJoCo Warp
+is skipped. The first run compiles Warp's kernels (about 80 s per net material on the CPU
+device), later runs load them from Warp's cache.
+"""
+
+import numpy as np
+import pytest
+
+from debris_suite import cli
+from debris_suite.evaluation import protocol as protocols
+from debris_suite.evaluation import results
+from debris_suite.physics.dynamics import SpacecraftDynamics
+from debris_suite.runners import batch
+from debris_suite.suite import starts
+from debris_suite.suite.scene import build_scene
+
+MATERIALS = ('edges', 'shell', 'elasticity')
+FREE_FLIGHT_STEPS = 50  # 1 s at 20 ms: the net 5 m from Envisat's surface touches nothing.
+# Bound on any point mass's position difference to CPU MuJoCo (float64) after
+# FREE_FLIGHT_STEPS under thrust (random commands, clipped at 20 N) and orbital forces;
+# measured 2.7e-6 to 4.1e-6 m (edges, shell), 6.3e-7 m (elasticity).
+FREE_FLIGHT_POSITION_BOUND_M = 1e-5
+FLOAT32 = dict(rtol=2e-6, atol=1e-9)
+# The orbital force along the Warp and CPU trajectories, as a fraction of its largest
+# component: they differ by the float32 state (velocities enter through 2 w v).
+ORBITAL_FORCE_BOUND = 2e-4  # Measured 4.5e-5.
+
+
+def _warp():
+  pytest.importorskip('mujoco_warp')
+  from debris_suite.runners import warp  # pylint: disable=import-outside-toplevel
+  return warp
+
+
+def _spec(material, seed=0, **params):
+  return batch.EpisodeSpec.make('static_capture', seed=seed, net=material, controller='pid',
+                                **dict(dict(start=0, time_limit_s=2.0), **params))
+
+
+def _cpu_start(spec):
+  """A CPU MuJoCo physics in `spec`'s start state, with its `SpacecraftDynamics`."""
+  scene_settings, task_settings = spec.settings()
+  scene = build_scene(scene_settings)
+  physics = scene.compile()
+  physics.reset()
+  starts.initialize(physics, scene, task_settings.start, np.random.RandomState(spec.seed))
+  return physics, SpacecraftDynamics(scene, physics)
+
+
+def _group(warp, spec, nworld):
+  scene_settings, task_settings = spec.settings()
+  group = warp.WarpGroup(scene_settings, task_settings, nworld, device='cpu')
+  for row in range(nworld):
+    group.start(row, spec, task_settings)
+  group.upload_state(np.ones(nworld, bool))
+  return group
+
+
+def _commands(nworld, steps):
+  """Thrust commands per step, (steps, nworld, 4, 3) N: over the 20 N limit half the time."""
+  rng = np.random.RandomState(3)
+  return rng.uniform(-30.0, 30.0, size=(steps, nworld, 4, 3))
+
+
+def _warp_step(group, command):
+  """One physics step of every world under `command`, through the host step logic."""
+  spacecraft = group.spacecraft
+  group.thrust = spacecraft.clip(command, group.propellant)
+  total, orbital = spacecraft.forces(group.qpos, group.qvel, group.body_mass, group.time,
+                                     group.thrust)
+  group.xfrc[:, spacecraft.index.body_ids, :3] = total
+  group.step()
+  group.time = group.time + group.dt
+  group.propellant = spacecraft.spend(group.propellant, group.thrust)
+  masses = spacecraft.satellite_masses(group.propellant)
+  group.body_mass[:, group.dynamics.satellite_ids] = masses
+  group.body_inertia[:, group.dynamics.satellite_ids] = \
+      masses[..., None] * spacecraft.inertia_per_kg
+  return total, orbital
+
+
+@pytest.mark.parametrize('material', [
+    'edges', pytest.param('shell', marks=pytest.mark.slow),
+    pytest.param('elasticity', marks=pytest.mark.slow)])
+def test_free_flight_agrees_with_cpu_mujoco(material):
+  warp = _warp()
+  spec = _spec(material)
+  commands = _commands(2, FREE_FLIGHT_STEPS)
+  group = _group(warp, spec, 2)
+  for command in commands:
+    _warp_step(group, command)
+  assert not group.overflow.any()
+  for world in range(2):
+    physics, dynamics = _cpu_start(spec)
+    for command in commands:
+      dynamics.step(physics, command[world])
+    assert physics.data.ncon == 0  # Free flight.
+    index = dynamics.index
+    error = np.abs(index.positions(group.qpos[world]) -
+                   index.positions(physics.data.qpos)).max()
+    print(f'{material} world {world}: position error {error:.2e} m after {FREE_FLIGHT_STEPS} steps')
+    assert error < FREE_FLIGHT_POSITION_BOUND_M, (material, world, error)
+    np.testing.assert_allclose(group.propellant[world], dynamics.propellant_kg, **FLOAT32)
+
+
+def test_forces_clipping_propellant_and_masses_equal_the_cpu_code():
+  """Orbital force, clipped thrust, propellant and the per-world masses written to the
+  device equal the CPU step path's to float32 precision, tanks running dry included."""
+  warp = _warp()
+  spec = _spec('edges')
+  steps = 20
+  commands = _commands(2, steps)
+  group = _group(warp, spec, 2)
+  group.propellant[1] = 3e-4  # 3e-4 kg: 0.74 N s at Isp 250 s, dry within a few steps.
+  reference = []
+  for world in range(2):
+    physics, dynamics = _cpu_start(spec)
+    dynamics._propellant[:] = group.propellant[world]  # pylint: disable=protected-access
+    dynamics._write_masses(physics)  # pylint: disable=protected-access
+    group.body_mass[world] = physics.model.body_mass
+    group.body_inertia[world] = physics.model.body_inertia
+    cpu = []
+    for command in commands:
+      dynamics.before_step(physics, command[world])
+      thrust, orbital = dynamics.thrust_n.copy(), dynamics.orbital_force_n.copy()
+      xfrc = physics.data.xfrc_applied.copy()
+      physics.step()
+      dynamics.after_step(physics)
+      cpu.append((thrust, orbital, xfrc, dynamics.propellant_kg.copy(),
+                  physics.model.body_mass.copy()))
+    reference.append(cpu)
+  limit = group.spacecraft.satellite.thrust_limit_n
+  body_ids = group.spacecraft.index.body_ids
+  worst = 0.0
+  for step, command in enumerate(commands):
+    total, orbital = _warp_step(group, command)
+    device_xfrc = group.mjw_data.xfrc_applied.numpy()
+    for world in range(2):
+      thrust, orbital_cpu, xfrc, propellant, mass = reference[world][step]
+      assert np.all(np.linalg.norm(group.thrust[world], axis=-1) <= limit + 1e-9)
+      np.testing.assert_allclose(group.thrust[world], thrust, **FLOAT32)
+      # The orbital force along the two trajectories: they differ only by the float32 state.
+      scale = np.abs(orbital_cpu).max()
+      worst = max(worst, np.abs(orbital[world] - orbital_cpu).max() / scale)
+      np.testing.assert_allclose(orbital[world], orbital_cpu, rtol=0,
+                                 atol=ORBITAL_FORCE_BOUND * scale)
+      np.testing.assert_allclose(device_xfrc[world], xfrc, rtol=2 ** -23,
+                                 atol=ORBITAL_FORCE_BOUND * scale)
+      # What reached the device is the host's float64 force rounded to float32.
+      np.testing.assert_allclose(device_xfrc[world][body_ids, :3], total[world],
+                                 rtol=2 ** -24, atol=1e-30)
+      np.testing.assert_allclose(group.propellant[world], propellant, **FLOAT32)
+      np.testing.assert_allclose(group.body_mass[world], mass, **FLOAT32)
+  group._upload_masses()  # pylint: disable=protected-access  (each step uploads them first)
+  device_mass = group.mjw_model.body_mass.numpy()
+  for world in range(2):
+    np.testing.assert_allclose(device_mass[world], reference[world][-1][4], rtol=2e-7)
+    assert device_mass[world][group.dynamics.satellite_ids].min() < \
+        group.m0_mass[group.dynamics.satellite_ids].min()
+  print(f'orbital force: worst difference {worst:.2e} of the largest')
+  assert np.all(group.propellant[1] == 0.0)  # Ran dry, exactly, on both.
+  assert np.all(reference[1][-1][3] == 0.0)
+  assert np.all(group.thrust[1] == 0.0)
+
+
+def test_per_world_masses_give_what_cpu_mujoco_gives_with_that_mass():
+  """Worlds of one model with different satellite masses step like CPU MuJoCo models with
+  those masses (`body_mass`/`body_inertia` have a world axis in MuJoCo Warp)."""
+  warp = _warp()
+  spec = _spec('edges')
+  factors = (1.0, 0.5, 2.0)
+  group = _group(warp, spec, len(factors))
+  satellites = group.dynamics.satellite_ids
+  command = np.full((len(factors), 4, 3), 10.0)
+  total = None
+  for world, factor in enumerate(factors):
+    group.body_mass[world, satellites] *= factor
+    group.body_inertia[world, satellites] *= factor
+  xfrc = np.zeros_like(group.xfrc)
+  for _ in range(10):
+    total, _ = group.spacecraft.forces(group.qpos, group.qvel, group.body_mass, group.time,
+                                       command)
+    xfrc[:, group.spacecraft.index.body_ids, :3] = total
+    group.xfrc = xfrc
+    group.step()
+  moved = []
+  for world, factor in enumerate(factors):
+    physics, dynamics = _cpu_start(spec)
+    physics.model.body_mass[satellites] *= factor
+    physics.model.body_inertia[satellites] *= factor
+    for _ in range(10):
+      total, _ = dynamics.model.forces(physics.data.qpos[None], physics.data.qvel[None],
+                                       physics.model.body_mass[None],
+                                       np.array([physics.data.time]), command[:1])
+      physics.data.xfrc_applied[dynamics.index.body_ids, :3] = total[0]
+      physics.step()
+    index = dynamics.index
+    positions = index.positions(group.qpos[world])
+    error = np.abs(positions - index.positions(physics.data.qpos)).max()
+    assert error < FREE_FLIGHT_POSITION_BOUND_M, (factor, error)
+    moved.append(positions[dynamics.corner_rows])
+  # The masses matter: a lighter satellite moves further under the same force.
+  start = index.positions(_cpu_start(spec)[0].data.qpos)[dynamics.corner_rows]
+  travel = [np.linalg.norm(m - start, axis=-1).mean() for m in moved]
+  assert travel[1] > 1.5 * travel[0]
+  assert travel[0] > 1.5 * travel[2]
+
+
+def test_a_diverging_world_is_reported_and_the_others_go_on(monkeypatch):
+  warp = _warp()
+  specs = [_spec('edges', start=s, seed=s, time_limit_s=1.0) for s in range(3)]
+  original = warp.WarpGroup.start
+
+  def poisoned_start(self, row, spec, task_settings):
+    original(self, row, spec, task_settings)
+    if spec.seed == 1:
+      self.qvel[row, 5] = np.nan
+
+  monkeypatch.setattr(warp.WarpGroup, 'start', poisoned_start)
+  outcomes = {o.spec.seed: o for o in warp.run(specs, nworld=2, device='cpu')}
+  assert outcomes[1].status == 'diverged'
+  assert 'non-finite' in outcomes[1].reason
+  assert outcomes[0].status == outcomes[2].status == 'done'
+  assert outcomes[0].steps == outcomes[2].steps == 50
+
+
+def test_a_protocol_runs_end_to_end_through_backend_warp(tmp_path):
+  _warp()
+  protocol = tmp_path / 'tiny.toml'
+  protocol.write_text('\n'.join([
+      'name = "tiny"', 'task = "static_capture"', 'description = "warp smoke"', 'seed = 0',
+      '[fixed]', 'time_limit_s = 2.0', 'net = "edges"', 'controller = "pid"',
+      '[grid]', 'start = [0, 100]', '']))
+  out = tmp_path / 'results'
+  assert cli.main(['evaluate', str(protocol), '--out', str(out), '--backend', 'warp',
+                   '--nsim', '1']) == 0
+  records = {r['id']: r for r in results.read(out)}
+  assert len(records) == 2 and all(r['status'] == 'done' for r in records.values())
+  specs = protocols.load(protocol).episodes()
+  cpu = {o.spec.id: o for o in batch.run(specs, nsim=2, nthread=1)}
+  for spec_id, outcome in cpu.items():
+    record = records[spec_id]
+    assert record['steps'] == outcome.steps
+    assert record['metrics']['captured'] == outcome.metrics['captured']
+    np.testing.assert_allclose(record['metrics']['total_propellant_kg'],
+                               outcome.metrics['total_propellant_kg'], rtol=1e-4)
+  # A rerun finds everything done.
+  assert cli.main(['evaluate', str(protocol), '--out', str(out), '--backend', 'warp',
+                   '--nsim', '2']) == 0
+
+
+def test_backend_warp_without_mujoco_warp_is_one_line_and_no_folder(tmp_path, monkeypatch,
+                                                                    capsys):
+  import sys  # pylint: disable=import-outside-toplevel
+  monkeypatch.setitem(sys.modules, 'mujoco_warp', None)  # `import mujoco_warp` fails.
+  out = tmp_path / 'results'
+  with pytest.raises(SystemExit) as exit_:
+    cli.main(['evaluate', 'tasks/smoke.toml', '--out', str(out), '--backend', 'warp'])
+  assert exit_.value.code == 4
+  assert "pip install '.[gpu]'" in capsys.readouterr().err
+  assert not out.exists()
