@@ -126,6 +126,10 @@ class WarpGroup:
     self.steps = np.zeros(nworld, int)
     self.starts = np.zeros((nworld, 3))
     self.timing = collections.Counter()
+    # On a GPU the step is captured once as a CUDA graph and replayed (kernel launches cost
+    # more than the kernels at this size); `use_graph=False` launches kernel by kernel.
+    self.use_graph = self.device.startswith('cuda')
+    self._graph = None
 
   # Host <-> device. -----------------------------------------------------------------------
 
@@ -153,7 +157,7 @@ class WarpGroup:
       self._upload_masses()
       wp.synchronize()
       tock = time.perf_counter()
-      self.mjw.step(self.mjw_model, data)
+      self._step_physics()
       wp.synchronize()
       tack = time.perf_counter()
       self.qpos = data.qpos.numpy().astype(np.float64)  # Copies (on the CPU device a view).
@@ -163,6 +167,20 @@ class WarpGroup:
     self.timing['physics_s'] += tack - tock
     self.timing['transfer_s'] += (tock - tick) + (time.perf_counter() - tack)
     self.timing['world_steps'] += self.nworld
+
+  def _step_physics(self) -> None:
+    wp, mjw = self.wp, self.mjw
+    if self._graph is not None:
+      wp.capture_launch(self._graph)
+      return
+    mjw.step(self.mjw_model, self.mjw_data)  # The first call compiles (or loads) the kernels.
+    if self.use_graph:
+      try:
+        with wp.ScopedCapture() as capture:  # Records, does not run.
+          mjw.step(self.mjw_model, self.mjw_data)
+        self._graph = capture.graph
+      except Exception:  # pylint: disable=broad-except  (kernel by kernel then)
+        self.use_graph = False
 
   # Episodes. ------------------------------------------------------------------------------
 
@@ -228,11 +246,16 @@ def _run_group(scene_settings, task_settings, members, nworld, device, timing, n
                njmax):
   group = WarpGroup(scene_settings, task_settings, min(nworld, len(members)), device,
                     nconmax, njmax)
-  active = np.zeros(group.nworld, bool)
   for row in range(group.nworld):
     group.start(row, *members.popleft())
-    active[row] = True
   group.upload_state(np.ones(group.nworld, bool))
+  yield from episodes(group, members, timing)
+
+
+def episodes(group: WarpGroup, members: collections.deque, timing: dict | None = None):
+  """Steps `group` (every world started and uploaded) until its episodes and `members`
+  (more (spec, task_settings) to start as worlds free up) are done; yields the outcomes."""
+  active = np.array([spec is not None for spec in group.specs])
   spacecraft, logic = group.spacecraft, group.logic
   body_ids = spacecraft.index.body_ids
   control_dt = group.task_settings.control_timestep_s
