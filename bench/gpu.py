@@ -1,0 +1,336 @@
+"""The MuJoCo Warp backend: world-steps/s against worlds, where the time goes, static_sphere.
+
+Run on a GPU machine (one prepared script, a few minutes; `pip install '.[gpu]'`):
+
+    python bench/gpu.py                     # -> bench/results/gpu.md
+    python bench/gpu.py --quick             # a dry run on Warp's CPU device (-> gpu_quick.md)
+
+Sections, each written to the results file as soon as it is measured (a run cut short keeps
+what it measured), each skipped with a note once `--budget-s` is spent:
+
+1. **Throughput** per net material and number of worlds (64 .. 8192, or until memory runs
+   out): the backend's full closed loop (`runners.warp.episodes`: the host numpy step logic,
+   one upload and one download per step, `mujoco_warp.step`) on the static_sphere starts
+   (tiled past 200), over `--steps` physics steps; world-steps/s of the loop and of
+   `mujoco_warp.step` alone, and the split of the wall time into device physics,
+   host-device transfers and host numpy.
+2. **Where the device time goes** (GPU only): MuJoCo Warp's own event trace
+   (`warp_util.EventTracer`, as `mjwarp-testspeed --event_trace`) of one step.
+3. **static_sphere** (1200 episodes, 17.48 M steps in the committed CPU run): the CPU batch
+   runner on this machine's cores and the Warp backend, each measured on the first
+   `--protocol-seconds` of episodes of every configuration, and projected to the full
+   protocol: CPU = sum over configurations of (its committed steps / its measured rate);
+   Warp = sum over configurations of (its longest committed episode, in steps) x (the
+   measured step time with the configuration's 200 episodes as worlds), since the backend
+   runs the six configurations one after another and a configuration lasts as long as its
+   longest episode. `--full` also runs the whole protocol through the backend into a
+   scratch results folder and reports its wall time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import gc
+import json
+import os
+import pathlib
+import platform
+import sys
+import tempfile
+import time
+
+import _output
+import numpy as np
+
+from debris_suite.evaluation import protocol as protocols
+from debris_suite.runners import batch
+from debris_suite.runners import warp
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+MATERIALS = ('edges', 'shell', 'elasticity')
+COMMITTED = ROOT / 'bench' / 'results' / 'static_sphere' / 'episodes.jsonl'
+
+
+class Budget:
+  def __init__(self, seconds):
+    self.start, self.seconds = time.perf_counter(), seconds
+
+  def left(self) -> float:
+    return self.seconds - (time.perf_counter() - self.start)
+
+
+def _spec(material, start, controller='pid', seconds=600.0):
+  return batch.EpisodeSpec.make('static_capture', protocol='static_sphere', net=material,
+                                controller=controller, start=start, start_distance_m=5.0,
+                                time_limit_s=seconds)
+
+
+class _Starts:
+  """The static_sphere start states of one material, computed once (CPU, float64)."""
+
+  def __init__(self, material, count):
+    spec = _spec(material, 0)
+    scene_settings, task_settings = spec.settings()
+    self.scene_settings, self.task_settings = scene_settings, task_settings
+    self.specs = [_spec(material, k) for k in range(count)]
+    self.states = []
+
+  def fill(self, group):
+    """Starts every world of `group` on the starts, tiled past their number."""
+    for row in range(len(self.states), min(len(self.specs), group.nworld)):
+      group.start(row, self.specs[row], self.task_settings)
+      self.states.append((group.qpos[row].copy(), group.qvel[row].copy(),
+                          group.starts[row].copy()))
+    n = len(self.states)
+    for row in range(group.nworld):
+      qpos, qvel, centre = self.states[row % n]
+      group.qpos[row], group.qvel[row], group.starts[row] = qpos, qvel, centre
+      group.specs[row] = self.specs[row % n]
+    group.time[:] = 0.0
+    group.body_mass[:] = group.m0_mass
+    group.body_inertia[:] = group.m0_inertia
+    group.propellant[:] = group.spacecraft.satellite.propellant_kg
+    group.steps[:] = 0
+    rows = np.ones(group.nworld, bool)
+    group.logic.reset(rows)
+    group.tracker.reset_rows(rows)
+    group.logic.control(group.qpos, group.qvel)
+    group.upload_state(rows)
+
+
+def _loop(group, starts, steps):
+  """Runs every world `steps` physics steps through the backend's loop; the timing."""
+  starts.fill(group)
+  group.limits[:] = (steps - 0.5) * group.dt
+  group.timing.clear()
+  timing = {}
+  wall = time.perf_counter()
+  for _ in warp.episodes(group, collections.deque(), timing):
+    pass
+  timing['wall_s'] = time.perf_counter() - wall
+  return timing
+
+
+def _warm(group, starts):
+  """Compiles (or loads) the kernels and captures the CUDA graph; seconds taken."""
+  starts.fill(group)
+  tick = time.perf_counter()
+  group.step()
+  group.step()
+  return time.perf_counter() - tick
+
+
+def throughput(args, budget, lines, path):
+  lines += ['', '## 1. Throughput: world-steps/s against worlds', '',
+            f'{args.steps} physics steps of the closed loop (PID, static_sphere starts); '
+            '"loop" counts everything, "physics" `mujoco_warp.step` alone; the split is of '
+            'the loop\'s wall time.', '',
+            '| material | worlds | loop world-steps/s | physics world-steps/s | physics % | '
+            'transfer % | host numpy % | step ms |', '|---|---|---|---|---|---|---|---|']
+  _output.publish(lines, path)
+  warm_lines = []
+  for material in MATERIALS:
+    starts = _Starts(material, 200)
+    for nworld in args.worlds:
+      if budget.left() < 0:
+        lines.append(f'| {material} | {nworld} | skipped: budget spent | | | | | |')
+        continue
+      try:
+        group = warp.WarpGroup(starts.scene_settings, starts.task_settings, nworld,
+                               device=args.device)
+        if not warm_lines or warm_lines[-1][0] != material:
+          warm_lines.append((material, nworld, _warm(group, starts)))
+        else:
+          _warm(group, starts)
+        t = _loop(group, starts, args.steps)
+      except Exception as error:  # pylint: disable=broad-except  (out of memory, typically)
+        lines.append(f'| {material} | {nworld} | failed: {" ".join(str(error).split())[:120]} '
+                     '| | | | | |')
+        _output.publish(lines, path)
+        break
+      loop_s = t['physics_s'] + t['transfer_s'] + t['host_s']
+      lines.append(
+          f"| {material} | {nworld} | {t['world_steps'] / loop_s:,.0f} | "
+          f"{t['world_steps'] / t['physics_s']:,.0f} | {100 * t['physics_s'] / loop_s:.0f} | "
+          f"{100 * t['transfer_s'] / loop_s:.0f} | {100 * t['host_s'] / loop_s:.0f} | "
+          f"{1e3 * loop_s / args.steps:.2f} |")
+      _output.publish(lines, path)
+      del group
+      gc.collect()
+  lines += ['', 'First two steps per material (kernel compile or cache load, graph capture): ' +
+            ', '.join(f'{m} {s:.1f} s' for m, _, s in warm_lines) + '.']
+  _output.publish(lines, path)
+
+
+def _flatten(trace, depth=0, prefix=''):
+  rows = []
+  for name, (events, sub) in trace.items():
+    rows.append((depth, prefix + name, float(np.sum(events))))
+    if depth < 1:
+      rows += _flatten(sub, depth + 1, prefix + name + ' / ')
+  return rows
+
+
+def where_time_goes(args, budget, lines, path):
+  lines += ['', '## 2. Where the device time goes (one step, MuJoCo Warp event trace)', '']
+  if not args.device.startswith('cuda'):
+    lines.append(f'Not measured on {args.device}: the event trace needs CUDA events.')
+    _output.publish(lines, path)
+    return
+  from mujoco_warp._src import warp_util  # pylint: disable=import-outside-toplevel
+  import mujoco_warp as mjw  # pylint: disable=import-outside-toplevel
+  import warp as wp  # pylint: disable=import-outside-toplevel
+  nworld = min(args.trace_worlds, max(args.worlds))
+  lines += [f'{nworld} worlds, after {args.steps} closed-loop steps (ms per step):', '',
+            '| material | part | ms |', '|---|---|---|']
+  for material in MATERIALS:
+    if budget.left() < 0:
+      lines.append(f'| {material} | skipped: budget spent | |')
+      continue
+    try:
+      starts = _Starts(material, 200)
+      group = warp.WarpGroup(starts.scene_settings, starts.task_settings, nworld,
+                             device=args.device)
+      _warm(group, starts)
+      _loop(group, starts, args.steps)  # Into contact-free flight; the state as it is then.
+      with wp.ScopedDevice(args.device):
+        with warp_util.EventTracer(enabled=True) as tracer:
+          with wp.ScopedCapture() as capture:
+            mjw.step(group.mjw_model, group.mjw_data)
+          wp.capture_launch(capture.graph)
+          wp.synchronize()
+          rows = _flatten(tracer.trace())
+      for depth, name, ms in rows:
+        lines.append(f"| {material} | {'&nbsp;&nbsp;' * depth}{name} | {ms:.3f} |")
+    except Exception as error:  # pylint: disable=broad-except
+      lines.append(f'| {material} | failed: {" ".join(str(error).split())[:160]} | |')
+    _output.publish(lines, path)
+
+
+def _committed():
+  """Per configuration: (total steps, longest episode's steps) of the committed CPU run."""
+  steps = collections.defaultdict(list)
+  with open(COMMITTED) as f:
+    for line in f:
+      record = json.loads(line)
+      steps[(record['params']['net'], record['params']['controller'])].append(record['steps'])
+  return {key: (sum(v), max(v)) for key, v in steps.items()}
+
+
+def static_sphere(args, budget, lines, path):
+  committed = _committed()
+  seconds = args.protocol_seconds
+  lines += ['', '## 3. static_sphere: the CPU batch runner beside the Warp backend', '',
+            f'Each configuration measured on the first {seconds:g} s of its episodes '
+            f'(CPU: {args.cpu_starts} starts, every {200 // args.cpu_starts}th, '
+            f'{os.cpu_count()} threads; Warp: {args.warp_worlds} starts as worlds), '
+            'projected to the full protocol from the committed CPU run '
+            f'({sum(v[0] for v in committed.values()) / 1e6:.2f} M steps).', '',
+            '| material | controller | CPU steps/s | CPU projected s | Warp step ms '
+            f'({args.warp_worlds} worlds) | Warp episode-steps/s | Warp projected s |',
+            '|---|---|---|---|---|---|---|']
+  _output.publish(lines, path)
+  cpu_total = warp_total = 0.0
+  complete = True
+  for material in MATERIALS:
+    for controller in ('pid', 'smc'):
+      total_steps, longest = committed[(material, controller)]
+      if budget.left() < 0:
+        lines.append(f'| {material} | {controller} | skipped: budget spent | | | | |')
+        complete = False
+        continue
+      every = max(1, 200 // args.cpu_starts)
+      specs = [_spec(material, k, controller, seconds) for k in range(0, 200, every)]
+      specs = specs[:args.cpu_starts]
+      timing, tick = {}, time.perf_counter()
+      for _ in batch.run(specs, nsim=len(specs), nthread=os.cpu_count() or 1, timing=timing):
+        pass
+      cpu_rate = timing['steps'] / (time.perf_counter() - tick)
+      cpu_s = total_steps / cpu_rate
+      specs = [_spec(material, k, controller, seconds) for k in range(args.warp_worlds)]
+      timing, tick = {}, time.perf_counter()
+      for _ in warp.run(specs, nworld=len(specs), device=args.device, timing=timing):
+        pass
+      wall = time.perf_counter() - tick
+      loop_s = timing['physics_s'] + timing['transfer_s'] + timing['host_s']
+      step_s = loop_s / (timing['world_steps'] / args.warp_worlds)
+      warp_s = longest * step_s
+      cpu_total += cpu_s
+      warp_total += warp_s
+      lines.append(f'| {material} | {controller} | {cpu_rate:,.0f} | {cpu_s:,.0f} | '
+                   f'{1e3 * step_s:.2f} | {timing["steps"] / wall:,.0f} | {warp_s:,.0f} |')
+      _output.publish(lines, path)
+  label = '' if complete else ' (configurations measured so far)'
+  lines += ['', f'Projected wall time of the 1200 episodes{label}: CPU batch runner '
+            f'{cpu_total / 60:.1f} min on {os.cpu_count()} cores, Warp backend '
+            f'{warp_total / 60:.1f} min on {args.device} (target: 5 min). Warp\'s figure '
+            'includes the first-step compile only in its own rows\' wall, not in the projection.']
+  _output.publish(lines, path)
+  if args.full:
+    if budget.left() < 0:
+      lines.append('The full protocol through `--backend warp`: skipped, budget spent.')
+    else:
+      loaded = protocols.load(ROOT / 'tasks' / 'static_sphere.toml')
+      from debris_suite.evaluation import sweep  # pylint: disable=import-outside-toplevel
+      with tempfile.TemporaryDirectory() as folder:
+        tick = time.perf_counter()
+        records = sweep.evaluate(loaded, pathlib.Path(folder) / 'static_sphere',
+                                 backend='warp', nsim=200, progress=False)
+        wall = time.perf_counter() - tick
+      captured = sum(bool(r['metrics']['captured']) for r in records)
+      lines.append(f'The full protocol through `--backend warp`: {len(records)} episodes in '
+                   f'{wall / 60:.1f} min, {captured} captured.')
+    _output.publish(lines, path)
+
+
+def main(argv=None):
+  parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+  parser.add_argument('--quick', action='store_true',
+                      help="a dry run on Warp's CPU device: tiny sizes, minutes")
+  parser.add_argument('--device', help="Warp device (default: the GPU if any, else 'cpu')")
+  parser.add_argument('--worlds', type=int, nargs='+')
+  parser.add_argument('--steps', type=int, help='physics steps per throughput point')
+  parser.add_argument('--trace-worlds', type=int, default=1024)
+  parser.add_argument('--protocol-seconds', type=float, help='episode seconds sampled')
+  parser.add_argument('--cpu-starts', type=int)
+  parser.add_argument('--warp-worlds', type=int)
+  parser.add_argument('--budget-s', type=float, default=420.0,
+                      help='start no new measurement after this many seconds')
+  parser.add_argument('--full', action='store_true',
+                      help='also run all 1200 episodes through the backend (long)')
+  parser.add_argument('--out')
+  args = parser.parse_args(argv)
+  quick = dict(worlds=[2, 4], steps=3, protocol_seconds=0.1, cpu_starts=2, warp_worlds=2)
+  full = dict(worlds=[64, 256, 1024, 2048, 4096, 8192], steps=50, protocol_seconds=20.0,
+              cpu_starts=32, warp_worlds=200)
+  for name, value in (quick if args.quick else full).items():
+    if getattr(args, name) is None:
+      setattr(args, name, value)
+  args.device = args.device or ('cpu' if args.quick else warp.default_device())
+  path = args.out or _output.default_path('gpu_quick' if args.quick else 'gpu')
+  budget = Budget(args.budget_s)
+  import mujoco  # pylint: disable=import-outside-toplevel
+  import mujoco_warp  # pylint: disable=import-outside-toplevel
+  import warp as wp  # pylint: disable=import-outside-toplevel
+  device = wp.get_device(args.device)
+  lines = ['# MuJoCo Warp backend benchmark' + (' (--quick: CPU-device dry run)'
+                                                if args.quick else ''), '',
+           f'`python bench/gpu.py {" ".join(argv if argv is not None else sys.argv[1:])}`'
+           f' on {device.name} ({args.device}); host {platform.processor() or platform.machine()}, '
+           f'{os.cpu_count()} CPUs; mujoco {mujoco.__version__}, mujoco_warp '
+           f'{mujoco_warp.__version__}, warp {wp.__version__}; 10 x 10 net, 20 ms, '
+           'float32 on the device.']
+  if args.quick:
+    lines += ['', 'A dry run proving the script works: Warp\'s CPU device, a few worlds and '
+              'steps. These are not GPU figures.']
+  _output.publish(lines, path)
+  throughput(args, budget, lines, path)
+  where_time_goes(args, budget, lines, path)
+  static_sphere(args, budget, lines, path)
+  lines += ['', f'Total wall time of this benchmark: {time.perf_counter() - budget.start:.0f} s.']
+  _output.publish(lines, path)
+
+
+if __name__ == '__main__':
+  main()
