@@ -16,7 +16,10 @@ what it measured), each skipped with a note once `--budget-s` is spent:
    host-device transfers and host numpy.
 2. **Where the device time goes** (GPU only): MuJoCo Warp's own event trace
    (`warp_util.EventTracer`, as `mjwarp-testspeed --event_trace`) of one step.
-3. **static_sphere** (1200 episodes, 17.48 M steps in the committed CPU run): the CPU batch
+3. **One piece of the step logic** (thrust clipping, orbital force, propellant, masses)
+   as host numpy with its uploads against Warp kernels on the device
+   (`runners.warp.DeviceSpacecraft`), same inputs, outputs checked equal.
+4. **static_sphere** (1200 episodes, 17.48 M steps in the committed CPU run): the CPU batch
    runner on this machine's cores and the Warp backend, each measured on the first
    `--protocol-seconds` of episodes of every configuration, and projected to the full
    protocol: CPU = sum over configurations of (its committed steps / its measured rate);
@@ -221,7 +224,7 @@ def _committed():
 def static_sphere(args, budget, lines, path):
   committed = _committed()
   seconds = args.protocol_seconds
-  lines += ['', '## 3. static_sphere: the CPU batch runner beside the Warp backend', '',
+  lines += ['', '## 4. static_sphere: the CPU batch runner beside the Warp backend', '',
             f'Each configuration measured on the first {seconds:g} s of its episodes '
             f'(CPU: {args.cpu_starts} starts, every {200 // args.cpu_starts}th, '
             f'{os.cpu_count()} threads; Warp: {args.warp_worlds} starts as worlds), '
@@ -284,6 +287,78 @@ def static_sphere(args, budget, lines, path):
     _output.publish(lines, path)
 
 
+def _host_piece(group, command, rows):
+  """The host path of the piece: clip, forces, upload; (step); spend, masses, upload."""
+  spacecraft, wp = group.spacecraft, group.wp
+  thrust = np.where(rows[:, None, None], spacecraft.clip(command, group.propellant), 0.0)
+  total, _ = spacecraft.forces(group.qpos, group.qvel, group.body_mass, group.time, thrust)
+  group.xfrc[:, spacecraft.index.body_ids, :3] = total
+  with wp.ScopedDevice(group.device):
+    group.mjw_data.xfrc_applied.assign(group.xfrc.astype(np.float32))
+    wp.synchronize()
+  propellant = np.where(rows[:, None], spacecraft.spend(group.propellant, thrust),
+                        group.propellant)
+  masses = spacecraft.satellite_masses(propellant)
+  group.body_mass[:, group.dynamics.satellite_ids] = masses
+  group.body_inertia[:, group.dynamics.satellite_ids] = \
+      masses[..., None] * spacecraft.inertia_per_kg
+  with wp.ScopedDevice(group.device):
+    group._upload_masses()  # pylint: disable=protected-access
+    wp.synchronize()
+  return thrust, propellant
+
+
+def _device_piece(group, device, command, rows):
+  """The same on the device; the thrust and propellant come down for the capture logic."""
+  device.before_step(command, rows)
+  device.after_step()
+  with group.wp.ScopedDevice(group.device):
+    group.wp.synchronize()
+  return device.thrust_numpy(), device.propellant_numpy()
+
+
+def step_logic_piece(args, budget, lines, path):
+  lines += ['', '## 3. One piece of the step logic: host numpy against Warp kernels', '',
+            'Thrust clipping, orbital force into `xfrc_applied`, propellant and the '
+            "satellites' masses, per physics step (`mujoco_warp.step` not included): on the "
+            'host (numpy, then the forces and masses uploaded) or as Warp kernels on the '
+            'device (`runners.warp.DeviceSpacecraft`: commands and the orbit\'s reference '
+            'state up, thrust and propellant down). Shell net, ya orbit; median of '
+            f'{args.piece_reps} repetitions.', '',
+            '| worlds | host numpy ms | Warp kernels ms | host / kernels |', '|---|---|---|---|']
+  _output.publish(lines, path)
+  starts = _Starts('shell', 200)
+  rng = np.random.RandomState(0)
+  for nworld in args.piece_worlds:
+    if budget.left() < 0:
+      lines.append(f'| {nworld} | skipped: budget spent | | |')
+      continue
+    try:
+      group = warp.WarpGroup(starts.scene_settings, starts.task_settings, nworld,
+                             device=args.device)
+      starts.fill(group)
+      device = warp.DeviceSpacecraft(group)
+      device.load(group.propellant)
+      rows = np.ones(nworld, bool)
+      command = rng.uniform(-30.0, 30.0, (nworld, 4, 3))
+      host_thrust, host_propellant = _host_piece(group, command, rows)  # Warm-up (compiles).
+      dev_thrust, dev_propellant = _device_piece(group, device, command, rows)
+      assert np.array_equal(host_thrust, dev_thrust), 'thrust differs'
+      np.testing.assert_allclose(dev_propellant, host_propellant, rtol=1e-12)
+      times = {'host': [], 'device': []}
+      for _ in range(args.piece_reps):
+        for name, fn in (('host', lambda: _host_piece(group, command, rows)),
+                         ('device', lambda: _device_piece(group, device, command, rows))):
+          tick = time.perf_counter()
+          fn()
+          times[name].append(time.perf_counter() - tick)
+      host_ms, dev_ms = (1e3 * float(np.median(times[k])) for k in ('host', 'device'))
+      lines.append(f'| {nworld} | {host_ms:.3f} | {dev_ms:.3f} | {host_ms / dev_ms:.2f} |')
+    except Exception as error:  # pylint: disable=broad-except
+      lines.append(f'| {nworld} | failed: {" ".join(str(error).split())[:160]} | | |')
+    _output.publish(lines, path)
+
+
 def main(argv=None):
   parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
   parser.add_argument('--quick', action='store_true',
@@ -295,15 +370,18 @@ def main(argv=None):
   parser.add_argument('--protocol-seconds', type=float, help='episode seconds sampled')
   parser.add_argument('--cpu-starts', type=int)
   parser.add_argument('--warp-worlds', type=int)
+  parser.add_argument('--piece-worlds', type=int, nargs='+')
+  parser.add_argument('--piece-reps', type=int)
   parser.add_argument('--budget-s', type=float, default=420.0,
                       help='start no new measurement after this many seconds')
   parser.add_argument('--full', action='store_true',
                       help='also run all 1200 episodes through the backend (long)')
   parser.add_argument('--out')
   args = parser.parse_args(argv)
-  quick = dict(worlds=[2, 4], steps=3, protocol_seconds=0.1, cpu_starts=2, warp_worlds=2)
-  full = dict(worlds=[64, 256, 1024, 2048, 4096, 8192], steps=50, protocol_seconds=20.0,
-              cpu_starts=32, warp_worlds=200)
+  quick = dict(worlds=[2, 4], steps=3, protocol_seconds=0.1, cpu_starts=2, warp_worlds=2,
+               piece_worlds=[4, 64, 256], piece_reps=20)
+  full = dict(worlds=[64, 256, 1024, 2048, 4096, 8192], steps=50, protocol_seconds=30.0,
+              cpu_starts=32, warp_worlds=200, piece_worlds=[200, 1024, 8192], piece_reps=20)
   for name, value in (quick if args.quick else full).items():
     if getattr(args, name) is None:
       setattr(args, name, value)
@@ -327,6 +405,7 @@ def main(argv=None):
   _output.publish(lines, path)
   throughput(args, budget, lines, path)
   where_time_goes(args, budget, lines, path)
+  step_logic_piece(args, budget, lines, path)
   static_sphere(args, budget, lines, path)
   lines += ['', f'Total wall time of this benchmark: {time.perf_counter() - budget.start:.0f} s.']
   _output.publish(lines, path)

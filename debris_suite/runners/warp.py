@@ -341,3 +341,197 @@ def episodes(group: WarpGroup, members: collections.deque, timing: dict | None =
       timing['host_s'] = timing.get('host_s', 0.0) + host
       for name, value in group.timing.items():
         timing[name] = timing.get(name, 0) + value
+
+
+# The same piece of the step logic as Warp kernels. --------------------------------------
+#
+# `DeviceSpacecraft` computes what `SpacecraftModel` computes between two steps (thrust
+# clipping, orbital force into `xfrc_applied`, propellant, the satellites' masses) on the
+# device, from the device's state: per step only the commands and the orbit's reference
+# state go up, and the thrust and propellant come down for the host's capture logic.
+# Propellant is float64 on the device too (a float32 tank of 26 kg would lose about 1 % of
+# each 0.16 g step to rounding). bench/gpu.py times it against the host numpy path; the
+# runner keeps the host path (see the README for the measured comparison).
+
+_KERNELS = None
+
+
+def _kernels():
+  """Builds the kernels once (Warp needs the module imported)."""
+  global _KERNELS  # pylint: disable=global-statement
+  if _KERNELS is not None:
+    return _KERNELS
+  wp, _ = _modules()
+  f64 = wp.float64
+
+  @wp.kernel
+  def clip(limit: f64, isp_g0: f64, dt: f64, active: wp.array(dtype=int),
+           command: wp.array2d(dtype=wp.vec3d), propellant: wp.array2d(dtype=f64),
+           thrust: wp.array2d(dtype=wp.vec3d)):
+    w, s = wp.tid()
+    c = command[w, s]
+    norm = wp.length(c)
+    deliverable = wp.max(propellant[w, s], f64(0.0)) * isp_g0 / dt
+    allowed = wp.min(limit, deliverable)
+    scale = f64(1.0)
+    if norm > allowed:
+      scale = allowed / norm
+    if active[w] == 0:
+      scale = f64(0.0)
+    thrust[w, s] = c * scale
+
+  @wp.kernel
+  def forces(model: int, reference: wp.array(dtype=wp.vec4d), qpos: wp.array2d(dtype=float),
+             qvel: wp.array2d(dtype=float), body_mass: wp.array2d(dtype=float),
+             qpos_adr: wp.array(dtype=wp.vec3i), qvel_adr: wp.array(dtype=wp.vec3i),
+             offsets: wp.array(dtype=wp.vec3d), member_ids: wp.array(dtype=int),
+             member_start: wp.array(dtype=int), member_end: wp.array(dtype=int),
+             body_ids: wp.array(dtype=int), corner_of: wp.array(dtype=int),
+             thrust: wp.array2d(dtype=wp.vec3d),
+             xfrc: wp.array2d(dtype=wp.spatial_vector)):
+    w, p = wp.tid()
+    qa = qpos_adr[p]
+    va = qvel_adr[p]
+    o = offsets[p]
+    x = f64(qpos[w, qa[0]]) + o[0]
+    y = f64(qpos[w, qa[1]]) + o[1]
+    z = f64(qpos[w, qa[2]]) + o[2]
+    vx = f64(qvel[w, va[0]])
+    vy = f64(qvel[w, va[1]])
+    mass = f64(0.0)
+    row = w % body_mass.shape[0]
+    for k in range(member_start[p], member_end[p]):
+      mass += f64(body_mass[row, member_ids[k]])
+    ref = reference[w]  # (w, wdot, mu / r^3, n)
+    ax = f64(0.0)
+    ay = f64(0.0)
+    az = f64(0.0)
+    if model == 1:  # cw
+      n = ref[3]
+      ax = f64(3.0) * n * n * x + f64(2.0) * n * vy
+      ay = f64(-2.0) * n * vx
+      az = -n * n * z
+    if model == 2:  # ya
+      om = ref[0]
+      wdot = ref[1]
+      mu_r3 = ref[2]
+      ax = (om * om + f64(2.0) * mu_r3) * x + wdot * y + f64(2.0) * om * vy
+      ay = (om * om - mu_r3) * y - wdot * x - f64(2.0) * om * vx
+      az = -mu_r3 * z
+    f = wp.vec3d(mass * ax, mass * ay, mass * az)
+    c = corner_of[p]
+    if c >= 0:
+      f = f + thrust[w, c]
+    xfrc[w, body_ids[p]] = wp.spatial_vector(float(f[0]), float(f[1]), float(f[2]),
+                                             0.0, 0.0, 0.0)
+
+  @wp.kernel
+  def spend(dt: f64, isp_g0: f64, m0: f64, p0: f64, inertia_per_kg: wp.vec3d,
+            satellite_ids: wp.array(dtype=int), active: wp.array(dtype=int),
+            thrust: wp.array2d(dtype=wp.vec3d), propellant: wp.array2d(dtype=f64),
+            body_mass: wp.array2d(dtype=float), body_inertia: wp.array2d(dtype=wp.vec3)):
+    w, s = wp.tid()
+    if active[w] != 0:
+      propellant[w, s] = wp.max(propellant[w, s] - wp.length(thrust[w, s]) * dt / isp_g0,
+                                f64(0.0))
+    m = m0 - (p0 - propellant[w, s])
+    body_mass[w, satellite_ids[s]] = float(m)
+    body_inertia[w, satellite_ids[s]] = wp.vec3(float(m * inertia_per_kg[0]),
+                                                float(m * inertia_per_kg[1]),
+                                                float(m * inertia_per_kg[2]))
+
+  _KERNELS = dict(clip=clip, forces=forces, spend=spend)
+  return _KERNELS
+
+
+class DeviceSpacecraft:
+  """`SpacecraftModel`'s clip, forces and spend for the worlds of a `WarpGroup`, on device.
+
+  Call `before_step(command, rows)` before `mujoco_warp.step` (clips, writes the forces to
+  `xfrc_applied`) and `after_step()` after it (spends propellant, writes the masses);
+  `thrust_numpy()` / `propellant_numpy()` bring them to the host.
+  """
+
+  MODELS = {'none': 0, 'cw': 1, 'ya': 2}
+
+  def __init__(self, group: WarpGroup):
+    from debris_suite import constants  # pylint: disable=import-outside-toplevel
+    from debris_suite.physics import orbit  # pylint: disable=import-outside-toplevel
+    self.group, self.orbit_module = group, orbit
+    spacecraft = group.spacecraft
+    if spacecraft.orbit.model not in self.MODELS:
+      raise NotImplementedError(f'orbit model {spacecraft.orbit.model!r} has no Warp kernel')
+    wp = self.wp = group.wp
+    self.kernels = _kernels()
+    index, satellite = spacecraft.index, spacecraft.satellite
+    npoint = len(index.body_ids)
+    self.npoint = npoint
+    corner_of = np.full(npoint, -1)
+    corner_of[spacecraft.corner_rows] = np.arange(4)
+    ends = np.append(index.member_starts[1:], len(index.member_body_ids))
+    with wp.ScopedDevice(group.device):
+      ints = lambda a: wp.array(np.asarray(a, np.int32), dtype=int)  # noqa: E731
+      self.qpos_adr = wp.array(index.qpos_addresses.astype(np.int32), dtype=wp.vec3i)
+      self.qvel_adr = wp.array(index.qvel_addresses.astype(np.int32), dtype=wp.vec3i)
+      self.offsets = wp.array(index.position_offsets_m, dtype=wp.vec3d)
+      self.member_ids, self.member_start = ints(index.member_body_ids), ints(index.member_starts)
+      self.member_end, self.body_ids = ints(ends), ints(index.body_ids)
+      self.corner_of = ints(corner_of)
+      self.satellite_ids = ints(group.dynamics.satellite_ids)
+      self.command = wp.zeros((group.nworld, 4), dtype=wp.vec3d)
+      self.thrust = wp.zeros((group.nworld, 4), dtype=wp.vec3d)
+      self.propellant = wp.array(group.propellant, dtype=wp.float64)
+      self.reference = wp.zeros(group.nworld, dtype=wp.vec4d)
+      self.active = wp.zeros(group.nworld, dtype=int)
+    self.model = self.MODELS[spacecraft.orbit.model]
+    self.limit = float(satellite.thrust_limit_n)
+    self.isp_g0 = float(satellite.specific_impulse_s) * constants.STANDARD_GRAVITY_M_S2
+    self.dt = float(spacecraft.timestep_s)
+    self.m0, self.p0 = float(satellite.mass_kg), float(satellite.propellant_kg)
+    self.inertia_per_kg = wp.vec3d(*spacecraft.inertia_per_kg)
+
+  def _reference(self, time_s):
+    """Per world (w, wdot, mu / r^3, n) of the reference orbit at `time_s` (host, float64)."""
+    settings = self.group.spacecraft.orbit
+    out = np.zeros((len(time_s), 4))
+    out[:, 3] = settings.mean_motion_rad_s
+    if self.model == 2:
+      ref = self.orbit_module.reference_state(settings, time_s)
+      out[:, 0], out[:, 1] = ref.anomaly_rate_rad_s, ref.anomaly_accel_rad_s2
+      out[:, 2] = settings.mu_m3_s2 / ref.radius_m**3
+    return out
+
+  def load(self, propellant_kg: np.ndarray) -> None:
+    """Sets the device's propellant (after episode starts)."""
+    self.propellant.assign(propellant_kg)
+
+  def before_step(self, command_n: np.ndarray, rows: np.ndarray) -> None:
+    wp, group, k = self.wp, self.group, self.kernels
+    nworld = group.nworld
+    with wp.ScopedDevice(group.device):
+      self.command.assign(command_n)
+      self.active.assign(rows.astype(np.int32))
+      self.reference.assign(self._reference(group.time))
+      wp.launch(k['clip'], dim=(nworld, 4),
+                inputs=[self.limit, self.isp_g0, self.dt, self.active, self.command,
+                        self.propellant, self.thrust])
+      data, model = group.mjw_data, group.mjw_model
+      wp.launch(k['forces'], dim=(nworld, self.npoint),
+                inputs=[self.model, self.reference, data.qpos, data.qvel, model.body_mass,
+                        self.qpos_adr, self.qvel_adr, self.offsets, self.member_ids,
+                        self.member_start, self.member_end, self.body_ids, self.corner_of,
+                        self.thrust, data.xfrc_applied])
+
+  def after_step(self) -> None:
+    wp, group = self.wp, self.group
+    with wp.ScopedDevice(group.device):
+      wp.launch(self.kernels['spend'], dim=(group.nworld, 4),
+                inputs=[self.dt, self.isp_g0, self.m0, self.p0, self.inertia_per_kg,
+                        self.satellite_ids, self.active, self.thrust, self.propellant,
+                        group.mjw_model.body_mass, group.mjw_model.body_inertia])
+
+  def thrust_numpy(self) -> np.ndarray:
+    return self.thrust.numpy().copy()
+
+  def propellant_numpy(self) -> np.ndarray:
+    return self.propellant.numpy().copy()
