@@ -102,14 +102,14 @@ class _Starts:
     group.upload_state(rows)
 
 
-def _loop(group, starts, steps):
+def _loop(group, starts, steps, step_logic='host'):
   """Runs every world `steps` physics steps through the backend's loop; the timing."""
   starts.fill(group)
   group.limits[:] = (steps - 0.5) * group.dt
   group.timing.clear()
   timing = {}
   wall = time.perf_counter()
-  for _ in warp.episodes(group, collections.deque(), timing):
+  for _ in warp.episodes(group, collections.deque(), timing, step_logic):
     pass
   timing['wall_s'] = time.perf_counter() - wall
   return timing
@@ -325,13 +325,16 @@ def step_logic_piece(args, budget, lines, path):
             'device (`runners.warp.DeviceSpacecraft`: commands and the orbit\'s reference '
             'state up, thrust and propellant down). Shell net, ya orbit; median of '
             f'{args.piece_reps} repetitions.', '',
-            '| worlds | host numpy ms | Warp kernels ms | host / kernels |', '|---|---|---|---|']
+            'The last two columns: the whole closed loop (`runners.warp.episodes`, '
+            f"`step_logic='host'` or `'device'`), ms per physics step over {args.steps} steps.",
+            '', '| worlds | host numpy ms | Warp kernels ms | host / kernels | loop ms, host | '
+            'loop ms, device |', '|---|---|---|---|---|---|']
   _output.publish(lines, path)
   starts = _Starts('shell', 200)
   rng = np.random.RandomState(0)
   for nworld in args.piece_worlds:
     if budget.left() < 0:
-      lines.append(f'| {nworld} | skipped: budget spent | | |')
+      lines.append(f'| {nworld} | skipped: budget spent | | | | |')
       continue
     try:
       group = warp.WarpGroup(starts.scene_settings, starts.task_settings, nworld,
@@ -353,9 +356,14 @@ def step_logic_piece(args, budget, lines, path):
           fn()
           times[name].append(time.perf_counter() - tick)
       host_ms, dev_ms = (1e3 * float(np.median(times[k])) for k in ('host', 'device'))
-      lines.append(f'| {nworld} | {host_ms:.3f} | {dev_ms:.3f} | {host_ms / dev_ms:.2f} |')
+      loops = {}
+      for logic in ('host', 'device'):
+        t = _loop(group, starts, args.steps, logic)
+        loops[logic] = 1e3 * t['wall_s'] / args.steps
+      lines.append(f'| {nworld} | {host_ms:.3f} | {dev_ms:.3f} | {host_ms / dev_ms:.2f} | '
+                   f"{loops['host']:.2f} | {loops['device']:.2f} |")
     except Exception as error:  # pylint: disable=broad-except
-      lines.append(f'| {nworld} | failed: {" ".join(str(error).split())[:160]} | | |')
+      lines.append(f'| {nworld} | failed: {" ".join(str(error).split())[:160]} | | | | |')
     _output.publish(lines, path)
 
 

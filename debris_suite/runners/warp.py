@@ -6,7 +6,11 @@ model at once, on a CUDA GPU or on Warp's CPU device (slow: for tests). This run
 `SpacecraftModel` (thrust clipping, orbital force, propellant), `CaptureLogic` (contact,
 capture, metrics, state machine) and the PID/SMC trackers. Per physics step there is one
 round trip between host and device: the forces (`xfrc_applied`) and the satellites' masses
-go up, the state (`qpos`, `qvel`, `sensordata`, the overflow flags) comes down.
+go up, the state (`qpos`, `qvel`, `sensordata`, the overflow flags) comes down. With
+`step_logic='device'` (the default where the orbit model allows) thrust clipping, orbital
+force, propellant and masses run as Warp kernels instead (`DeviceSpacecraft`): the
+commands go up and thrust and propellant come down; state machine, trackers and capture
+logic stay numpy on the host.
 
 * **Per-world masses.** `body_mass` and `body_inertia` are Model fields with a leading batch
   axis in MuJoCo Warp (array spec `("*", "nbody")`, read as `field[worldid % shape[0]]`).
@@ -148,13 +152,15 @@ class WarpGroup:
     self.mjw_model.body_mass.assign(self.body_mass.astype(np.float32))
     self.mjw_model.body_inertia.assign(self.body_inertia.astype(np.float32))
 
-  def step(self) -> None:
-    """Forces and masses up, one `mujoco_warp.step` of every world, the state down."""
+  def step(self, upload: bool = True) -> None:
+    """Forces and masses up (unless `upload` is False: `DeviceSpacecraft` wrote them), one
+    `mujoco_warp.step` of every world, the state down."""
     wp, data = self.wp, self.mjw_data
     tick = time.perf_counter()
     with wp.ScopedDevice(self.device):
-      data.xfrc_applied.assign(self.xfrc.astype(np.float32))
-      self._upload_masses()
+      if upload:
+        data.xfrc_applied.assign(self.xfrc.astype(np.float32))
+        self._upload_masses()
       wp.synchronize()
       tock = time.perf_counter()
       self._step_physics()
@@ -214,9 +220,12 @@ class WarpGroup:
     self.specs[row] = None
 
 
+STEP_LOGIC = ('auto', 'host', 'device')
+
+
 def run(specs: Iterable[EpisodeSpec], nworld: int = 256, device: str | None = None,
         timing: dict | None = None, nconmax: int | None = None,
-        njmax: int | None = None) -> Iterator[EpisodeOutcome]:
+        njmax: int | None = None, step_logic: str = 'auto') -> Iterator[EpisodeOutcome]:
   """Runs episodes as MuJoCo Warp worlds and yields each outcome as it finishes.
 
   Args:
@@ -226,10 +235,19 @@ def run(specs: Iterable[EpisodeSpec], nworld: int = 256, device: str | None = No
       replaced by the group's next one.
     device: A Warp device ('cuda:0', 'cpu'); default the preferred one (a GPU if any).
     timing: If given, accumulates 'physics_s' (`mujoco_warp.step`), 'transfer_s' (host <->
-      device copies), 'host_s' (the numpy between steps), 'world_steps' (worlds x steps,
+      device copies), 'host_s' (the numpy between steps), 'device_logic_s' (the kernels of
+      step_logic='device', with their copies), 'world_steps' (worlds x steps,
       idle worlds included) and 'steps' (episode steps taken).
     nconmax, njmax: MuJoCo Warp's per-world contact and constraint-row buffers.
+    step_logic: Where thrust clipping, orbital force, propellant and masses run: 'host'
+      (`SpacecraftModel`, numpy, forces and masses uploaded every step) or 'device'
+      (`DeviceSpacecraft`, Warp kernels; orbit models none, cw, ya); 'auto' (default):
+      'device' where the orbit model has kernels, the faster on Warp's CPU device
+      (bench/gpu.py section 3), else 'host'. The state machine, trackers and capture
+      logic run on the host either way.
   """
+  if step_logic not in STEP_LOGIC:
+    raise ValueError(f'step_logic must be one of {STEP_LOGIC}, got {step_logic!r}')
   if int(nworld) < 1:
     raise ValueError(f'nworld must be an integer >= 1, got {nworld!r}')
   groups = collections.OrderedDict()
@@ -239,23 +257,30 @@ def run(specs: Iterable[EpisodeSpec], nworld: int = 256, device: str | None = No
         (spec, task_settings))
   for key, members in groups.items():
     yield from _run_group(key[0], members[0][1], collections.deque(members), int(nworld),
-                          device, timing, nconmax, njmax)
+                          device, timing, nconmax, njmax, step_logic)
 
 
 def _run_group(scene_settings, task_settings, members, nworld, device, timing, nconmax,
-               njmax):
+               njmax, step_logic='host'):
   group = WarpGroup(scene_settings, task_settings, min(nworld, len(members)), device,
                     nconmax, njmax)
   for row in range(group.nworld):
     group.start(row, *members.popleft())
   group.upload_state(np.ones(group.nworld, bool))
-  yield from episodes(group, members, timing)
+  yield from episodes(group, members, timing, step_logic)
 
 
-def episodes(group: WarpGroup, members: collections.deque, timing: dict | None = None):
+def episodes(group: WarpGroup, members: collections.deque, timing: dict | None = None,
+             step_logic: str = 'host'):
   """Steps `group` (every world started and uploaded) until its episodes and `members`
   (more (spec, task_settings) to start as worlds free up) are done; yields the outcomes."""
   active = np.array([spec is not None for spec in group.specs])
+  if step_logic == 'auto':
+    step_logic = ('device' if group.spacecraft.orbit.model in DeviceSpacecraft.MODELS
+                  else 'host')
+  on_device = DeviceSpacecraft(group) if step_logic == 'device' else None
+  if on_device is not None:
+    on_device.load(group.propellant)
   spacecraft, logic = group.spacecraft, group.logic
   body_ids = spacecraft.index.body_ids
   control_dt = group.task_settings.control_timestep_s
@@ -270,14 +295,17 @@ def episodes(group: WarpGroup, members: collections.deque, timing: dict | None =
       reasons, failed_at_s = {}, {}
       for _ in range(group.n_sub):
         stepping = active & ~diverged
-        group.thrust = np.where(stepping[:, None, None],
-                                spacecraft.clip(command, group.propellant), 0.0)
-        total, _ = spacecraft.forces(group.qpos, group.qvel, group.body_mass, group.time,
-                                     group.thrust)
-        group.xfrc[:, body_ids, :3] = np.where(stepping[:, None, None], total, 0.0)
+        if on_device is None:
+          group.thrust = np.where(stepping[:, None, None],
+                                  spacecraft.clip(command, group.propellant), 0.0)
+          total, _ = spacecraft.forces(group.qpos, group.qvel, group.body_mass, group.time,
+                                       group.thrust)
+          group.xfrc[:, body_ids, :3] = np.where(stepping[:, None, None], total, 0.0)
+          forces_finite = np.isfinite(total).all(axis=(1, 2))
+        else:
+          forces_finite = True  # From a finite state and command (checked here).
         broken = stepping & ~(np.isfinite(group.qpos).all(axis=1) &
-                              np.isfinite(group.qvel).all(axis=1) &
-                              np.isfinite(total).all(axis=(1, 2)))
+                              np.isfinite(group.qvel).all(axis=1) & forces_finite)
         for sim in np.flatnonzero(broken):
           reasons[sim] = 'non-finite state or force'
           failed_at_s[sim] = float(group.time[sim])
@@ -287,12 +315,26 @@ def episodes(group: WarpGroup, members: collections.deque, timing: dict | None =
         before = group.time.copy()
         previous = group.qpos, group.qvel
         host += time.perf_counter() - tick
-        group.step()
+        if on_device is None:
+          group.step()
+        else:
+          tock = time.perf_counter()
+          on_device.before_step(command, stepping)
+          group.timing['device_logic_s'] += time.perf_counter() - tock
+          group.step(upload=False)
+          tock = time.perf_counter()
+          on_device.after_step()
+          group.thrust = on_device.thrust_numpy()
+          propellant = on_device.propellant_numpy()
+          group.timing['device_logic_s'] += time.perf_counter() - tock
         tick = time.perf_counter()
         group.time = np.where(stepping, group.time + group.dt, group.time)
-        group.propellant = np.where(stepping[:, None],
-                                    spacecraft.spend(group.propellant, group.thrust),
-                                    group.propellant)
+        if on_device is None:
+          group.propellant = np.where(stepping[:, None],
+                                      spacecraft.spend(group.propellant, group.thrust),
+                                      group.propellant)
+        else:
+          group.propellant = propellant
         masses = spacecraft.satellite_masses(group.propellant)
         group.body_mass[:, group.dynamics.satellite_ids] = masses
         group.body_inertia[:, group.dynamics.satellite_ids] = \
@@ -335,6 +377,8 @@ def episodes(group: WarpGroup, members: collections.deque, timing: dict | None =
           group.park(row)
       if restart.any():
         group.upload_state(restart)
+        if on_device is not None:
+          on_device.load(group.propellant)
       host += time.perf_counter() - tick
   finally:
     if timing is not None:

@@ -208,7 +208,8 @@ def test_per_world_masses_give_what_cpu_mujoco_gives_with_that_mass():
   assert travel[0] > 1.5 * travel[2]
 
 
-def test_a_diverging_world_is_reported_and_the_others_go_on(monkeypatch):
+@pytest.mark.parametrize('logic', ['host', 'device'])
+def test_a_diverging_world_is_reported_and_the_others_go_on(monkeypatch, logic):
   warp = _warp()
   specs = [_spec('edges', start=s, seed=s, time_limit_s=1.0) for s in range(3)]
   original = warp.WarpGroup.start
@@ -219,7 +220,7 @@ def test_a_diverging_world_is_reported_and_the_others_go_on(monkeypatch):
       self.qvel[row, 5] = np.nan
 
   monkeypatch.setattr(warp.WarpGroup, 'start', poisoned_start)
-  outcomes = {o.spec.seed: o for o in warp.run(specs, nworld=2, device='cpu')}
+  outcomes = {o.spec.seed: o for o in warp.run(specs, nworld=2, device='cpu', step_logic=logic)}
   assert outcomes[1].status == 'diverged'
   assert 'non-finite' in outcomes[1].reason
   assert outcomes[0].status == outcomes[2].status == 'done'
@@ -261,3 +262,49 @@ def test_backend_warp_without_mujoco_warp_is_one_line_and_no_folder(tmp_path, mo
   assert exit_.value.code == 4
   assert "pip install '.[gpu]'" in capsys.readouterr().err
   assert not out.exists()
+
+
+def test_device_kernels_equal_the_host_step_logic():
+  """`DeviceSpacecraft` (Warp kernels) gives the host numpy's clipped thrust and propellant
+  bit for bit, the forces to float32 rounding, with a tank running dry and an idle world."""
+  warp = _warp()
+  spec = _spec('edges')
+  group = _group(warp, spec, 3)
+  group.propellant[2] = 3e-4
+  device = warp.DeviceSpacecraft(group)
+  device.load(group.propellant)
+  spacecraft, body_ids = group.spacecraft, group.spacecraft.index.body_ids
+  rows = np.array([True, False, True])
+  for command in _commands(3, 6):
+    thrust = np.where(rows[:, None, None], spacecraft.clip(command, group.propellant), 0.0)
+    total, _ = spacecraft.forces(group.qpos, group.qvel, group.body_mass, group.time, thrust)
+    device.before_step(command, rows)
+    np.testing.assert_array_equal(device.thrust_numpy(), thrust)
+    device_force = group.mjw_data.xfrc_applied.numpy()[:, body_ids, :3]
+    np.testing.assert_allclose(device_force, total, rtol=2 ** -23,
+                               atol=2 ** -23 * np.abs(total).max())
+    group.step(upload=False)
+    device.after_step()
+    group.time = group.time + group.dt
+    group.propellant = np.where(rows[:, None], spacecraft.spend(group.propellant, thrust),
+                                group.propellant)
+    np.testing.assert_array_equal(device.propellant_numpy(), group.propellant)
+    masses = spacecraft.satellite_masses(group.propellant)
+    device_masses = group.mjw_model.body_mass.numpy()[:, group.dynamics.satellite_ids]
+    np.testing.assert_allclose(device_masses, masses, rtol=2 ** -24)
+    group.body_mass[:, group.dynamics.satellite_ids] = masses
+  assert np.all(group.propellant[2] == 0.0)
+
+
+def test_step_logic_device_gives_the_host_runs_metrics():
+  warp = _warp()
+  specs = [_spec('edges', start=s, seed=s, time_limit_s=2.0) for s in range(3)]
+  host = {o.spec.id: o for o in warp.run(specs, nworld=2, device='cpu', step_logic='host')}
+  device = {o.spec.id: o for o in warp.run(specs, nworld=2, device='cpu', step_logic='device')}
+  for spec_id, outcome in host.items():
+    other = device[spec_id]
+    assert (other.status, other.steps) == (outcome.status, outcome.steps) == ('done', 100)
+    for name in ('captured', 'retries', 'phase'):
+      assert other.metrics[name] == outcome.metrics[name]
+    np.testing.assert_allclose(other.metrics['propellant_used_kg'],
+                               outcome.metrics['propellant_used_kg'], rtol=1e-5)
