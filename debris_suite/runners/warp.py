@@ -24,8 +24,10 @@ logic stay numpy on the host.
   reads; the clock is kept on the host in float64 (`time += dt`, as `mj_step` does) because a
   float32 clock drifts by up to milliseconds over a 600 s episode.
 * **Failures.** A non-finite state or force, or a world whose contacts or constraints
-  overflowed MuJoCo Warp's fixed buffers (`Data.overflow`; raise `nconmax`/`njmax`), ends
-  that episode as `diverged` with the reason and the time; the other worlds go on.
+  overflowed MuJoCo Warp's fixed buffers (`Data.overflow`, sticky until the world is reset;
+  the solver's iteration-limit bits are ignored; raise `nconmax`/`njmax`), ends that
+  episode as `diverged` with the reason and the time; the other worlds go on. (The contact
+  buffer is shared: its overflow flags every world.)
 
 Every world steps on every call (MuJoCo Warp has no per-world step mask); worlds without an
 episode are held at the model's reference state.
@@ -53,6 +55,13 @@ INSTALL_HINT = "the warp backend needs MuJoCo Warp: pip install '.[gpu]' (mujoco
 # MuJoCo Warp would allocate by default for a flex model.
 DEFAULT_NCONMAX = 256
 DEFAULT_NJMAX = 1024
+
+
+def buffer_overflow_mask(mjw) -> int:
+  """`Data.overflow` bits that mean lost contacts or constraints (an episode cannot be
+  trusted); not the solver's iteration limits, which CPU MuJoCo also reaches silently."""
+  kinds = mjw.OverflowType
+  return int(kinds.ALL) & ~int(kinds.ITERATIONS) & ~int(kinds.LS_ITERATIONS)
 
 
 def check_available() -> None:
@@ -105,6 +114,11 @@ class WarpGroup:
     with self.wp.ScopedDevice(self.device):
       self.mjw_model = self.mjw.put_model(
           model, batch_sizes={'body_mass': nworld, 'body_inertia': nworld})
+      self.overflow_mask = buffer_overflow_mask(self.mjw)
+      self.mjw_model.opt.warn_overflow = self.overflow_mask  # Print only those.
+      # put_data refuses an njmax below the scratch state's rows (261 for the edges net):
+      # MuJoCo Warp 4.0.0 on the CPU device crashed (segfault in regularize_constraint)
+      # when stepped with njmax = 8 from a fresh MjData.
       self.mjw_data = self.mjw.put_data(model, self.physics.data.ptr, nworld=nworld,
                                         nconmax=nconmax or DEFAULT_NCONMAX,
                                         njmax=njmax or DEFAULT_NJMAX)
@@ -340,11 +354,11 @@ def episodes(group: WarpGroup, members: collections.deque, timing: dict | None =
         group.body_inertia[:, group.dynamics.satellite_ids] = \
             masses[..., None] * spacecraft.inertia_per_kg
         finite = np.isfinite(group.qpos).all(axis=1) & np.isfinite(group.qvel).all(axis=1)
-        bad = stepping & (~finite | (group.overflow != 0))
+        bad = stepping & (~finite | ((group.overflow & group.overflow_mask) != 0))
         for sim in np.flatnonzero(bad):
           reasons[sim] = ('non-finite state' if not finite[sim] else
-                          f'MuJoCo Warp buffer overflow (flags {int(group.overflow[sim])}; '
-                          'raise nconmax/njmax)')
+                          'MuJoCo Warp buffer overflow (flags '
+                          f'{int(group.overflow[sim] & group.overflow_mask)}; raise nconmax/njmax)')
           failed_at_s[sim] = float(before[sim])
         diverged |= bad
         stepping &= ~diverged

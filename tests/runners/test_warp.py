@@ -91,7 +91,7 @@ def test_free_flight_agrees_with_cpu_mujoco(material):
   group = _group(warp, spec, 2)
   for command in commands:
     _warp_step(group, command)
-  assert not group.overflow.any()
+  assert not (group.overflow & group.overflow_mask).any()
   for world in range(2):
     physics, dynamics = _cpu_start(spec)
     for command in commands:
@@ -308,3 +308,4 @@ def test_step_logic_device_gives_the_host_runs_metrics():
       assert other.metrics[name] == outcome.metrics[name]
     np.testing.assert_allclose(other.metrics['propellant_used_kg'],
                                outcome.metrics['propellant_used_kg'], rtol=1e-5)
+
