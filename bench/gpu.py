@@ -14,12 +14,7 @@ what it measured), each skipped with a note once `--budget-s` is spent:
    (tiled past 200), over `--steps` physics steps; world-steps/s of the loop and of
    `mujoco_warp.step` alone, and the split of the wall time into device physics,
    host-device transfers and host numpy.
-2. **Where the device time goes** (GPU only): MuJoCo Warp's own event trace
-   (`warp_util.EventTracer`, as `mjwarp-testspeed --event_trace`) of one step.
-3. **One piece of the step logic** (thrust clipping, orbital force, propellant, masses)
-   as host numpy with its uploads against Warp kernels on the device
-   (`runners.warp.DeviceSpacecraft`), same inputs, outputs checked equal.
-4. **static_sphere** (1200 episodes, 17.48 M steps in the committed CPU run): the CPU batch
+2. **static_sphere** (1200 episodes, 17.48 M steps in the committed CPU run): the CPU batch
    runner on this machine's cores and the Warp backend, each measured on the first
    `--protocol-seconds` of episodes of every configuration, and projected to the full
    protocol: CPU = sum over configurations of (its committed steps / its measured rate);
@@ -28,6 +23,15 @@ what it measured), each skipped with a note once `--budget-s` is spent:
    runs the six configurations one after another and a configuration lasts as long as its
    longest episode. `--full` also runs the whole protocol through the backend into a
    scratch results folder and reports its wall time.
+3. **Where the device time goes** (GPU only): MuJoCo Warp's own event trace
+   (`warp_util.EventTracer`, as `mjwarp-testspeed --event_trace`) of one step.
+4. **One piece of the step logic** (thrust clipping, orbital force, propellant, masses)
+   as host numpy with its uploads against Warp kernels on the device
+   (`runners.warp.DeviceSpacecraft`), same inputs, outputs checked equal, and the whole
+   loop with `step_logic='host'` against `'device'`.
+
+On one H100/H200: `timeout 570 python bench/gpu.py --budget-s 420` (the kernels compile on
+the first run; later runs load them from Warp's cache).
 """
 
 from __future__ import annotations
@@ -126,7 +130,8 @@ def _warm(group, starts):
 
 def throughput(args, budget, lines, path):
   lines += ['', '## 1. Throughput: world-steps/s against worlds', '',
-            f'{args.steps} physics steps of the closed loop (PID, static_sphere starts); '
+            f'{args.steps} physics steps of the closed loop (PID, static_sphere starts, '
+            "`step_logic='host'`: all step logic in numpy; section 4 compares `'device'`); '
             '"loop" counts everything, "physics" `mujoco_warp.step` alone; the split is of '
             'the loop\'s wall time.', '',
             '| material | worlds | loop world-steps/s | physics world-steps/s | physics % | '
@@ -176,7 +181,7 @@ def _flatten(trace, depth=0, prefix=''):
 
 
 def where_time_goes(args, budget, lines, path):
-  lines += ['', '## 2. Where the device time goes (one step, MuJoCo Warp event trace)', '']
+  lines += ['', '## 3. Where the device time goes (one step, MuJoCo Warp event trace)', '']
   if not args.device.startswith('cuda'):
     lines.append(f'Not measured on {args.device}: the event trace needs CUDA events.')
     _output.publish(lines, path)
@@ -224,7 +229,7 @@ def _committed():
 def static_sphere(args, budget, lines, path):
   committed = _committed()
   seconds = args.protocol_seconds
-  lines += ['', '## 4. static_sphere: the CPU batch runner beside the Warp backend', '',
+  lines += ['', '## 2. static_sphere: the CPU batch runner beside the Warp backend', '',
             f'Each configuration measured on the first {seconds:g} s of its episodes '
             f'(CPU: {args.cpu_starts} starts, every {200 // args.cpu_starts}th, '
             f'{os.cpu_count()} threads; Warp: {args.warp_worlds} starts as worlds), '
@@ -256,7 +261,8 @@ def static_sphere(args, budget, lines, path):
       for _ in warp.run(specs, nworld=len(specs), device=args.device, timing=timing):
         pass
       wall = time.perf_counter() - tick
-      loop_s = timing['physics_s'] + timing['transfer_s'] + timing['host_s']
+      loop_s = (timing['physics_s'] + timing['transfer_s'] + timing['host_s'] +
+                timing.get('device_logic_s', 0.0))
       step_s = loop_s / (timing['world_steps'] / args.warp_worlds)
       warp_s = longest * step_s
       cpu_total += cpu_s
@@ -318,7 +324,7 @@ def _device_piece(group, device, command, rows):
 
 
 def step_logic_piece(args, budget, lines, path):
-  lines += ['', '## 3. One piece of the step logic: host numpy against Warp kernels', '',
+  lines += ['', '## 4. One piece of the step logic: host numpy against Warp kernels', '',
             'Thrust clipping, orbital force into `xfrc_applied`, propellant and the '
             "satellites' masses, per physics step (`mujoco_warp.step` not included): on the "
             'host (numpy, then the forces and masses uploaded) or as Warp kernels on the '
@@ -388,7 +394,7 @@ def main(argv=None):
   args = parser.parse_args(argv)
   quick = dict(worlds=[2, 4], steps=3, protocol_seconds=0.1, cpu_starts=2, warp_worlds=2,
                piece_worlds=[4, 64, 256], piece_reps=20)
-  full = dict(worlds=[64, 256, 1024, 2048, 4096, 8192], steps=50, protocol_seconds=30.0,
+  full = dict(worlds=[64, 256, 1024, 4096, 8192], steps=50, protocol_seconds=30.0,
               cpu_starts=32, warp_worlds=200, piece_worlds=[200, 1024, 8192], piece_reps=20)
   for name, value in (quick if args.quick else full).items():
     if getattr(args, name) is None:
@@ -412,9 +418,9 @@ def main(argv=None):
               'steps. These are not GPU figures.']
   _output.publish(lines, path)
   throughput(args, budget, lines, path)
+  static_sphere(args, budget, lines, path)
   where_time_goes(args, budget, lines, path)
   step_logic_piece(args, budget, lines, path)
-  static_sphere(args, budget, lines, path)
   lines += ['', f'Total wall time of this benchmark: {time.perf_counter() - budget.start:.0f} s.']
   _output.publish(lines, path)
 
