@@ -20,6 +20,14 @@ logic stay numpy on the host.
 * **Episode starts** go through `starts.initialize` on a scratch CPU physics, as in both
   CPU runners; the worlds that start are cleared with `mujoco_warp.reset_data(..., reset=mask)`
   and get the start's `qpos` and `qvel`.
+* **Contact sensors.** MuJoCo Warp 4.0.0's contact-sensor matching reads
+  `geom_bodyid[geom[1]]` for a flex contact, whose `geom[1]` is -1, so the scene's
+  "Envisat against satellite k" sensor counted the net's contacts with Envisat too (seen on
+  the CPU device: `found` 2, 0, 0, 2, 0 where CPU MuJoCo gives 2, 0, 0, 0, 0) and no
+  contact was ever seen. A kernel counts the net's contacts with Envisat from
+  `Data.contact` instead (Envisat's geoms against anything but a satellite, as the sensors
+  mean them), and the host's `sensordata` gets that count in the first sensor and zeros in
+  the satellites', so `CaptureLogic.net_contacts` reads what CPU MuJoCo's sensors give.
 * **float32.** MuJoCo Warp computes in float32. The host keeps float64 copies of the state it
   reads; the clock is kept on the host in float64 (`time += dt`, as `mj_step` does) because a
   float32 clock drifts by up to milliseconds over a 600 s episode.
@@ -62,6 +70,49 @@ def buffer_overflow_mask(mjw) -> int:
   trusted); not the solver's iteration limits, which CPU MuJoCo also reaches silently."""
   kinds = mjw.OverflowType
   return int(kinds.ALL) & ~int(kinds.ITERATIONS) & ~int(kinds.LS_ITERATIONS)
+
+
+_CONTACT_KERNEL = None
+_CONSTRAINT_CONTACT = 1  # mujoco_warp._src.types.ContactType.CONSTRAINT
+
+
+def _contact_kernel():
+  """Counts, per world, contacts of a `target` body geom with anything but a satellite."""
+  global _CONTACT_KERNEL  # pylint: disable=global-statement
+  if _CONTACT_KERNEL is None:
+    wp, _ = _modules()
+
+    @wp.kernel
+    def count(target: int, is_satellite: wp.array(dtype=int), geom_bodyid: wp.array(dtype=int),
+              nacon: wp.array(dtype=int), geom: wp.array(dtype=wp.vec2i),
+              worldid: wp.array(dtype=int), kind: wp.array(dtype=int),
+              constraint: int, counts: wp.array(dtype=int)):
+      c = wp.tid()
+      if c >= wp.min(nacon[0], geom.shape[0]):
+        return
+      if (kind[c] & constraint) == 0:
+        return
+      g = geom[c]
+      b0 = -1
+      b1 = -1
+      if g[0] >= 0:
+        b0 = geom_bodyid[g[0]]
+      if g[1] >= 0:
+        b1 = geom_bodyid[g[1]]
+      other = -2
+      if b0 == target:
+        other = b1
+      elif b1 == target:
+        other = b0
+      if other == -2:
+        return
+      if other >= 0:
+        if is_satellite[other] != 0:
+          return
+      wp.atomic_add(counts, worldid[c], 1)
+
+    _CONTACT_KERNEL = count
+  return _CONTACT_KERNEL
 
 
 def check_available() -> None:
@@ -148,6 +199,14 @@ class WarpGroup:
     # more than the kernels at this size); `use_graph=False` launches kernel by kernel.
     self.use_graph = self.device.startswith('cuda')
     self._graph = None
+    self.contact_addresses = self.scene.contact_sensor_addresses(self.physics)
+    target = int(self.physics.bind(self.scene.envisat.body).element_id)
+    is_satellite = np.zeros(model.nbody, np.int32)
+    is_satellite[self.dynamics.satellite_ids] = 1
+    with self.wp.ScopedDevice(self.device):
+      self._contact_args = (target, self.wp.array(is_satellite, dtype=int),
+                            self.wp.array(model.geom_bodyid.astype(np.int32), dtype=int))
+      self._net_contacts = self.wp.zeros(nworld, dtype=int)
 
   # Host <-> device. -----------------------------------------------------------------------
 
@@ -182,11 +241,25 @@ class WarpGroup:
       tack = time.perf_counter()
       self.qpos = data.qpos.numpy().astype(np.float64)  # Copies (on the CPU device a view).
       self.qvel = data.qvel.numpy().astype(np.float64)
-      self.sensordata = data.sensordata.numpy().astype(np.float64)
+      self.sensordata = self._sensordata()
       self.overflow = data.overflow.numpy().copy()
     self.timing['physics_s'] += tack - tock
     self.timing['transfer_s'] += (tock - tick) + (time.perf_counter() - tack)
     self.timing['world_steps'] += self.nworld
+
+  def _sensordata(self) -> np.ndarray:
+    """`sensordata` with the net's contacts with Envisat counted from `Data.contact` (see
+    the module's docstring: MuJoCo Warp 4.0.0 misattributes flex contacts in sensors)."""
+    wp, data = self.wp, self.mjw_data
+    self._net_contacts.zero_()
+    contact = data.contact
+    wp.launch(_contact_kernel(), dim=contact.geom.shape[0],
+              inputs=[*self._contact_args, data.nacon, contact.geom, contact.worldid,
+                      contact.type, _CONSTRAINT_CONTACT, self._net_contacts])
+    sensordata = data.sensordata.numpy().astype(np.float64)
+    sensordata[:, self.contact_addresses[0]] = self._net_contacts.numpy()
+    sensordata[:, self.contact_addresses[1:]] = 0.0
+    return sensordata
 
   def _step_physics(self) -> None:
     wp, mjw = self.wp, self.mjw

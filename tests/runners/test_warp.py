@@ -309,3 +309,40 @@ def test_step_logic_device_gives_the_host_runs_metrics():
     np.testing.assert_allclose(other.metrics['propellant_used_kg'],
                                outcome.metrics['propellant_used_kg'], rtol=1e-5)
 
+
+
+
+@pytest.mark.parametrize('material', [
+    'edges', pytest.param('shell', marks=pytest.mark.slow),
+    pytest.param('elasticity', marks=pytest.mark.slow)])
+def test_the_net_meets_envisat_when_cpu_mujoco_says_it_does(material):
+  """The net thrown at Envisat (0.5 m off, 0.5 m/s, no thrust): the net's contacts with
+  Envisat that reach the capture logic follow CPU MuJoCo's sensors, first contact in the
+  same step. MuJoCo Warp 4.0.0's own contact sensors counted a flex contact with Envisat as
+  Envisat against a satellite too, so the net's count came out 0; the backend counts from
+  `Data.contact` instead."""
+  warp = _warp()
+  spec = _spec(material, start_distance_m=0.5)
+  group = _group(warp, spec, 1)
+  physics, dynamics = _cpu_start(spec)
+  index = dynamics.index
+  towards = -index.positions(physics.data.qpos)[1:].mean(axis=0)
+  towards /= np.linalg.norm(towards)
+  velocity = physics.data.qvel.copy()
+  velocity[index.qvel_addresses[1:]] = 0.5 * towards  # Every net node and satellite.
+  physics.data.qvel[:] = velocity
+  group.qvel[0] = velocity
+  group.upload_state(np.ones(1, bool))
+  addresses = group.contact_addresses
+  cpu_counts, warp_counts = [], []
+  for _ in range(80):
+    dynamics.step(physics, np.zeros((4, 3)))
+    _warp_step(group, np.zeros((1, 4, 3)))
+    found = physics.data.sensordata[addresses]
+    cpu_counts.append(found[0] - found[1:].sum())
+    warp_counts.append(group.logic.net_contacts(group.sensordata)[0])
+  cpu_counts, warp_counts = np.array(cpu_counts), np.array(warp_counts)
+  assert cpu_counts.max() > 0
+  assert np.argmax(warp_counts > 0) == np.argmax(cpu_counts > 0)
+  touching = cpu_counts > 0
+  assert np.mean((warp_counts > 0) == touching) >= 0.95
