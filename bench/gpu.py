@@ -60,11 +60,13 @@ COMMITTED = ROOT / 'bench' / 'results' / 'static_sphere' / 'episodes.jsonl'
 
 
 class Budget:
+  """Wall-clock budget; `keep` is the share a section must leave for the ones after it."""
+
   def __init__(self, seconds):
-    self.start, self.seconds = time.perf_counter(), seconds
+    self.start, self.seconds, self.keep = time.perf_counter(), seconds, 0.0
 
   def left(self) -> float:
-    return self.seconds - (time.perf_counter() - self.start)
+    return self.seconds * (1.0 - self.keep) - (time.perf_counter() - self.start)
 
 
 def _spec(material, start, controller='pid', seconds=600.0):
@@ -417,10 +419,11 @@ def main(argv=None):
     lines += ['', 'A dry run proving the script works: Warp\'s CPU device, a few worlds and '
               'steps. These are not GPU figures.']
   _output.publish(lines, path)
-  throughput(args, budget, lines, path)
-  static_sphere(args, budget, lines, path)
-  where_time_goes(args, budget, lines, path)
-  step_logic_piece(args, budget, lines, path)
+  # Throughput may take 55 % of the budget, static_sphere up to 85 %, the rest the others.
+  for keep, section in ((0.45, throughput), (0.15, static_sphere), (0.05, where_time_goes),
+                        (0.0, step_logic_piece)):
+    budget.keep = keep
+    section(args, budget, lines, path)
   lines += ['', f'Total wall time of this benchmark: {time.perf_counter() - budget.start:.0f} s.']
   _output.publish(lines, path)
 
