@@ -133,7 +133,7 @@ def _warm(group, starts):
 def throughput(args, budget, lines, path):
   lines += ['', '## 1. Throughput: world-steps/s against worlds', '',
             f'{args.steps} physics steps of the closed loop (PID, static_sphere starts, '
-            "`step_logic='host'`: all step logic in numpy; section 4 compares `'device'`); '
+            "`step_logic='host'`: all step logic in numpy; section 4 compares `'device'`); "
             '"loop" counts everything, "physics" `mujoco_warp.step` alone; the split is of '
             'the loop\'s wall time.', '',
             '| material | worlds | loop world-steps/s | physics world-steps/s | physics % | '
