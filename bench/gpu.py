@@ -23,9 +23,11 @@ what it measured), each skipped with a note once `--budget-s` is spent:
    runs the six configurations one after another and a configuration lasts as long as its
    longest episode. `--full` also runs the whole protocol through the backend into a
    scratch results folder and reports its wall time.
-3. **Where the device time goes** (GPU only): MuJoCo Warp's own event trace
+3. **The host's floor**: the closed loop with the physics step replaced by nothing, per
+   number of worlds: what the numpy between steps and the copies cost whatever the device.
+4. **Where the device time goes** (GPU only): MuJoCo Warp's own event trace
    (`warp_util.EventTracer`, as `mjwarp-testspeed --event_trace`) of one step.
-4. **One piece of the step logic** (thrust clipping, orbital force, propellant, masses)
+5. **One piece of the step logic** (thrust clipping, orbital force, propellant, masses)
    as host numpy with its uploads against Warp kernels on the device
    (`runners.warp.DeviceSpacecraft`), same inputs, outputs checked equal, and the whole
    loop with `step_logic='host'` against `'device'`.
@@ -133,7 +135,7 @@ def _warm(group, starts):
 def throughput(args, budget, lines, path):
   lines += ['', '## 1. Throughput: world-steps/s against worlds', '',
             f'{args.steps} physics steps of the closed loop (PID, static_sphere starts, '
-            "`step_logic='host'`: all step logic in numpy; section 4 compares `'device'`); "
+            "`step_logic='host'`: all step logic in numpy; sections 3 and 5 compare `'device'`); "
             '"loop" counts everything, "physics" `mujoco_warp.step` alone; the split is of '
             'the loop\'s wall time.', '',
             '| material | worlds | loop world-steps/s | physics world-steps/s | physics % | '
@@ -183,7 +185,7 @@ def _flatten(trace, depth=0, prefix=''):
 
 
 def where_time_goes(args, budget, lines, path):
-  lines += ['', '## 3. Where the device time goes (one step, MuJoCo Warp event trace)', '']
+  lines += ['', '## 4. Where the device time goes (one step, MuJoCo Warp event trace)', '']
   if not args.device.startswith('cuda'):
     lines.append(f'Not measured on {args.device}: the event trace needs CUDA events.')
     _output.publish(lines, path)
@@ -326,7 +328,7 @@ def _device_piece(group, device, command, rows):
 
 
 def step_logic_piece(args, budget, lines, path):
-  lines += ['', '## 4. One piece of the step logic: host numpy against Warp kernels', '',
+  lines += ['', '## 5. One piece of the step logic: host numpy against Warp kernels', '',
             'Thrust clipping, orbital force into `xfrc_applied`, propellant and the '
             "satellites' masses, per physics step (`mujoco_warp.step` not included): on the "
             'host (numpy, then the forces and masses uploaded) or as Warp kernels on the '
@@ -375,6 +377,40 @@ def step_logic_piece(args, budget, lines, path):
     _output.publish(lines, path)
 
 
+def host_floor(args, budget, lines, path):
+  lines += ['', '## 3. The loop without physics: the host\'s floor', '',
+            'The closed loop with `mujoco_warp.step` replaced by nothing (shell net, '
+            f'{args.floor_steps} steps, host and device alternated, the median of '
+            f'{args.floor_reps} runs each): what the host numpy (state machine, trackers, capture '
+            'logic, and with `step_logic=\'host\'` the forces) and the copies cost per step, '
+            'whatever the device. A protocol step can be no faster than this.', '',
+            '| worlds | step logic | host numpy ms | copies ms | device logic ms | all ms | '
+            'us per world-step |', '|---|---|---|---|---|---|---|']
+  _output.publish(lines, path)
+  starts = _Starts('shell', 200)
+  keys = ('host_s', 'transfer_s', 'device_logic_s', 'wall_s')
+  for nworld in args.floor_worlds:
+    if budget.left() < 0:
+      lines.append(f'| {nworld} | skipped: budget spent | | | | | |')
+      continue
+    try:
+      group = warp.WarpGroup(starts.scene_settings, starts.task_settings, nworld,
+                             device=args.device)
+      group._step_physics = lambda: None  # pylint: disable=protected-access
+      runs = {'host': [], 'device': []}
+      for _ in range(args.floor_reps):
+        for logic in ('host', 'device'):
+          t = _loop(group, starts, args.floor_steps, logic)
+          runs[logic].append([1e3 * t.get(k, 0.0) / args.floor_steps for k in keys])
+      for logic in ('host', 'device'):
+        host_ms, copies_ms, device_ms, wall_ms = np.median(runs[logic], axis=0)
+        lines.append(f'| {nworld} | {logic} | {host_ms:.2f} | {copies_ms:.2f} | '
+                     f'{device_ms:.2f} | {wall_ms:.2f} | {1e3 * wall_ms / nworld:.1f} |')
+    except Exception as error:  # pylint: disable=broad-except
+      lines.append(f'| {nworld} | failed: {" ".join(str(error).split())[:160]} | | | | | |')
+    _output.publish(lines, path)
+
+
 def main(argv=None):
   parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
   parser.add_argument('--quick', action='store_true',
@@ -388,6 +424,9 @@ def main(argv=None):
   parser.add_argument('--warp-worlds', type=int)
   parser.add_argument('--piece-worlds', type=int, nargs='+')
   parser.add_argument('--piece-reps', type=int)
+  parser.add_argument('--floor-worlds', type=int, nargs='+')
+  parser.add_argument('--floor-steps', type=int)
+  parser.add_argument('--floor-reps', type=int)
   parser.add_argument('--budget-s', type=float, default=420.0,
                       help='start no new measurement after this many seconds')
   parser.add_argument('--full', action='store_true',
@@ -395,9 +434,11 @@ def main(argv=None):
   parser.add_argument('--out')
   args = parser.parse_args(argv)
   quick = dict(worlds=[2, 4], steps=3, protocol_seconds=0.1, cpu_starts=2, warp_worlds=2,
-               piece_worlds=[4, 64, 256], piece_reps=20)
+               piece_worlds=[4, 64, 256], piece_reps=20, floor_worlds=[200, 1024],
+               floor_steps=20, floor_reps=3)
   full = dict(worlds=[64, 256, 1024, 4096, 8192], steps=50, protocol_seconds=30.0,
-              cpu_starts=32, warp_worlds=200, piece_worlds=[200, 1024, 8192], piece_reps=20)
+              cpu_starts=32, warp_worlds=200, piece_worlds=[200, 1024, 8192], piece_reps=20,
+              floor_worlds=[200, 1024, 8192], floor_steps=20, floor_reps=3)
   for name, value in (quick if args.quick else full).items():
     if getattr(args, name) is None:
       setattr(args, name, value)
@@ -420,8 +461,8 @@ def main(argv=None):
               'steps. These are not GPU figures.']
   _output.publish(lines, path)
   # Throughput may take 55 % of the budget, static_sphere up to 85 %, the rest the others.
-  for keep, section in ((0.45, throughput), (0.15, static_sphere), (0.05, where_time_goes),
-                        (0.0, step_logic_piece)):
+  for keep, section in ((0.45, throughput), (0.15, static_sphere), (0.08, host_floor),
+                        (0.04, where_time_goes), (0.0, step_logic_piece)):
     budget.keep = keep
     section(args, budget, lines, path)
   lines += ['', f'Total wall time of this benchmark: {time.perf_counter() - budget.start:.0f} s.']
