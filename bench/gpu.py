@@ -31,6 +31,10 @@ what it measured), each skipped with a note once `--budget-s` is spent:
    as host numpy with its uploads against Warp kernels on the device
    (`runners.warp.DeviceSpacecraft`), same inputs, outputs checked equal, and the whole
    loop with `step_logic='host'` against `'device'`.
+6. `--sample`: the 240-episode `static_sphere_sample` through `--backend warp` into
+   `bench/results/static_sphere_sample_warp/` (resumable: a call cut short goes on at the
+   next) and its capture rates per configuration against the committed CPU run's
+   (`bench/compare_runs.py`), the chaos-band check of issue 14.
 
 On one H100/H200: `timeout 570 python bench/gpu.py --budget-s 420` (the kernels compile on
 the first run; later runs load them from Warp's cache).
@@ -411,6 +415,25 @@ def host_floor(args, budget, lines, path):
     _output.publish(lines, path)
 
 
+def sample_against_cpu(args, lines, path):
+  """The 240-episode static_sphere sample through the backend (resumable), against the CPU."""
+  import compare_runs  # pylint: disable=import-outside-toplevel  (bench/, beside this file)
+  from debris_suite.evaluation import sweep  # pylint: disable=import-outside-toplevel
+  out = ROOT / 'bench' / 'results' / 'static_sphere_sample_warp'
+  loaded = protocols.load(ROOT / 'tasks' / 'static_sphere_sample.toml')
+  tick = time.perf_counter()
+  records = sweep.evaluate(loaded, out, backend='warp', nsim=40, progress=False)
+  wall = time.perf_counter() - tick
+  table = compare_runs.table(compare_runs.load(COMMITTED), compare_runs.load(out))
+  (out / 'comparison.md').write_text(table + '\n')
+  lines += ['', '## 6. The static_sphere sample (240 episodes) against the CPU runner', '',
+            f'`tasks/static_sphere_sample.toml` through `--backend warp` into '
+            f'`bench/results/static_sphere_sample_warp/` ({len(records)} episodes, this call '
+            f'{wall / 60:.1f} min; resumable), against the committed CPU run of the same '
+            'episodes (`bench/compare_runs.py`: rates, intervals, flips):', '', table]
+  _output.publish(lines, path)
+
+
 def main(argv=None):
   parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
   parser.add_argument('--quick', action='store_true',
@@ -431,6 +454,10 @@ def main(argv=None):
                       help='start no new measurement after this many seconds')
   parser.add_argument('--full', action='store_true',
                       help='also run all 1200 episodes through the backend (long)')
+  parser.add_argument('--sample', action='store_true',
+                      help='also run the 240-episode static_sphere sample through the '
+                      'backend (resumable, bench/results/static_sphere_sample_warp) and '
+                      'compare its capture rates with the CPU run')
   parser.add_argument('--out')
   args = parser.parse_args(argv)
   quick = dict(worlds=[2, 4], steps=3, protocol_seconds=0.1, cpu_starts=2, warp_worlds=2,
@@ -465,6 +492,8 @@ def main(argv=None):
                         (0.04, where_time_goes), (0.0, step_logic_piece)):
     budget.keep = keep
     section(args, budget, lines, path)
+  if args.sample:
+    sample_against_cpu(args, lines, path)
   lines += ['', f'Total wall time of this benchmark: {time.perf_counter() - budget.start:.0f} s.']
   _output.publish(lines, path)
 
