@@ -277,8 +277,12 @@ class WarpGroup:
 
   # Episodes. ------------------------------------------------------------------------------
 
-  def start(self, row: int, spec: EpisodeSpec, task_settings) -> None:
-    """Starts `spec` in world `row` on the host side; `upload_state` sends it."""
+  def start(self, row: int, spec: EpisodeSpec, task_settings, begin: bool = True) -> None:
+    """Starts `spec` in world `row` on the host side; `upload_state` sends it.
+
+    With `begin=False` the capture logic, tracker and state machine of the row are left for
+    one `begin(rows)` over all rows started together (each call runs the batched logic over
+    every world, so starting thousands of worlds one call each would cost n^2)."""
     physics = self.physics
     physics.reset()
     self.starts[row] = starts.initialize(physics, self.scene, task_settings.start,
@@ -293,8 +297,14 @@ class WarpGroup:
     self.specs[row] = spec
     self.limits[row] = registry.episode_time_limit(task_settings)
     self.steps[row] = 0
-    rows = np.zeros(self.nworld, bool)
-    rows[row] = True
+    if begin:
+      rows = np.zeros(self.nworld, bool)
+      rows[row] = True
+      self.begin(rows)
+
+  def begin(self, rows: np.ndarray) -> None:
+    """Resets the capture logic and tracker of `rows` (bool mask) and runs the state
+    machine's first control step there, as `batch._Group.start` does per row."""
     self.logic.reset(rows)
     self.tracker.reset_rows(rows)
     self.logic.control(self.qpos, self.qvel, rows=rows)
@@ -352,7 +362,8 @@ def _run_group(scene_settings, task_settings, members, nworld, device, timing, n
   group = WarpGroup(scene_settings, task_settings, min(nworld, len(members)), device,
                     nconmax, njmax)
   for row in range(group.nworld):
-    group.start(row, *members.popleft())
+    group.start(row, *members.popleft(), begin=False)
+  group.begin(np.ones(group.nworld, bool))
   group.upload_state(np.ones(group.nworld, bool))
   yield from episodes(group, members, timing, step_logic)
 
@@ -445,6 +456,7 @@ def episodes(group: WarpGroup, members: collections.deque, timing: dict | None =
       logic.control(group.qpos, group.qvel, rows=active & ~diverged)
       finished = active & (diverged | logic.captured | (group.time >= group.limits))
       restart = np.zeros(group.nworld, bool)
+      started = np.zeros(group.nworld, bool)
       for row in np.flatnonzero(finished):
         used = spacecraft.satellite.propellant_kg - group.propellant[row]
         metrics = dict(logic.metrics(row, used),
@@ -458,10 +470,13 @@ def episodes(group: WarpGroup, members: collections.deque, timing: dict | None =
           timing['steps'] = timing.get('steps', 0) + int(group.steps[row])
         restart[row] = True
         if members:
-          group.start(row, *members.popleft())
+          group.start(row, *members.popleft(), begin=False)
+          started[row] = True
         else:
           active[row] = False
           group.park(row)
+      if started.any():
+        group.begin(started)
       if restart.any():
         group.upload_state(restart)
         if on_device is not None:

@@ -214,8 +214,8 @@ def test_a_diverging_world_is_reported_and_the_others_go_on(monkeypatch, logic):
   specs = [_spec('edges', start=s, seed=s, time_limit_s=1.0) for s in range(3)]
   original = warp.WarpGroup.start
 
-  def poisoned_start(self, row, spec, task_settings):
-    original(self, row, spec, task_settings)
+  def poisoned_start(self, row, spec, task_settings, **kwargs):
+    original(self, row, spec, task_settings, **kwargs)
     if spec.seed == 1:
       self.qvel[row, 5] = np.nan
 
