@@ -30,7 +30,8 @@ logic stay numpy on the host.
   the satellites', so `CaptureLogic.net_contacts` reads what CPU MuJoCo's sensors give.
 * **float32.** MuJoCo Warp computes in float32. The host keeps float64 copies of the state it
   reads; the clock is kept on the host in float64 (`time += dt`, as `mj_step` does) because a
-  float32 clock drifts by up to milliseconds over a 600 s episode.
+  float32 clock is 37 ms short after 30 000 steps of 20 ms (600 s): two steps more per
+  episode, and shifted capture times.
 * **Failures.** A non-finite state or force, or a world whose contacts or constraints
   overflowed MuJoCo Warp's fixed buffers (`Data.overflow`, sticky until the world is reset;
   the solver's iteration-limit bits are ignored; raise `nconmax`/`njmax`), ends that
