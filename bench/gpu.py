@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import contextlib
 import gc
 import json
 import os
@@ -75,20 +76,20 @@ class Budget:
     return self.seconds * (1.0 - self.keep) - (time.perf_counter() - self.start)
 
 
-def _spec(material, start, controller='pid', seconds=600.0):
+def _spec(material, start, controller='pid', seconds=600.0, distance_m=5.0):
   return batch.EpisodeSpec.make('static_capture', protocol='static_sphere', net=material,
-                                controller=controller, start=start, start_distance_m=5.0,
-                                time_limit_s=seconds)
+                                controller=controller, start=start,
+                                start_distance_m=distance_m, time_limit_s=seconds)
 
 
 class _Starts:
   """The static_sphere start states of one material, computed once (CPU, float64)."""
 
-  def __init__(self, material, count):
-    spec = _spec(material, 0)
+  def __init__(self, material, count, distance_m=5.0):
+    spec = _spec(material, 0, distance_m=distance_m)
     scene_settings, task_settings = spec.settings()
     self.scene_settings, self.task_settings = scene_settings, task_settings
-    self.specs = [_spec(material, k) for k in range(count)]
+    self.specs = [_spec(material, k, distance_m=distance_m) for k in range(count)]
     self.states = []
 
   def fill(self, group):
@@ -179,48 +180,131 @@ def throughput(args, budget, lines, path):
   _output.publish(lines, path)
 
 
-def _flatten(trace, depth=0, prefix=''):
+def _flatten(trace, depth=0, prefix='', max_depth=3):
   rows = []
   for name, (events, sub) in trace.items():
     rows.append((depth, prefix + name, float(np.sum(events))))
-    if depth < 1:
-      rows += _flatten(sub, depth + 1, prefix + name + ' / ')
+    if depth < max_depth:
+      rows += _flatten(sub, depth + 1, prefix + name + ' / ', max_depth)
   return rows
+
+
+class _HostEvents:
+  """On Warp's CPU device (no CUDA events) MuJoCo Warp's event trace gets host timestamps:
+  CPU launches run to completion before they return, so these time the work itself."""
+
+  class Event:
+    def __init__(self, *args, **kwargs):
+      del args, kwargs
+      self.t = 0.0
+
+  def __init__(self, wp):
+    self.wp, self.saved = wp, None
+
+  class Frame(collections.namedtuple('Frame', 'function')):
+    pass
+
+  @staticmethod
+  def _stack():
+    """What `event_scope` reads of `inspect.stack()` (the function names), without its
+    cost: inspect.stack() reads every frame's source and would be most of what is timed."""
+    frame, out = sys._getframe(1), []  # pylint: disable=protected-access
+    while frame is not None:
+      out.append(_HostEvents.Frame(frame.f_code.co_name))
+      frame = frame.f_back
+    return out
+
+  def __enter__(self):
+    from mujoco_warp._src import warp_util  # pylint: disable=import-outside-toplevel
+    wp = self.wp
+    self.saved = (wp.Event, wp.record_event, wp.get_event_elapsed_time,
+                  warp_util.inspect.stack)
+    wp.Event = _HostEvents.Event
+    wp.record_event = lambda event=None, *a, **k: setattr(event, 't', time.perf_counter())
+    wp.get_event_elapsed_time = lambda begin, end, *a, **k: 1e3 * (end.t - begin.t)
+    warp_util.inspect.stack = _HostEvents._stack
+    return self
+
+  def __exit__(self, *exc):
+    from mujoco_warp._src import warp_util  # pylint: disable=import-outside-toplevel
+    (self.wp.Event, self.wp.record_event, self.wp.get_event_elapsed_time,
+     warp_util.inspect.stack) = self.saved
+
+
+def _throw_at_envisat(group, speed_m_s=0.5):
+  """Every net node and satellite moving towards Envisat (the worlds' own start states)."""
+  index = group.spacecraft.index
+  towards = -index.positions(group.qpos)[:, 1:].mean(axis=1)
+  towards /= np.linalg.norm(towards, axis=-1, keepdims=True)
+  for row in range(1, len(index.body_ids)):
+    group.qvel[:, index.qvel_addresses[row]] = speed_m_s * towards
+  group.upload_state(np.ones(group.nworld, bool))
 
 
 def where_time_goes(args, budget, lines, path):
   lines += ['', '## 4. Where the device time goes (one step, MuJoCo Warp event trace)', '']
-  if not args.device.startswith('cuda'):
-    lines.append(f'Not measured on {args.device}: the event trace needs CUDA events.')
-    _output.publish(lines, path)
-    return
   from mujoco_warp._src import warp_util  # pylint: disable=import-outside-toplevel
   import mujoco_warp as mjw  # pylint: disable=import-outside-toplevel
   import warp as wp  # pylint: disable=import-outside-toplevel
+  cuda = args.device.startswith('cuda')
   nworld = min(args.trace_worlds, max(args.worlds))
-  lines += [f'{nworld} worlds, after {args.steps} closed-loop steps (ms per step):', '',
-            '| material | part | ms |', '|---|---|---|']
+  lines += [f'{nworld} worlds, ms per step, from MuJoCo Warp\'s own `event_scope` trace '
+            f'({"CUDA events, the step captured as a graph" if cuda else "host timestamps: the CPU device has no CUDA events"}); '
+            'two states of the static_sphere starts: "free" after '
+            f'{args.steps} closed-loop steps 5 m off, "contact" with the net thrown at '
+            f'Envisat from 0.5 m at 0.5 m/s for {args.contact_steps} steps; parts of at least 1 % '
+            'of the step, nested as MuJoCo Warp calls them.', '',
+            '| material | part | free ms | contact ms |', '|---|---|---|---|']
   for material in MATERIALS:
     if budget.left() < 0:
-      lines.append(f'| {material} | skipped: budget spent | |')
+      lines.append(f'| {material} | skipped: budget spent | | |')
       continue
     try:
-      starts = _Starts(material, 200)
-      group = warp.WarpGroup(starts.scene_settings, starts.task_settings, nworld,
-                             device=args.device)
-      _warm(group, starts)
-      _loop(group, starts, args.steps)  # Into contact-free flight; the state as it is then.
-      with wp.ScopedDevice(args.device):
-        with warp_util.EventTracer(enabled=True) as tracer:
-          with wp.ScopedCapture() as capture:
-            mjw.step(group.mjw_model, group.mjw_data)
-          wp.capture_launch(capture.graph)
+      traces = []
+      for distance, contact in ((5.0, False), (0.5, True)):
+        starts = _Starts(material, 200, distance)
+        group = warp.WarpGroup(starts.scene_settings, starts.task_settings, nworld,
+                               device=args.device)
+        _warm(group, starts)
+        if contact:
+          starts.fill(group)
+          _throw_at_envisat(group)
+          for _ in range(args.contact_steps):
+            group.step()
+        else:
+          _loop(group, starts, args.steps)
+        with wp.ScopedDevice(args.device):
+          with (contextlib.nullcontext() if cuda else _HostEvents(wp)):
+            if cuda:
+              with warp_util.EventTracer(enabled=True) as tracer:
+                with wp.ScopedCapture() as capture:
+                  mjw.step(group.mjw_model, group.mjw_data)
+                wp.capture_launch(capture.graph)
+                wp.synchronize()
+                traces.append(dict((n, ms) for _, n, ms in _flatten(tracer.trace())))
+            else:
+              with warp_util.EventTracer(enabled=True) as tracer:
+                mjw.step(group.mjw_model, group.mjw_data)
+                traces.append(dict((n, ms) for _, n, ms in _flatten(tracer.trace())))
+          tick = time.perf_counter()  # The same step untraced (the tracer's own cost).
+          for _ in range(3):
+            group._step_physics()  # pylint: disable=protected-access
           wp.synchronize()
-          rows = _flatten(tracer.trace())
-      for depth, name, ms in rows:
-        lines.append(f"| {material} | {'&nbsp;&nbsp;' * depth}{name} | {ms:.3f} |")
+          traces[-1]['(step untraced)'] = 1e3 * (time.perf_counter() - tick) / 3
+        if contact:
+          traces[-1]['(contacts in world 0)'] = float(group.logic.net_contacts(
+              group.sensordata)[0])
+      names = list(traces[0]) + [n for n in traces[1] if n not in traces[0]]
+      total = max(traces[0].get('step', 0.0), traces[1].get('step', 0.0))
+      for name in names:  # Parts of at least 1 % of the step.
+        if not name.startswith('(') and max(t.get(name, 0.0) for t in traces) < 0.01 * total:
+          continue
+        depth = name.count(' / ')
+        label = '&nbsp;&nbsp;' * depth + name.rsplit(' / ', 1)[-1]
+        free, touch = (f'{t[name]:.3f}' if name in t else '' for t in traces)
+        lines.append(f'| {material} | {label} | {free} | {touch} |')
     except Exception as error:  # pylint: disable=broad-except
-      lines.append(f'| {material} | failed: {" ".join(str(error).split())[:160]} | |')
+      lines.append(f'| {material} | failed: {" ".join(str(error).split())[:160]} | | |')
     _output.publish(lines, path)
 
 
@@ -442,6 +526,7 @@ def main(argv=None):
   parser.add_argument('--worlds', type=int, nargs='+')
   parser.add_argument('--steps', type=int, help='physics steps per throughput point')
   parser.add_argument('--trace-worlds', type=int, default=1024)
+  parser.add_argument('--contact-steps', type=int, default=60)
   parser.add_argument('--protocol-seconds', type=float, help='episode seconds sampled')
   parser.add_argument('--cpu-starts', type=int)
   parser.add_argument('--warp-worlds', type=int)
