@@ -35,12 +35,21 @@ VARIANTS = {
                               'smc.boundary': 0.01}),
     'improved_v2': ('improved', {'smc.boundary': 0.01}),
     'improved_v3_smc': ('improved', {}),
+    # The SMC switching gain K and boundary sigma under `improved` (SMC only), against the
+    # 1 kg target: K 0.03 m/s^2 (improved_v3_smc) captured 40/40 with 1.22 kg.
+    'improved_smc_k01': ('improved', {'smc.switching': 0.01}),
+    'improved_smc_k01_r1': ('improved', {'smc.switching': 0.01, 'replicate': 1}),
+    'improved_smc_k015': ('improved', {'smc.switching': 0.015}),
+    'improved_smc_k02': ('improved', {'smc.switching': 0.02}),
+    'improved_smc_b02': ('improved', {'smc.boundary': 0.2}),
+    'improved_smc_k02_b01': ('improved', {'smc.switching': 0.02, 'smc.boundary': 0.1}),
     # Another start set: 40 uniformly random directions (`start_set = "random"`).
     'random_legacy': ('legacy', {'start_set': 'random'}),
     'random_improved': ('improved', {'start_set': 'random'}),
 }
 RANDOM_START_RANGE = (0, 40)
-CONTROLLERS = {'paper_v2_aw': ('pid',), 'improved_v3_smc': ('smc',)}  # Screens of one controller only.
+CONTROLLERS = {'paper_v2_aw': ('pid',), 'improved_v3_smc': ('smc',),  # Screens of one controller.
+               **{name: ('smc',) for name in VARIANTS if name.startswith('improved_smc_')}}
 # Screens of earlier states of the `paper` reading, kept as measured; the code that ran them
 # is the commit named (their settings no longer exist as such).
 HISTORY = {
@@ -87,6 +96,10 @@ def main():
       continue
     lines += [f'## {name}: {titles[name]}', '',
               compare_runs.table(base, compare_runs.load(folder), replicate), '']
+  if (ROOT / 'improved_smc_k01').exists() and (ROOT / 'improved_smc_k01_r1').exists():
+    lines += ['## The chaos band under `improved`, K 0.01: the same starts moved by 1 um', '',
+              compare_runs.table(compare_runs.load(ROOT / 'improved_smc_k01'),
+                                 compare_runs.load(ROOT / 'improved_smc_k01_r1')), '']
   if (ROOT / 'random_legacy').exists() and (ROOT / 'random_improved').exists():
     lines += ['## Another start set: 40 random directions, `improved` against `legacy`', '',
               compare_runs.table(compare_runs.load(ROOT / 'random_legacy'),

@@ -13,8 +13,9 @@ reading is a parameter, and a guidance preset fixes them all at once:
 * `improved`: ours, beyond the paper (documented as such): the `paper` state machine that
   also abandons a capture attempt that has not closed after 60 s and backs off 3 m before it
   tries again, a critically damped PID (Kd = 2 sqrt(Kp), no integral) and a sliding surface
-  5x steeper (lambda 0.05 1/s) with a 5x wider boundary layer (sigma 0.05 m/s: less
-  chattering).
+  5x steeper (lambda 0.05 1/s) with a 20x wider boundary layer (sigma 0.2 m/s: within it the
+  switching term is a smooth, proportional push, so the corners do not chatter; screened
+  against sigma 0.05 and smaller K in `bench/paper_screens.py`).
 
 `load(..., guidance='paper', **{'fsm.envelop_spread_m': 7.0, 'pid.kd': 0.2})` starts from a
 preset and overrides single fields (dotted names: `fsm.`, `pid.`, `smc.`, `capture.` + the
@@ -52,7 +53,7 @@ PRESETS = {
     'paper': Guidance(fsm=_PAPER_FSM, pid=PidGains(anti_windup=True), capture=_PAPER_CAPTURE),
     'improved': Guidance(
         fsm=dataclasses.replace(_PAPER_FSM, closing_timeout_steps=3000, retreat_m=3.0),
-        pid=PidGains(kp=1e-2, ki=0.0, kd=0.2), smc=SmcGains(slope=5e-2, boundary=5e-2),
+        pid=PidGains(kp=1e-2, ki=0.0, kd=0.2), smc=SmcGains(slope=5e-2, boundary=0.2),
         capture=_PAPER_CAPTURE),
 }
 DEFAULT = 'legacy'
