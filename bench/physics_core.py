@@ -21,11 +21,10 @@ import mujoco
 import numpy as np
 
 from debris_suite import constants
+from debris_suite.checks import maneuvers, open_loop, verification
 from debris_suite.entities.net import MATERIALS, NetSettings
-from debris_suite.physics import verification
 from debris_suite.physics.dynamics import SpacecraftDynamics
 from debris_suite.physics.orbit import OrbitSettings
-from debris_suite.suite import maneuvers, open_loop
 from debris_suite.suite.scene import SceneSettings, build_scene
 
 

@@ -22,9 +22,9 @@ import _output
 import mujoco
 import numpy as np
 
+from debris_suite.checks import maneuvers
 from debris_suite.entities.net import MATERIALS, NetSettings
 from debris_suite.physics.dynamics import SpacecraftDynamics
-from debris_suite.suite import maneuvers
 from debris_suite.suite.scene import SceneSettings, build_scene
 
 WRAP_S = 30.0  # First contact comes at about 16 s.

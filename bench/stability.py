@@ -3,7 +3,7 @@
 Run: `python bench/stability.py [--quick]`. Each cell (one material, settings moved one at a
 time off the paper's defaults) flies the net from 5 m above Envisat onto it with the 'wrap'
 pattern for 20 s, then coasts 10 s with no thrust, and is classified stable or unstable by
-`debris_suite.physics.stability.run_cell` (non-finite state or fatal MuJoCo warning, edge
+`debris_suite.checks.stability.run_cell` (non-finite state or fatal MuJoCo warning, edge
 stretch, net-Envisat penetration, kinetic energy growing while coasting). A 2-D map crosses
 time step and Young's modulus for the elastic materials.
 
@@ -30,8 +30,8 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.colors import ListedColormap  # noqa: E402
 
+from debris_suite.checks import stability  # noqa: E402
 from debris_suite.entities.net import MATERIALS  # noqa: E402
-from debris_suite.physics import stability  # noqa: E402
 
 # The paper's defaults of the swept settings (scene defaults; impact speed: the net at rest).
 DEFAULTS = {'young_pa': 1e4, 'damping': 1e-2, 'timestep_s': 0.02, 'net_mass_kg': 10.0,

@@ -42,8 +42,9 @@ import _output
 import mujoco
 import numpy as np
 
+from debris_suite.checks import open_loop
 from debris_suite.runners import batch
-from debris_suite.suite import open_loop, registry
+from debris_suite.suite import registry
 
 DEFAULT = dict(physics_timestep_s=0.02, integrator='discrete', solver='Newton',
                solver_iterations=100, solver_tolerance=1e-8, cone='pyramidal', nodes=10,

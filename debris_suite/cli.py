@@ -23,7 +23,7 @@ import numpy as np
 from debris_suite.entities.net import MATERIALS, NetSettings
 from debris_suite.physics import health
 from debris_suite.physics.orbit import MODELS, OrbitSettings
-from debris_suite.suite import open_loop
+from debris_suite.checks import open_loop
 from debris_suite.suite.scene import PhysicsSettings, SceneSettings
 
 

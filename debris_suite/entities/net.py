@@ -11,7 +11,7 @@ Each node is a body with three world-aligned slide joints (a point mass), as MuJ
   modulus, Poisson ratio and damping, the successor of the ``mujoco.elasticity.membrane``
   plugin; no edge constraints, so the net stretches.
 
-See `debris_suite.physics.materials` for how the paper's MuJoCo 3 plugin constants map onto
+See `debris_suite.entities.materials` for how the paper's MuJoCo 3 plugin constants map onto
 MuJoCo 4's native ones.
 """
 
@@ -26,7 +26,7 @@ from dm_control.composer.observation import observable
 
 from debris_suite import constants, limits, validation
 from debris_suite.entities import collision
-from debris_suite.physics import materials
+from debris_suite.entities import materials
 
 MATERIALS = ('edges', 'shell', 'elasticity')
 SELF_COLLISION_MODES = ('none', 'auto', 'narrow', 'bvh', 'sap')
@@ -46,7 +46,7 @@ class NetSettings:
     material: One of `MATERIALS`.
     young_pa: Young's modulus as set on the paper's MuJoCo 3 plugins, Pa (paper: 10 kPa).
     poisson: Poisson ratio (paper: 0.3), in [0, 0.5), or in [0, 1/3) for `elasticity`
-      (MuJoCo 4 refuses negative ratios; see `debris_suite.physics.materials`).
+      (MuJoCo 4 refuses negative ratios; see `debris_suite.entities.materials`).
     damping: Rayleigh damping coefficient of the elastic forces, s (paper: 1e-2).
     thickness_m: Shell thickness used by the elastic models, m.
     contact_margin_m: Distance at which the net's contacts become active, m (MuJoCo's

@@ -44,7 +44,7 @@ import numpy as np
 
 from debris_suite import limits
 from debris_suite.evaluation.results import jsonable
-from debris_suite.runners.batch import EpisodeSpec
+from debris_suite.runners.spec import EpisodeSpec
 from debris_suite.suite import registry
 
 _TOP_LEVEL = {'name', 'task', 'description', 'seed', 'fixed', 'grid'}

@@ -194,9 +194,10 @@ def trajectory_figure(npz_path, path) -> None:
 
 def record_trajectory(task: str, params: dict, seed: int, path) -> dict:
   """Runs one composer episode and saves its trajectory to `path` (.npz); returns metrics."""
-  import debris_suite
-  env = debris_suite.load(task, seed=seed, **params)
-  agent = debris_suite.make_agent(env)
+  from debris_suite.agents.policy import make_agent
+  from debris_suite.suite import registry
+  env = registry.load(task, seed=seed, **params)
+  agent = make_agent(env)
   timestep = env.reset()
   rows = collections.defaultdict(list)
   while True:

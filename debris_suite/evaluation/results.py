@@ -555,7 +555,7 @@ def import_jsonl(folder, source=None) -> dict:
   Returns:
     Counts: `read`, `imported`, `already_there`, `torn_tail` (0 or 1), `renamed_ids`.
   """
-  from debris_suite.runners.batch import EpisodeSpec
+  from debris_suite.runners.spec import EpisodeSpec
   from debris_suite.suite import registry
   folder = pathlib.Path(folder)
   source = pathlib.Path(source) if source is not None else folder / FILE_NAME

@@ -35,42 +35,12 @@ import numpy as np
 from debris_suite import validation
 from debris_suite.agents import tracking
 from debris_suite.physics.dynamics import SpacecraftDynamics
+from debris_suite.runners.spec import EpisodeSpec
 from debris_suite.suite import capture_task, registry, starts
 from debris_suite.suite.capture_logic import CaptureLogic
 from debris_suite.suite.scene import build_scene
 
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
-
-
-@dataclasses.dataclass(frozen=True)
-class EpisodeSpec:
-  """One episode: a registered task, its parameters and a seed.
-
-  Attributes:
-    task: A registered task name.
-    params: Parameters for `debris_suite.load`, as sorted (name, value) pairs.
-    seed: The episode's seed (a fresh `np.random.RandomState(seed)`, as a fresh
-      environment `load(task, seed=seed)` would use for its first episode).
-    protocol: Name of the protocol the episode belongs to ('' when none).
-  """
-
-  task: str
-  params: tuple
-  seed: int = 0
-  protocol: str = ''
-
-  @classmethod
-  def make(cls, task: str, seed: int = 0, protocol: str = '', **params) -> 'EpisodeSpec':
-    return cls(task, tuple(sorted(params.items())), seed, protocol)
-
-  @property
-  def id(self) -> str:
-    """A stable id: protocol/task/name=value,.../seed=N."""
-    values = ','.join(f'{k}={v}' for k, v in self.params)
-    return f'{self.protocol}/{self.task}/{values}/seed={self.seed}'
-
-  def settings(self):
-    return registry.settings_for(self.task, dict(self.params))
 
 
 def _group_key(scene_settings, task_settings):

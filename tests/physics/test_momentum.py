@@ -3,7 +3,7 @@
 import pytest
 
 from debris_suite.entities.net import MATERIALS
-from debris_suite.physics import verification
+from debris_suite.checks import verification
 
 
 @pytest.mark.parametrize('material', MATERIALS)

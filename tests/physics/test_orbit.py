@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from debris_suite.physics import orbit, verification
+from debris_suite.checks import verification
+from debris_suite.physics import orbit
 from debris_suite.physics.orbit import OrbitSettings
 
 

@@ -9,7 +9,7 @@ from debris_suite.entities.net import NetSettings
 from debris_suite.entities.satellite import SatelliteSettings
 from debris_suite.physics import health
 from debris_suite.physics.orbit import OrbitSettings
-from debris_suite.suite import open_loop
+from debris_suite.checks import open_loop
 from debris_suite.suite.scene import PhysicsSettings, SceneSettings, build_scene
 
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from debris_suite.entities.net import NetSettings
-from debris_suite.physics import materials
+from debris_suite.entities import materials
 
 
 def _stretch_strip(elasticity: dict, total_force_n: float = 0.04) -> tuple[float, float]:

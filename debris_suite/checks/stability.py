@@ -41,10 +41,10 @@ import numpy as np
 from dm_control.rl import control
 
 from debris_suite import validation
+from debris_suite.checks import maneuvers
 from debris_suite.entities.net import MATERIALS
 from debris_suite.physics import contacts, health
 from debris_suite.physics.dynamics import SpacecraftDynamics
-from debris_suite.suite import maneuvers
 from debris_suite.suite.scene import SceneSettings, build_scene
 
 STABLE, UNSTABLE = 'stable', 'unstable'

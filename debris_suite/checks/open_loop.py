@@ -7,9 +7,9 @@ import time
 
 import numpy as np
 
+from debris_suite.checks import maneuvers
 from debris_suite.physics import contacts, health
 from debris_suite.physics.dynamics import SpacecraftDynamics
-from debris_suite.suite import maneuvers
 from debris_suite.suite.scene import SceneSettings, build_scene
 
 PATTERNS = ('spread', 'wrap', 'coast')

@@ -4,7 +4,7 @@
 warning or non-finite value, so finishing is the main assertion; the strain bounds catch a
 net that tears apart without going to NaN.
 
-The second part tests the stress-test classifier `debris_suite.physics.stability` (the
+The second part tests the stress-test classifier `debris_suite.checks.stability` (the
 `bench/stability.py` sweep): defaults stable, each failure detected with its reason, bad
 input refused (`-k classif` runs only these, in seconds).
 """
@@ -17,9 +17,8 @@ import mujoco
 import numpy as np
 import pytest
 
+from debris_suite.checks import open_loop, stability
 from debris_suite.entities.net import MATERIALS, NetSettings
-from debris_suite.physics import stability
-from debris_suite.suite import open_loop
 from debris_suite.suite.scene import PhysicsSettings, SceneSettings
 
 # Largest edge stretch allowed: inextensible edges hold to a few percent even next to the

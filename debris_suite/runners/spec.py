@@ -1,0 +1,42 @@
+"""`EpisodeSpec`: one episode to run, as the protocols, the store and the runners name it.
+
+A module of its own so that what describes episodes (protocols, the results store) does not
+import what runs them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from debris_suite.suite import registry
+
+
+@dataclasses.dataclass(frozen=True)
+class EpisodeSpec:
+  """One episode: a registered task, its parameters and a seed.
+
+  Attributes:
+    task: A registered task name.
+    params: Parameters for `debris_suite.load`, as sorted (name, value) pairs.
+    seed: The episode's seed (a fresh `np.random.RandomState(seed)`, as a fresh
+      environment `load(task, seed=seed)` would use for its first episode).
+    protocol: Name of the protocol the episode belongs to ('' when none).
+  """
+
+  task: str
+  params: tuple
+  seed: int = 0
+  protocol: str = ''
+
+  @classmethod
+  def make(cls, task: str, seed: int = 0, protocol: str = '', **params) -> 'EpisodeSpec':
+    return cls(task, tuple(sorted(params.items())), seed, protocol)
+
+  @property
+  def id(self) -> str:
+    """A stable id: protocol/task/name=value,.../seed=N."""
+    values = ','.join(f'{k}={v}' for k, v in self.params)
+    return f'{self.protocol}/{self.task}/{values}/seed={self.seed}'
+
+  def settings(self):
+    return registry.settings_for(self.task, dict(self.params))
