@@ -1,10 +1,16 @@
 """What happens between two physics steps: orbital force, thrust, propellant, health.
 
-`SpacecraftModel` is the pure, batched core: state arrays with a leading batch axis B in,
-force and propellant arrays out, so the composer task (B = 1) and the batch runner
-(`mujoco.batch`, B = hundreds) run the same arithmetic. `SpacecraftDynamics` wires it to one
+The step path, one sequence for every runner, on arrays with a leading batch axis B:
+  1. `SpacecraftModel.apply_forces`: clip the thrust command, compute the orbital force,
+     write both into `xfrc_applied`.
+  2. `mj_step` (the runner's: `mjcf.Physics.step` or `mujoco.batch.Batch.step`).
+  3. `SpacecraftModel.spend_propellant`: spend propellant, write the satellites' masses and
+     inertia; then `health.step_causes` (one rule set) says which steps cannot be trusted.
+The composer task runs it with B = 1 through `SpacecraftDynamics`, which wires it to one
 compiled `mjcf.Physics`: call `before_step(physics, command)` before `mj_step` and
-`after_step(physics)` after it (or `step`, which does all three).
+`after_step(physics)` after it (or `step`, which does all three). The batch runner
+(`debris_suite.runners.batch`) calls the same `SpacecraftModel` methods and
+`health.step_causes` on its (nsim, ...) arrays.
 """
 
 from __future__ import annotations
@@ -36,10 +42,14 @@ class SpacecraftModel:
     satellite: `SatelliteSettings` (all four alike).
     orbit_settings: `OrbitSettings`.
     timestep_s: Physics step, s.
+    satellite_body_ids: Body ids of the four satellites (whose mass and inertia change),
+      (4,).
   """
 
-  def __init__(self, index, corner_rows, satellite, orbit_settings, timestep_s):
+  def __init__(self, index, corner_rows, satellite, orbit_settings, timestep_s,
+               satellite_body_ids):
     self.index = index
+    self.satellite_body_ids = np.asarray(satellite_body_ids)
     self.corner_rows = np.asarray(corner_rows)
     self.satellite = satellite
     self.orbit = orbit_settings
@@ -70,6 +80,58 @@ class SpacecraftModel:
     return np.maximum(propellant_kg - propulsion.propellant_spent(
         thrust_n, self.satellite.specific_impulse_s, self.timestep_s), 0.0)
 
+  # The step path (module docstring): before mj_step, then after it.
+
+  def apply_forces(self, command_n, propellant_kg, qpos, qvel, body_mass, time_s,
+                   xfrc_applied, rows=None):
+    """Before `mj_step`: clips the command and writes thrust and orbital force.
+
+    Args:
+      command_n: Commanded thrust, (B, 4, 3) N, Hill frame.
+      propellant_kg: Propellant left, (B, 4) kg.
+      qpos: (B, nq).
+      qvel: (B, nv).
+      body_mass: (B, nbody) kg.
+      time_s: (B,) s.
+      xfrc_applied: (B, nbody, 6), written in place (forces of the point masses' bodies).
+      rows: Boolean mask (B,) of the simulations that step; the others get no thrust.
+        None for all.
+
+    Returns:
+      (thrust delivered (B, 4, 3) N, orbital force (B, P, 3) N, total force (B, P, 3) N).
+    """
+    thrust = self.clip(command_n, propellant_kg)
+    if rows is not None:
+      thrust = np.where(rows[:, None, None], thrust, 0.0)
+    total, orbital = self.forces(qpos, qvel, body_mass, time_s, thrust)
+    xfrc_applied[:, self.index.body_ids, :3] = total
+    return thrust, orbital, total
+
+  def spend_propellant(self, propellant_kg, thrust_n, body_mass, body_inertia, rows=None):
+    """After `mj_step`: the propellant left, with the satellites' masses written.
+
+    Args:
+      propellant_kg: Propellant before the step, (B, 4) kg.
+      thrust_n: Thrust delivered during the step, (B, 4, 3) N.
+      body_mass: (B, nbody) kg, written in place.
+      body_inertia: (B, nbody, 3) kg m^2, written in place.
+      rows: Boolean mask (B,) of the simulations that stepped; None for all.
+
+    Returns:
+      Propellant left, (B, 4) kg.
+    """
+    left = self.spend(propellant_kg, thrust_n)
+    if rows is not None:
+      left = np.where(rows[:, None], left, propellant_kg)
+    self.write_masses(left, body_mass, body_inertia)
+    return left
+
+  def write_masses(self, propellant_kg, body_mass, body_inertia) -> None:
+    """Writes the satellites' masses and inertia for the propellant left, (B, 4) kg."""
+    masses = self.satellite_masses(propellant_kg)
+    body_mass[:, self.satellite_body_ids] = masses
+    body_inertia[:, self.satellite_body_ids] = masses[..., None] * self.inertia_per_kg
+
 
 class SpacecraftDynamics:
   """Applies orbital forces and thrust to one compiled scene and spends propellant.
@@ -87,16 +149,21 @@ class SpacecraftDynamics:
     if index.body_ids[0] != debris_root:
       raise ValueError('the debris must be the first free body of the scene (point mass 0)')
     corner_ids = physics.bind(scene.net.corner_bodies).element_id
-    self.model = SpacecraftModel(index, np.searchsorted(index.body_ids, corner_ids),
-                                 scene.settings.satellite, scene.settings.orbit,
-                                 scene.settings.physics.timestep_s)
-    # Ids cached once: a PyMJCF binding per step would cost more than the mass update itself.
-    self.satellite_ids = physics.bind([s.body for s in scene.satellites]).element_id.copy()
+    # Ids bound once: a PyMJCF binding per step would cost more than the mass update itself.
+    self.model = SpacecraftModel(
+        index, np.searchsorted(index.body_ids, corner_ids), scene.settings.satellite,
+        scene.settings.orbit, scene.settings.physics.timestep_s,
+        physics.bind([s.body for s in scene.satellites]).element_id.copy())
     self.reset(physics)
 
   @property
   def index(self) -> PointMassIndex:
     return self.model.index
+
+  @property
+  def satellite_ids(self) -> np.ndarray:
+    """Body ids of the four satellites, (4,)."""
+    return self.model.satellite_body_ids
 
   @property
   def corner_rows(self) -> np.ndarray:
@@ -108,6 +175,9 @@ class SpacecraftDynamics:
     self._propellant = self.model.initial_propellant(1)
     self._thrust = np.zeros((1, 4, 3))
     self._orbital = np.zeros((1, len(self.index.body_ids), 3))
+    self._total = self._orbital
+    self._time_before = np.array([physics.data.time])
+    self._warnings_before = health.warning_records(physics.data.ptr)
     self._write_masses(physics)
 
   @property
@@ -138,17 +208,28 @@ class SpacecraftDynamics:
     if command_n.shape != (4, 3):
       raise ValueError(f'thrust command must have shape (4, 3), got {command_n.shape}')
     data, model = physics.data, physics.model
-    self._thrust = self.model.clip(command_n[None], self._propellant)
-    total, self._orbital = self.model.forces(
-        data.qpos[None], data.qvel[None], model.body_mass[None],
-        np.array([data.time]), self._thrust)
-    data.xfrc_applied[self.index.body_ids, :3] = total[0]
+    self._time_before = np.array([data.time])
+    self._warnings_before = health.warning_records(data.ptr)
+    self._thrust, self._orbital, self._total = self.model.apply_forces(
+        command_n[None], self._propellant, data.qpos[None], data.qvel[None],
+        model.body_mass[None], self._time_before, data.xfrc_applied[None])
 
   def after_step(self, physics) -> None:
-    """Spends propellant, updates the satellites' masses and checks the state's health."""
-    self._propellant = self.model.spend(self._propellant, self._thrust)
-    self._write_masses(physics)
-    health.check(physics.model.ptr, physics.data.ptr)
+    """Spends propellant, updates the satellites' masses and checks the step's health.
+
+    Raises:
+      SimulationDivergedError: `health.step_causes` found the step untrustworthy.
+    """
+    data = physics.data
+    self._propellant = self.model.spend_propellant(
+        self._propellant, self._thrust, physics.model.body_mass[None],
+        physics.model.body_inertia[None])
+    cause = health.step_causes(
+        data.qpos[None], data.qvel[None], np.array([data.time]), self._time_before,
+        self.model.timestep_s, self._total, self._warnings_before,
+        health.warning_records(data.ptr))[0]
+    if cause:
+      raise health.SimulationDivergedError(float(data.time), cause)
 
   def step(self, physics, command_n) -> None:
     """One physics step under a thrust command: before_step, MuJoCo's step, after_step.
@@ -167,7 +248,5 @@ class SpacecraftDynamics:
     self.after_step(physics)
 
   def _write_masses(self, physics) -> None:
-    masses = self.satellite_masses_kg
-    model = physics.model
-    model.body_mass[self.satellite_ids] = masses
-    model.body_inertia[self.satellite_ids] = masses[:, None] * self.model.inertia_per_kg
+    self.model.write_masses(self._propellant, physics.model.body_mass[None],
+                            physics.model.body_inertia[None])

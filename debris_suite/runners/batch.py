@@ -13,9 +13,10 @@ On several cores the episodes are split over streams: batches stepped by their o
 threads (`Batch.step` releases the GIL), so that the numpy of one overlaps the physics of
 another instead of leaving every core idle while it runs (bench/throughput.py).
 
-A simulation that diverges (MuJoCo raises, the state goes non-finite, or MuJoCo's silent
-reset after a bad acceleration sets its clock back) ends as `diverged` with the reason and
-the time, and does not stop the others.
+A simulation that diverges (MuJoCo raises, or `health.step_causes`, the composer task's rule
+set, finds the step untrustworthy: a fatal MuJoCo warning, a non-finite state or force, or
+MuJoCo's silent reset after a bad acceleration setting its clock back) ends as `diverged`
+with the reason and the time of the failing step's start, and does not stop the others.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ import numpy as np
 
 from debris_suite import validation
 from debris_suite.agents import tracking
+from debris_suite.physics import health
 from debris_suite.physics.dynamics import SpacecraftDynamics
 from debris_suite.runners.spec import EpisodeSpec
 from debris_suite.suite import capture_task, registry, starts
@@ -71,13 +73,14 @@ class _Group:
   def __init__(self, scene_settings, task_settings, nsim, nthread):
     self.scene = build_scene(scene_settings)
     self.physics = self.scene.compile()  # Scratch: episode starts are built here.
-    self.model = self.physics.model.ptr
-    self.dynamics = SpacecraftDynamics(self.scene, self.physics)
-    self.spacecraft = self.dynamics.model
+    self.mj_model = self.physics.model.ptr
+    self.spacecraft = SpacecraftDynamics(self.scene, self.physics).model
     self.task_settings = task_settings
     self.n_sub = capture_task.physics_steps_per_control_step(
         task_settings.control_timestep_s, scene_settings.physics.timestep_s)
-    self.batch = mujoco.batch.Batch(self.model, nsim, nthread)
+    self.batch = mujoco.batch.Batch(self.mj_model, nsim, nthread)
+    if self.batch.nstate != mujoco.mj_stateSize(self.mj_model, _STATE):
+      raise RuntimeError('mujoco.batch rows are not mjSTATE_INTEGRATION vectors')
     self.qpos, self.qvel = self.batch.bind('qpos'), self.batch.bind('qvel')
     self.time, self.xfrc = self.batch.bind('time'), self.batch.bind('xfrc_applied')
     self.sensordata = self.batch.bind('sensordata')
@@ -94,23 +97,15 @@ class _Group:
     self.limits = np.zeros(nsim)
     self.steps = np.zeros(nsim, int)
     self.starts = np.zeros((nsim, 3))
-    self.state = np.zeros(mujoco.mj_stateSize(self.model, _STATE))
-    self.m0_mass = self.model.body_mass.copy()
-    self.m0_inertia = self.model.body_inertia.copy()
+    self.m0_mass = self.mj_model.body_mass.copy()
+    self.m0_inertia = self.mj_model.body_inertia.copy()
 
   def start(self, row: int, spec: EpisodeSpec, task_settings) -> None:
     physics = self.physics
     physics.reset()
     self.starts[row] = starts.initialize(physics, self.scene, task_settings.start,
                                          np.random.RandomState(spec.seed))
-    mujoco.mj_getState(self.model, physics.data.ptr, self.state, _STATE)
-    offset = 0
-    for name, field in mujoco.batch._STATE_FIELDS.items():  # The row, field by field.
-      size = mujoco.mj_stateSize(self.model, field)
-      if size:
-        self.batch.bind(name)[row] = self.state[offset:offset + size].reshape(
-            self.batch.bind(name)[row].shape)
-      offset += size
+    mujoco.mj_getState(self.mj_model, physics.data.ptr, self.batch.state[row], _STATE)
     self.body_mass[row] = self.m0_mass
     self.body_inertia[row] = self.m0_inertia
     self.propellant[row] = self.spacecraft.satellite.propellant_kg
@@ -234,7 +229,6 @@ def _run_group(scene_settings, task_settings, shared, nsim, nthread, timing, sto
     group.start(row, *member)
     active[row] = True
   spacecraft, logic = group.spacecraft, group.logic
-  body_ids = spacecraft.index.body_ids
   dt = scene_settings.physics.timestep_s
   control_dt = group.task_settings.control_timestep_s
   while np.any(active):
@@ -246,22 +240,11 @@ def _run_group(scene_settings, task_settings, shared, nsim, nthread, timing, sto
     failed_at_s = {}  # Row -> start of the failing step (MuJoCo may have reset the clock).
     for _ in range(group.n_sub):
       stepping = active & ~diverged
-      group.thrust = np.where(stepping[:, None, None],
-                              spacecraft.clip(command, group.propellant), 0.0)
-      total, _ = spacecraft.forces(group.qpos, group.qvel, group.body_mass, group.time,
-                                   group.thrust)
-      group.xfrc[:, body_ids, :3] = total
-      # A non-finite state or force (ours or the previous step's) is caught before MuJoCo
-      # sees it, which would otherwise reset the simulation and count a warning.
-      broken = stepping & ~(np.isfinite(group.qpos).all(axis=1) &
-                            np.isfinite(group.qvel).all(axis=1) &
-                            np.isfinite(total).all(axis=(1, 2)))
-      for sim in np.flatnonzero(broken):
-        reasons[sim] = 'non-finite state or force'
-        failed_at_s[sim] = float(group.time[sim])
-      diverged |= broken
-      stepping &= ~broken
       before = group.time.copy()
+      warnings_before = group.batch.warning.copy()
+      group.thrust, _, total = spacecraft.apply_forces(
+          command, group.propellant, group.qpos, group.qvel, group.body_mass, group.time,
+          group.xfrc, rows=stepping)
       ids = np.flatnonzero(stepping)
       tick = time.perf_counter()
       try:
@@ -274,20 +257,13 @@ def _run_group(scene_settings, task_settings, shared, nsim, nthread, timing, sto
       if timing is not None:
         timing['physics_s'] = timing.get('physics_s', 0.0) + time.perf_counter() - tick
         timing['steps'] = timing.get('steps', 0) + len(ids)
-      group.propellant = np.where(stepping[:, None],
-                                  spacecraft.spend(group.propellant, group.thrust),
-                                  group.propellant)
-      masses = spacecraft.satellite_masses(group.propellant)
-      group.body_mass[:, group.dynamics.satellite_ids] = masses
-      group.body_inertia[:, group.dynamics.satellite_ids] = \
-          masses[..., None] * spacecraft.inertia_per_kg
-      bad = stepping & ~diverged & (
-          ~np.isfinite(group.qpos).all(axis=1) | ~np.isfinite(group.qvel).all(axis=1) |
-          (group.time < before + 0.5 * dt))
+      group.propellant = spacecraft.spend_propellant(
+          group.propellant, group.thrust, group.body_mass, group.body_inertia, rows=stepping)
+      causes = health.step_causes(group.qpos, group.qvel, group.time, before, dt, total,
+                                  warnings_before, group.batch.warning)
+      bad = stepping & ~diverged & (causes != '')
       for sim in np.flatnonzero(bad):
-        reasons[sim] = ('non-finite state' if not np.isfinite(group.qpos[sim]).all()
-                        else 'MuJoCo reset the state after a bad acceleration or velocity '
-                        '(its clock went back)')
+        reasons[sim] = causes[sim]
         failed_at_s[sim] = float(before[sim])
       diverged |= bad
       stepping &= ~diverged
