@@ -3,7 +3,7 @@
 The order (README, "Layout"), lowest first; a module may import its own layer's package and
 any lower layer, never a higher one nor a sibling package of its own layer:
 
-  0  constants, validation, geometry, limits, progress   (the package's leaf modules)
+  0  constants, validation, geometry, limits, progress, batch_state   (the package's leaves)
   1  entities/
   2  physics/
   3  agents/
@@ -20,6 +20,7 @@ cannot hide an upward dependency.
 """
 
 import ast
+import importlib
 import pathlib
 
 import pytest
@@ -28,6 +29,7 @@ PACKAGE = pathlib.Path(__file__).resolve().parents[1] / 'debris_suite'
 
 LAYERS = {
     'constants': 0, 'validation': 0, 'geometry': 0, 'limits': 0, 'progress': 0,
+    'batch_state': 0,
     'entities': 1,
     'physics': 2,
     'agents': 3,
@@ -37,7 +39,7 @@ LAYERS = {
     'evaluation': 7, 'render': 7,
     '__init__': 8, 'cli': 9, '__main__': 10,
 }
-_LEAF = {'constants', 'validation', 'geometry', 'limits', 'progress'}
+_LEAF = {name for name, layer in LAYERS.items() if layer == 0}
 
 
 def _modules():
@@ -103,3 +105,13 @@ def test_imports_point_downward(path):
       wrong.append(f'line {line}: {unit} (layer {layer}) imports {imported} '
                    f'(layer {LAYERS[imported]})')
   assert not wrong, f'{path.relative_to(PACKAGE)}:\n' + '\n'.join(wrong)
+
+
+@pytest.mark.parametrize('path', [p for p in _modules() if p.name != '__main__.py'],
+                         ids=lambda p: str(p.relative_to(PACKAGE)))
+def test_every_module_imports(path):
+  """The fast tier (`-m "not slow"`) at least imports every module (`__main__` runs the CLI:
+  tests/test_cli_errors.py runs it)."""
+  relative = path.relative_to(PACKAGE.parent).with_suffix('')
+  name = '.'.join(part for part in relative.parts if part != '__init__')
+  importlib.import_module(name)

@@ -26,6 +26,7 @@ from debris_suite.suite.scene import PhysicsSettings, SceneSettings
 STRAIN_BOUND = {'edges': 0.1, 'shell': 0.1, 'elasticity': 0.6}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('pattern', ['spread', 'wrap'])
 @pytest.mark.parametrize('material', MATERIALS)
 def test_600_seconds_at_full_thrust(material, pattern):
@@ -64,6 +65,7 @@ def _envisat_id(physics):
   return int(model.jnt_bodyid[0])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('material', MATERIALS)
 def test_classifies_the_default_cell_stable(material):
   result = stability.run_cell(material)  # 10 x 10 net, 20 s wrap + 10 s coast at 20 ms.

@@ -17,6 +17,7 @@ def _clean(row):
   assert row['lost'] == 0 and row['duplicated'] == 0, row
 
 
+@pytest.mark.slow
 def test_sigkill_at_20_random_moments(tmp_path):
   row = faults.sigkill(tmp_path, points=20, rng=random.Random(11))
   _clean(row)

@@ -23,6 +23,7 @@ def _smoke(tmp_path, limit=6.0):
   return protocol.load(path)
 
 
+@pytest.mark.slow
 def test_killed_sweep_resumes_without_loss_or_repeat(tmp_path):
   loaded = _smoke(tmp_path)
   out = tmp_path / 'killed'
@@ -50,6 +51,7 @@ def test_killed_sweep_resumes_without_loss_or_repeat(tmp_path):
   assert len(again) == 12  # Re-running skips every finished episode.
 
 
+@pytest.mark.slow
 def test_ray_backend_matches_the_local_runner(tmp_path):
   loaded = _smoke(tmp_path, limit=4.0)
   local = sweep.evaluate(loaded, tmp_path / 'local', nsim=2, nthread=1, progress=False)
@@ -63,6 +65,7 @@ def test_ray_backend_matches_the_local_runner(tmp_path):
   assert {r['id']: r['metrics'] for r in remote} == {r['id']: r['metrics'] for r in local}
 
 
+@pytest.mark.slow
 def test_report_rebuilds_table_and_figures(tmp_path):
   loaded = _smoke(tmp_path, limit=3.0)
   out = tmp_path / 'res'

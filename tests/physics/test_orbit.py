@@ -15,6 +15,7 @@ def test_cw_free_drift_follows_closed_form():
   assert relative < 1e-4
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('offset_m, bound', [(5.0, 1e-5), (100.0, 1e-4)])
 def test_ya_free_drift_matches_nonlinear(offset_m, bound):
   error_m, relative = verification.ya_linearisation_error(offset_m)

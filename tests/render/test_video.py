@@ -36,6 +36,7 @@ def test_frames_are_drawn_and_change(name):
   assert np.abs(frames[0].astype(int) - frames[1].astype(int)).mean() > 1.0  # Other camera.
 
 
+@pytest.mark.slow
 def test_rendering_does_not_change_the_episode(tmp_path):
   plain = run_episode(_env('static_capture', time_limit_s=6.0),
                       debris_suite.make_agent(_env('static_capture', time_limit_s=6.0)))
@@ -46,6 +47,7 @@ def test_rendering_does_not_change_the_episode(tmp_path):
   assert rendered.steps == plain.steps == 300
 
 
+@pytest.mark.slow
 def test_video_file_has_the_expected_frames(tmp_path):
   env = _env('tumbling_capture', time_limit_s=6.0)
   out = tmp_path / 'clip.mp4'

@@ -33,6 +33,7 @@ SPECS += [batch.EpisodeSpec.make('static_capture', seed=0, net='shell', controll
           for controller, limit, mode in (('pid', 50.0, 'paper'), ('smc', 12.0, 'improved'))]
 
 
+@pytest.mark.slow
 def test_batch_metrics_equal_the_composer_environment_bit_for_bit():
   outcomes = {o.spec.id: o for o in batch.run(SPECS, nsim=2, nthread=2)}
   assert len(outcomes) == len(SPECS)
@@ -68,6 +69,7 @@ def test_a_diverging_simulation_is_reported_and_the_others_go_on(monkeypatch):
     assert outcomes[spec.id].metrics == clean[spec.id].metrics
 
 
+@pytest.mark.slow
 def test_batch_refills_rows_and_keeps_order_independent_results():
   specs = [batch.EpisodeSpec.make('static_capture', seed=0, net='elasticity', controller='pid',
                                   time_limit_s=limit, start=k)

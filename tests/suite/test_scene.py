@@ -153,6 +153,7 @@ def test_debris_from_a_user_mesh(tmp_path):
     Debris(str(cube), mass_kg=0.0, principal_inertia_kg_m2=(1, 1, 1))
 
 
+@pytest.mark.slow
 def test_replicates_move_the_start_by_the_shift_and_random_sets_differ_from_the_lattice():
   import debris_suite
   from debris_suite.suite import starts

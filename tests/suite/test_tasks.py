@@ -44,6 +44,7 @@ def _short_episode(seed, **params):
   return observations, env.task.metrics()
 
 
+@pytest.mark.slow
 def test_same_seed_gives_bit_identical_episodes():
   first, first_metrics = _short_episode(seed=7)
   second, second_metrics = _short_episode(seed=7)
@@ -56,6 +57,7 @@ def test_same_seed_gives_bit_identical_episodes():
   assert not np.array_equal(other[0]['corner_positions'], first[0]['corner_positions'])
 
 
+@pytest.mark.slow
 def test_a_reused_environment_compiles_once_and_repeats_its_episodes_exactly():
   env = debris_suite.load('static_capture', controller='pid', start=17, time_limit_s=4.0)
   agent = debris_suite.make_agent(env)
@@ -136,6 +138,7 @@ def test_tags():
   assert debris_suite.TAGS == {'static': ('static_capture',), 'tumbling': ('tumbling_capture',)}
 
 
+@pytest.mark.slow
 def test_no_start_point_touches_envisat():
   env = debris_suite.load('static_capture', seed=0)
   task, physics = env.task, env.physics
@@ -168,6 +171,7 @@ def test_tumbling_start_spins_envisat_about_its_major_axis():
   assert timestep.observation['corner_positions'][:, 2].min() > 5.0  # The net starts above.
 
 
+@pytest.mark.slow
 def test_phase_sequence_orient_approach_capture():
   """From beside Envisat the net must turn first: orienting -> approaching -> capturing."""
   env = debris_suite.load('static_capture', net='edges', controller='pid',
@@ -178,6 +182,7 @@ def test_phase_sequence_orient_approach_capture():
   assert result.metrics['first_contact_s'] > 0
 
 
+@pytest.mark.slow
 def test_a_lost_contact_is_retried():
   """From 5 m above, the edges net bounces off the bus once and comes back (a retry)."""
   env = debris_suite.load('static_capture', net='edges', controller='pid',
@@ -189,6 +194,7 @@ def test_a_lost_contact_is_retried():
   assert result.metrics['captured']
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('controller', ['pid', 'smc'])
 @pytest.mark.parametrize('net', ['edges', 'shell', 'elasticity'])
 def test_capture_from_5m_above(net, controller):
