@@ -22,7 +22,7 @@ import dataclasses
 
 import numpy as np
 
-from debris_suite import geometry, validation
+from debris_suite import batch_state, geometry, validation
 
 ORIENTING, APPROACHING, CAPTURING = 0, 1, 2
 PHASE_NAMES = ('orienting', 'approaching', 'capturing')
@@ -104,7 +104,7 @@ class StateMachineSettings:
 
 
 @dataclasses.dataclass
-class MachineState:
+class MachineState(batch_state.BatchState):
   """Per-episode state; every field is an array with the batch axis B first.
 
   Attributes:
@@ -122,39 +122,15 @@ class MachineState:
       `contact_loss_steps`.
   """
 
-  phase: np.ndarray
-  steps_without_contact: np.ndarray
-  retries: np.ndarray
-  anchor_m: np.ndarray
-  closing_point_m: np.ndarray
-  enveloped: np.ndarray
-  hold_offsets_m: np.ndarray
-  capturing_steps: np.ndarray
-  backing_off: np.ndarray
-
-  @classmethod
-  def initial(cls, batch: int) -> 'MachineState':
-    return cls(np.full(batch, ORIENTING), np.zeros(batch, int), np.zeros(batch, int),
-               np.full((batch, 3), np.nan), np.full((batch, 3), np.nan),
-               np.zeros(batch, bool), np.zeros((batch, 4, 3)), np.zeros(batch, int),
-               np.zeros(batch, bool))
-
-  def reset(self, rows) -> None:
-    """Starts new episodes in `rows` (a boolean mask or indices)."""
-    fresh = MachineState.initial(1)
-    for field in dataclasses.fields(self):
-      getattr(self, field.name)[rows] = getattr(fresh, field.name)[0]
-
-  def copy(self) -> 'MachineState':
-    return MachineState(**{f.name: getattr(self, f.name).copy()
-                           for f in dataclasses.fields(self)})
-
-  def keep(self, rows: np.ndarray, before: 'MachineState') -> None:
-    """Restores every row outside the boolean mask `rows` to its value in `before`."""
-    for field in dataclasses.fields(self):
-      new = getattr(self, field.name)
-      mask = rows.reshape(rows.shape + (1,) * (new.ndim - 1))
-      setattr(self, field.name, np.where(mask, new, getattr(before, field.name)))
+  phase: np.ndarray = batch_state.field(ORIENTING)
+  steps_without_contact: np.ndarray = batch_state.field(0)
+  retries: np.ndarray = batch_state.field(0)
+  anchor_m: np.ndarray = batch_state.field(np.nan, (3,))
+  closing_point_m: np.ndarray = batch_state.field(np.nan, (3,))
+  enveloped: np.ndarray = batch_state.field(False)
+  hold_offsets_m: np.ndarray = batch_state.field(0.0, (4, 3))
+  capturing_steps: np.ndarray = batch_state.field(0)
+  backing_off: np.ndarray = batch_state.field(False)
 
 
 def plane_normal(corners_m: np.ndarray) -> np.ndarray:

@@ -21,6 +21,7 @@ import numpy as np
 
 from debris_suite.evaluation import stats
 from debris_suite.evaluation.results import read
+from debris_suite.suite.metrics import EpisodeMetrics
 
 # The paper's Table "capture percentage" (5 m sphere).
 PAPER_CAPTURE_PERCENT = {('pid', 'edges'): 88.5, ('pid', 'shell'): 86.5,
@@ -34,6 +35,10 @@ def _config(record):
   return (params.get('controller', 'smc'), params.get('net', 'shell'))
 
 
+def _metrics(record) -> EpisodeMetrics:
+  return EpisodeMetrics.from_record(record['metrics'])
+
+
 def summary(records) -> list:
   """One row per (controller, net): counts, capture %, times, propellant, area."""
   rows = []
@@ -43,11 +48,11 @@ def summary(records) -> list:
   for (controller, net) in sorted(groups, key=lambda k: (k[0], MATERIAL_ORDER.index(k[1])
                                                          if k[1] in MATERIAL_ORDER else 9)):
     group = groups[(controller, net)]
-    captured = [r for r in group if r['metrics']['captured']]
-    fuel = [r['metrics']['total_propellant_kg'] for r in captured]
-    times = [r['metrics']['time_to_capture_s'] for r in captured]
-    areas = [r['metrics']['effective_area_m2'] for r in group
-             if r['metrics']['effective_area_m2'] is not None]
+    captured = [r for r in group if _metrics(r).captured]
+    fuel = [_metrics(r).total_propellant_kg for r in captured]
+    times = [_metrics(r).time_to_capture_s for r in captured]
+    areas = [_metrics(r).effective_area_m2 for r in group
+             if _metrics(r).effective_area_m2 is not None]
     low, high = stats.wilson_interval(len(captured), len(group))
     rows.append(dict(controller=controller, net=net, episodes=len(group),
                      diverged=sum(r['status'] == 'diverged' for r in group),
@@ -99,7 +104,7 @@ def sphere_figure(records, path) -> None:
   controllers = sorted({c for c, _ in configs})
   nets = [n for n in MATERIAL_ORDER if any(n == m for _, m in configs)]
   plt, figure, axes = _figure(len(controllers), len(nets), projection='3d')
-  times = [r['metrics']['time_to_capture_s'] for r in records if r['metrics']['captured']]
+  times = [_metrics(r).time_to_capture_s for r in records if _metrics(r).captured]
   vmax = max(times) if times else 1.0
   for i, controller in enumerate(controllers):
     for j, net in enumerate(nets):
@@ -108,11 +113,11 @@ def sphere_figure(records, path) -> None:
       if not group:
         ax.set_axis_off()
         continue
-      start = np.array([r['metrics']['start_position_m'] for r in group])
-      area = np.array([r['metrics']['effective_area_m2'] or 0.0 for r in group])
+      start = np.array([_metrics(r).start_position_m for r in group])
+      area = np.array([_metrics(r).effective_area_m2 or 0.0 for r in group])
       size = 4 + 40 * area / max(area.max(), 1e-9)
-      ok = np.array([r['metrics']['captured'] for r in group])
-      t = np.array([r['metrics']['time_to_capture_s'] or 0.0 for r in group])
+      ok = np.array([_metrics(r).captured for r in group])
+      t = np.array([_metrics(r).time_to_capture_s or 0.0 for r in group])
       points = ax.scatter(*start[ok].T, c=t[ok], s=size[ok], cmap='viridis', vmin=0, vmax=vmax)
       ax.scatter(*start[~ok].T, c='red', s=size[~ok])
       ax.set_title(f'{net}, {controller.upper()}: {stats.format_rate(int(ok.sum()), len(ok))}',
@@ -130,7 +135,7 @@ def _rate_by(records, key):
   """config -> sorted (value, rate %, interval low %, interval high %)."""
   out = collections.defaultdict(lambda: collections.defaultdict(list))
   for r in records:
-    out[_config(r)][r['params'][key]].append(bool(r['metrics']['captured']))
+    out[_config(r)][r['params'][key]].append(bool(_metrics(r).captured))
   def point(x, outcomes):
     low, high = stats.wilson_interval(sum(outcomes), len(outcomes))
     return (x, 100.0 * np.mean(outcomes), 100.0 * low, 100.0 * high)

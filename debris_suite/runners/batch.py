@@ -58,7 +58,10 @@ def group_key(spec: EpisodeSpec):
 
 @dataclasses.dataclass
 class EpisodeOutcome:
-  """What one episode gave: its spec, status ('done' or 'diverged'), metrics, steps."""
+  """What one episode gave: its spec, status ('done' or 'diverged'), metrics, steps.
+
+  `metrics` is the record the store keeps, `EpisodeMetrics.to_record()`.
+  """
 
   spec: EpisodeSpec
   status: str
@@ -274,8 +277,7 @@ def _run_group(scene_settings, task_settings, shared, nsim, nthread, timing, sto
     finished = active & (diverged | logic.captured | (group.time >= group.limits))
     for row in np.flatnonzero(finished):
       used = spacecraft.satellite.propellant_kg - group.propellant[row]
-      metrics = dict(logic.metrics(row, used),
-                     start_position_m=[float(x) for x in group.starts[row]])
+      metrics = logic.metrics(row, used, group.starts[row]).to_record()
       if diverged[row]:
         yield EpisodeOutcome(group.specs[row], 'diverged', metrics, int(group.steps[row]),
                              f'{reasons[row]} at t = {failed_at_s[row]:.3f} s')

@@ -9,15 +9,47 @@ paper's state machine and returns the corner targets.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
-from debris_suite import geometry
+from debris_suite import batch_state, geometry
 from debris_suite.agents import fsm
 from debris_suite.suite import capture
+from debris_suite.suite.metrics import EpisodeMetrics
+
+
+@dataclasses.dataclass
+class CaptureState(batch_state.BatchState):
+  """Per-episode capture state; every field is an array with the batch axis B first.
+
+  Attributes:
+    in_contact: (B,) the net touched the target in the last physics step.
+    hold: (B,) consecutive physics steps the capture conditions have held.
+    captured: (B,) capture confirmed.
+    time_to_capture_s: (B,) s, start of the confirming hold (NaN: not yet).
+    first_contact_s: (B,) s (NaN: no contact yet).
+    effective_area_m2: (B,) m^2 at first contact (NaN: no contact yet).
+    peak_thrust_n: (B,) N, largest thrust of any satellite so far.
+    targets: (B, 4, 3) m, the corner targets the state machine last published.
+  """
+
+  in_contact: np.ndarray = batch_state.field(False)
+  hold: np.ndarray = batch_state.field(0)
+  captured: np.ndarray = batch_state.field(False)
+  time_to_capture_s: np.ndarray = batch_state.field(np.nan)
+  first_contact_s: np.ndarray = batch_state.field(np.nan)
+  effective_area_m2: np.ndarray = batch_state.field(np.nan)
+  peak_thrust_n: np.ndarray = batch_state.field(0.0)
+  targets: np.ndarray = batch_state.field(0.0, (4, 3))
 
 
 class CaptureLogic:
   """Capture state and metrics of B episodes.
+
+  Attributes:
+    state: The `CaptureState` (`captured`, `in_contact` and `targets` also read here).
+    machine: The state machine's `fsm.MachineState`.
 
   Args:
     spacecraft: The scene's `SpacecraftModel` (point masses, corner rows).
@@ -40,14 +72,7 @@ class CaptureLogic:
     self._hold_time_s = self._criteria.hold_steps * spacecraft.timestep_s
     self.batch = batch
     self.machine = fsm.MachineState.initial(batch)
-    self.in_contact = np.zeros(batch, bool)
-    self.hold = np.zeros(batch, int)
-    self.captured = np.zeros(batch, bool)
-    self.time_to_capture_s = np.full(batch, np.nan)
-    self.first_contact_s = np.full(batch, np.nan)
-    self.effective_area_m2 = np.full(batch, np.nan)
-    self.peak_thrust_n = np.zeros(batch)
-    self.targets = np.zeros((batch, 4, 3))
+    self.state = CaptureState.initial(batch)
     self._target_boxes = target_boxes
     if target_boxes is None and (self._machine_settings.loss_distance_m is not None or
                                  self._criteria.contact_distance_m is not None):
@@ -55,16 +80,25 @@ class CaptureLogic:
                        'capture.contact_distance_m is set')
     self._target_quaternion_addresses = spacecraft.index.qpos_addresses[0, 0] + np.arange(3, 7)
 
+  @property
+  def captured(self) -> np.ndarray:
+    """(B,) capture confirmed."""
+    return self.state.captured
+
+  @property
+  def in_contact(self) -> np.ndarray:
+    """(B,) the net touched the target in the last physics step."""
+    return self.state.in_contact
+
+  @property
+  def targets(self) -> np.ndarray:
+    """(B, 4, 3) m, the corner targets of the last control step."""
+    return self.state.targets
+
   def reset(self, rows: np.ndarray) -> None:
     """Starts new episodes in `rows` (a boolean mask or indices); call `control` next."""
     self.machine.reset(rows)
-    self.in_contact[rows] = False
-    self.hold[rows] = 0
-    self.captured[rows] = False
-    self.time_to_capture_s[rows] = np.nan
-    self.first_contact_s[rows] = np.nan
-    self.effective_area_m2[rows] = np.nan
-    self.peak_thrust_n[rows] = 0.0
+    self.state.reset(rows)
 
   def net_contacts(self, sensordata: np.ndarray) -> np.ndarray:
     """Net-Envisat contacts per episode, (B,): Envisat's contacts minus the satellites'."""
@@ -73,27 +107,6 @@ class CaptureLogic:
 
   def corners(self, qpos: np.ndarray) -> np.ndarray:
     return self._spacecraft.index.positions(qpos)[:, self._spacecraft.corner_rows]
-
-  _STATE = ('in_contact', 'hold', 'captured', 'time_to_capture_s', 'first_contact_s',
-            'effective_area_m2', 'peak_thrust_n', 'targets')
-
-  def _keep_rows(self, rows, before: dict, machine_before) -> None:
-    """Restores every row outside `rows` to its state in `before` (the others ran)."""
-    if rows is None:
-      return
-    for name, old in before.items():
-      new = getattr(self, name)
-      mask = rows.reshape(rows.shape + (1,) * (new.ndim - 1))
-      setattr(self, name, np.where(mask, new, old))
-    if machine_before is not None:
-      self.machine.keep(rows, machine_before)
-
-  def _snapshot(self, rows, machine: bool = True):
-    """The state to restore outside `rows`; the machine's too unless `machine` is False."""
-    if rows is None:
-      return None, None
-    return ({name: getattr(self, name).copy() for name in self._STATE},
-            self.machine.copy() if machine else None)
 
   def net_distance(self, qpos: np.ndarray) -> np.ndarray:
     """Distance from the nearest net node's centre to the target's surface, (B,) m."""
@@ -114,38 +127,40 @@ class CaptureLogic:
     Args:
       rows: Boolean mask (B,) of the episodes that stepped; None for all.
     """
-    before, machine_before = self._snapshot(rows, machine=False)  # It does not change the machine.
-    self._after_physics(qpos, qvel, body_mass, sensordata, time_s, thrust_n)
-    self._keep_rows(rows, before, machine_before)
+    before = None if rows is None else self.state.copy()  # The machine does not change here.
+    self._after_physics(self.state, qpos, qvel, body_mass, sensordata, time_s, thrust_n)
+    if rows is not None:
+      self.state.keep(rows, before)
 
-  def _after_physics(self, qpos, qvel, body_mass, sensordata, time_s, thrust_n) -> None:
+  def _after_physics(self, state, qpos, qvel, body_mass, sensordata, time_s,
+                     thrust_n) -> None:
     index = self._spacecraft.index
     positions = index.positions(qpos)
     velocities = index.velocities(qvel)
     masses = index.masses(body_mass)
-    self.in_contact = self.net_contacts(sensordata) > 0
+    state.in_contact = self.net_contacts(sensordata) > 0
     corners = positions[:, self._spacecraft.corner_rows]
-    first = self.in_contact & np.isnan(self.first_contact_s)
+    first = state.in_contact & np.isnan(state.first_contact_s)
     if np.any(first):
-      self.first_contact_s = np.where(first, time_s, self.first_contact_s)
+      state.first_contact_s = np.where(first, time_s, state.first_contact_s)
       area = capture.effective_area(corners, positions[:, 1:].mean(axis=1), positions[:, 0])
-      self.effective_area_m2 = np.where(first, area, self.effective_area_m2)
+      state.effective_area_m2 = np.where(first, area, state.effective_area_m2)
     if self._criteria.barycentre == 'system':
       net_velocity = (masses[:, 1:, None] * velocities[:, 1:]).sum(axis=1) / \
           masses[:, 1:].sum(axis=1, keepdims=True)
     else:
       net_velocity = velocities[:, 1:].mean(axis=1)
-    touching = self.in_contact
+    touching = state.in_contact
     if self._criteria.contact_distance_m is not None:
       touching = touching | (self.net_distance(qpos) <= self._criteria.contact_distance_m)
     met = capture.conditions_met(self._criteria, touching, corners, net_velocity,
                                  velocities[:, 0])
-    self.hold = capture.update_hold(self.hold, met)
-    self.peak_thrust_n = np.maximum(self.peak_thrust_n,
-                                    np.linalg.norm(thrust_n, axis=-1).max(axis=-1))
-    done = ~self.captured & (self.hold >= self._criteria.hold_steps)
-    self.time_to_capture_s = np.where(done, time_s - self._hold_time_s, self.time_to_capture_s)
-    self.captured = self.captured | done
+    state.hold = capture.update_hold(state.hold, met)
+    state.peak_thrust_n = np.maximum(state.peak_thrust_n,
+                                     np.linalg.norm(thrust_n, axis=-1).max(axis=-1))
+    done = ~state.captured & (state.hold >= self._criteria.hold_steps)
+    state.time_to_capture_s = np.where(done, time_s - self._hold_time_s, state.time_to_capture_s)
+    state.captured = state.captured | done
 
   def control(self, qpos, qvel, rows=None) -> np.ndarray:
     """Advances the state machine one control step; the corner targets, (B, 4, 3) m.
@@ -155,28 +170,41 @@ class CaptureLogic:
       qvel: (B, nv).
       rows: Boolean mask (B,) of the episodes to advance; None for all.
     """
-    before, machine_before = self._snapshot(rows)
+    if rows is not None:
+      before, machine_before = self.state.copy(), self.machine.copy()
     positions = self._spacecraft.index.positions(qpos)
     velocities = self._spacecraft.index.velocities(qvel)
     corners = self._spacecraft.corner_rows
     off_target = (None if self._machine_settings.loss_distance_m is None
                   else self.off_target(qpos))
-    self.targets = fsm.step(self._machine_settings, self.machine, positions[:, corners],
-                            positions[:, 0], self.in_contact, self._side_length_m, off_target,
-                            velocities[:, corners] - velocities[:, :1])
-    self._keep_rows(rows, before, machine_before)
-    return self.targets
+    self.state.targets = fsm.step(self._machine_settings, self.machine, positions[:, corners],
+                                  positions[:, 0], self.state.in_contact, self._side_length_m,
+                                  off_target, velocities[:, corners] - velocities[:, :1])
+    if rows is not None:
+      self.state.keep(rows, before)
+      self.machine.keep(rows, machine_before)
+    return self.state.targets
 
-  def metrics(self, row: int, propellant_used_kg: np.ndarray) -> dict:
-    """The metrics of episode `row` (see the README's "Capture tasks")."""
+  def metrics(self, row: int, propellant_used_kg: np.ndarray,
+              start_position_m: np.ndarray) -> EpisodeMetrics:
+    """The metrics of episode `row`.
+
+    Args:
+      row: The episode's row.
+      propellant_used_kg: Propellant each satellite spent, (4,) kg.
+      start_position_m: The net centre at the start, (3,) m.
+    """
+    state = self.state
     def optional(value):
       return None if np.isnan(value) else float(value)
-    return dict(captured=bool(self.captured[row]),
-                time_to_capture_s=optional(self.time_to_capture_s[row]),
-                first_contact_s=optional(self.first_contact_s[row]),
-                effective_area_m2=optional(self.effective_area_m2[row]),
-                retries=int(self.machine.retries[row]),
-                peak_thrust_n=float(self.peak_thrust_n[row]),
-                propellant_used_kg=[float(u) for u in propellant_used_kg],
-                total_propellant_kg=float(np.sum(propellant_used_kg)),
-                phase=fsm.PHASE_NAMES[int(self.machine.phase[row])])
+    return EpisodeMetrics(
+        captured=bool(state.captured[row]),
+        time_to_capture_s=optional(state.time_to_capture_s[row]),
+        first_contact_s=optional(state.first_contact_s[row]),
+        effective_area_m2=optional(state.effective_area_m2[row]),
+        retries=int(self.machine.retries[row]),
+        peak_thrust_n=float(state.peak_thrust_n[row]),
+        propellant_used_kg=tuple(float(u) for u in propellant_used_kg),
+        total_propellant_kg=float(np.sum(propellant_used_kg)),
+        phase=fsm.PHASE_NAMES[int(self.machine.phase[row])],
+        start_position_m=tuple(float(x) for x in start_position_m))

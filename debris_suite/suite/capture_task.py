@@ -24,6 +24,7 @@ from debris_suite.agents import fsm, tracking
 from debris_suite.physics.dynamics import SpacecraftDynamics
 from debris_suite.suite import capture, starts
 from debris_suite.suite.capture_logic import CaptureLogic
+from debris_suite.suite.metrics import EpisodeMetrics
 from debris_suite.suite.scene import Scene
 
 CONTROLLERS = ('pid', 'smc')
@@ -191,11 +192,14 @@ class CaptureTask(composer.Task):
   def phase(self) -> int:
     return int(self._logic.machine.phase[0])
 
-  def metrics(self) -> dict:
-    """Episode metrics so far; see the README's "Capture tasks" section."""
+  def episode_metrics(self) -> EpisodeMetrics:
+    """Episode metrics so far, typed; see the README's "Capture tasks" section."""
     used = self._scene.settings.satellite.propellant_kg - self._dynamics.propellant_kg
-    return dict(self._logic.metrics(0, used),
-                start_position_m=[float(x) for x in self.start_position_m])
+    return self._logic.metrics(0, used, self.start_position_m)
+
+  def metrics(self) -> dict:
+    """Episode metrics so far, as the results store keeps them (`EpisodeMetrics.to_record`)."""
+    return self.episode_metrics().to_record()
 
   def _build_observables(self):
     def index():
