@@ -20,10 +20,11 @@ import sys
 
 import numpy as np
 
+from debris_suite.agents.tracking import CONTROLLERS
+from debris_suite.checks import open_loop
 from debris_suite.entities.net import MATERIALS, NetSettings
 from debris_suite.physics import health
 from debris_suite.physics.orbit import MODELS, OrbitSettings
-from debris_suite.checks import open_loop
 from debris_suite.suite.scene import PhysicsSettings, SceneSettings
 
 
@@ -160,7 +161,7 @@ def _add_episode_arguments(parser) -> None:
   parser.add_argument('task', help='a registered task: static_capture or tumbling_capture')
   parser.add_argument('--net', choices=MATERIALS)
   parser.add_argument('--nodes', type=int)
-  parser.add_argument('--controller', choices=('pid', 'smc'))
+  parser.add_argument('--controller', choices=tuple(CONTROLLERS))
   parser.add_argument('--orbit', choices=MODELS)
   parser.add_argument('--time-limit', type=float, help='episode length, s')
   parser.add_argument('--start', type=int, help='static_capture: start point index 0..199')

@@ -14,12 +14,12 @@ from debris_suite.agents import tracking
 
 
 class TrackingAgent:
-  """Tracks the task's corner targets with a PID or SMC law.
+  """Tracks the task's corner targets with a registered law (`tracking.CONTROLLERS`).
 
   Args:
-    controller: 'pid' or 'smc'.
+    controller: A name in `tracking.CONTROLLERS` ('pid', 'smc', ...).
     control_timestep_s: The environment's control step, s.
-    gains: `PidGains` or `SmcGains`; the paper's by default.
+    gains: An instance of the controller's gains class; its defaults when None.
     thrust_limit_n: The thrusters' limit, N (the PID's anti-windup).
   """
 

@@ -22,6 +22,7 @@ over the control step.
 from __future__ import annotations
 
 import dataclasses
+from typing import NamedTuple
 
 import numpy as np
 
@@ -167,11 +168,18 @@ class PidTracker(_Tracker):
 
 
 class SmcTracker(_Tracker):
-  """F = m (q''_tar + lambda de) + m K tanh((de + lambda e) / sigma)."""
+  """F = m (q''_tar + lambda de) + m K tanh((de + lambda e) / sigma).
 
-  def __init__(self, gains: SmcGains = SmcGains()):
+  Args:
+    gains: The gains.
+    thrust_limit_n: The thrusters' limit, N (unused: the law has no saturation logic; the
+      argument keeps every tracker's constructor alike).
+  """
+
+  def __init__(self, gains: SmcGains = SmcGains(), thrust_limit_n: float = 20.0):
     super().__init__()
     self.gains = gains
+    self.thrust_limit_n = thrust_limit_n
 
   def command(self, corners_m, targets_m, masses_kg, phase, timestep_s):
     """Thrust commands (B, 4, 3) N from corners and targets (B, 4, 3) m, masses (B, 4) kg."""
@@ -189,21 +197,51 @@ class SmcTracker(_Tracker):
     return masses_kg[..., None] * equivalent + switching
 
 
-CONTROLLERS = {'pid': (PidTracker, PidGains), 'smc': (SmcTracker, SmcGains)}
+class Controller(NamedTuple):
+  """A registered tracking law.
+
+  Attributes:
+    tracker: Its class, `tracker(gains, thrust_limit_n)`, with `command`, `reset` and
+      `reset_rows` as `PidTracker`'s.
+    gains: Its gains class (a frozen dataclass; its defaults are the law's defaults).
+  """
+
+  tracker: type
+  gains: type
+
+
+# The one table of controllers, by name: the task, the agents, both runners, the CLI and the
+# report read it. A new law is one module with its tracker and gains classes, plus one
+# `register_controller` call.
+CONTROLLERS: dict = {}
+
+
+def register_controller(name: str, tracker: type, gains: type) -> None:
+  """Adds a tracking law to `CONTROLLERS` under `name`."""
+  if name in CONTROLLERS:
+    raise ValueError(f'controller {name!r} is already registered')
+  CONTROLLERS[name] = Controller(tracker, gains)
+
+
+register_controller('pid', PidTracker, PidGains)
+register_controller('smc', SmcTracker, SmcGains)
 
 
 def make_tracker(controller: str, gains=None, thrust_limit_n: float = 20.0) -> _Tracker:
-  """A tracker by name ('pid' or 'smc') with `gains` (its gains class; default: the paper's).
+  """A registered tracker by name with `gains` (its gains class; default: the class's).
 
-  `thrust_limit_n` (N) is the thrusters' limit, for the PID's anti-windup.
+  Args:
+    controller: A name in `CONTROLLERS`.
+    gains: An instance of the controller's gains class, or None for its defaults.
+    thrust_limit_n: The thrusters' limit, N (for the PID's anti-windup).
 
   Raises:
-    ValueError: For an unknown controller or gains of the other controller's class.
+    ValueError: For an unknown controller or gains of another controller's class.
   """
   validation.require_choice('controller', controller, tuple(CONTROLLERS))
-  tracker_class, gains_class = CONTROLLERS[controller]
-  gains = gains_class() if gains is None else gains
-  if not isinstance(gains, gains_class):
-    raise ValueError(f'gains for {controller!r} must be a {gains_class.__name__}, '
+  entry = CONTROLLERS[controller]
+  gains = entry.gains() if gains is None else gains
+  if not isinstance(gains, entry.gains):
+    raise ValueError(f'gains for {controller!r} must be a {entry.gains.__name__}, '
                      f'got {gains!r}')
-  return PidTracker(gains, thrust_limit_n) if controller == 'pid' else tracker_class(gains)
+  return entry.tracker(gains, thrust_limit_n)

@@ -15,6 +15,7 @@ paper's figures for the static sphere) and writes PNG figures with matplotlib:
 from __future__ import annotations
 
 import collections
+import functools
 import pathlib
 
 import numpy as np
@@ -28,11 +29,19 @@ PAPER_CAPTURE_PERCENT = {('pid', 'edges'): 88.5, ('pid', 'shell'): 86.5,
                          ('pid', 'elasticity'): 93.5, ('smc', 'edges'): 99.5,
                          ('smc', 'shell'): 99.5, ('smc', 'elasticity'): 100.0}
 MATERIAL_ORDER = ('edges', 'shell', 'elasticity')
+_LINE_STYLES = ('-', '--', ':', '-.')  # One per controller, in name order (pid: -, smc: --).
+
+
+@functools.cache
+def _default(name: str):
+  """A parameter's default (imported here so that reading results stays light)."""
+  from debris_suite.suite import registry
+  return registry.DEFAULTS['common'][name]
 
 
 def _config(record):
   params = record['params']
-  return (params.get('controller', 'smc'), params.get('net', 'shell'))
+  return (params.get('controller', _default('controller')), params.get('net', _default('net')))
 
 
 def _metrics(record) -> EpisodeMetrics:
@@ -150,10 +159,12 @@ def rate_figure(records, key, label, path) -> None:
   """
   plt, figure, axes = _figure(1, 1, width=6.0, height=4.0)
   ax = axes[0][0]
-  for (controller, net), points in sorted(_rate_by(records, key).items()):
+  rates = _rate_by(records, key)
+  controllers = sorted({controller for controller, _ in rates})
+  for (controller, net), points in sorted(rates.items()):
     x, y, low, high = map(np.asarray, zip(*points))
     ax.errorbar(x, y, yerr=[y - low, high - y], marker='o', capsize=2,
-                linestyle='-' if controller == 'pid' else '--',
+                linestyle=_LINE_STYLES[controllers.index(controller) % len(_LINE_STYLES)],
                 label=f'{net}, {controller.upper()}')
   ax.set_xlabel(label)
   ax.set_ylabel('success rate (%)')

@@ -27,23 +27,22 @@ from debris_suite.suite.capture_logic import CaptureLogic
 from debris_suite.suite.metrics import EpisodeMetrics
 from debris_suite.suite.scene import Scene
 
-CONTROLLERS = ('pid', 'smc')
-
-
 @dataclasses.dataclass(frozen=True)
 class TaskSettings:
   """Settings of a capture task beyond the scene.
 
   Attributes:
     start: A `starts.StaticStart` or `starts.TumblingStart`.
-    controller: The low-level controller this task is meant for ('pid' or 'smc'); the task
-      does not use it, `debris_suite.agents.make_agent` does.
+    controller: The low-level controller this task is meant for (a name in
+      `agents.tracking.CONTROLLERS`); the task does not use it,
+      `debris_suite.agents.make_agent` and the batch runner do.
     control_timestep_s: Agent step, s (paper: 20 ms); a multiple of the physics step.
     time_limit_s: Episode length, s (paper: 600).
     criteria: Capture thresholds.
     state_machine: State machine thresholds.
     pid_gains: Gains of the PID tracker (`controller='pid'`).
-    smc_gains: Gains of the SMC tracker (`controller='smc'`).
+    smc_gains: Gains of the SMC tracker (`controller='smc'`). A controller registered
+      without a `<name>_gains` field here runs with its gains class's defaults.
   """
 
   start: object = starts.StaticStart()
@@ -57,13 +56,14 @@ class TaskSettings:
 
   @property
   def gains(self):
-    """The gains of `controller`."""
-    return self.pid_gains if self.controller == 'pid' else self.smc_gains
+    """The gains of `controller`: the field `<controller>_gains`, else its class's defaults."""
+    gains = getattr(self, f'{self.controller}_gains', None)
+    return tracking.CONTROLLERS[self.controller].gains() if gains is None else gains
 
   def __post_init__(self):
     if not isinstance(self.start, (starts.StaticStart, starts.TumblingStart)):
       raise ValueError(f'start must be a StaticStart or TumblingStart, got {self.start!r}')
-    validation.require_choice('controller', self.controller, CONTROLLERS)
+    validation.require_choice('controller', self.controller, tuple(tracking.CONTROLLERS))
     validation.require_positive('control_timestep_s', self.control_timestep_s)
     validation.require_positive('time_limit_s', self.time_limit_s)
 

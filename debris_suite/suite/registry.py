@@ -1,11 +1,14 @@
 """The suite registry: `load(name, seed=None, **params)`, `ALL`, `TAGS`.
 
-In dm_control's style: each task name is a thin registered factory around one private
-builder. Parameters (all optional):
+In dm_control's style: each task name is a thin factory around one builder
+(`build_environment`), held in `SUITE` (a `containers.TaggedTasks`) and added with
+`register(start_kind, *tags)`, which also records the task's own parameters (`StartKind`).
+Parameters (all optional):
 
   net           'edges' | 'shell' | 'elasticity' (net material)
   nodes         nodes per side of the net (>= 2)
-  controller    'pid' | 'smc' (the agent `make_agent` builds)
+  controller    a name in `agents.tracking.CONTROLLERS`: 'pid' | 'smc' (the agent
+                `make_agent` builds)
   orbit         'none' | 'cw' | 'ya' | 'nonlinear'
   time_limit_s, control_timestep_s, physics_timestep_s
   integrator, solver, solver_iterations, solver_tolerance, cone, disable_flags,
@@ -24,12 +27,14 @@ builder. Parameters (all optional):
 
 from __future__ import annotations
 
-import collections
+import dataclasses
 import math
+from typing import Callable
 
 import numpy as np
 from dm_control import composer
 from dm_control.rl import control
+from dm_control.utils import containers
 
 from debris_suite import limits
 from debris_suite.suite import guidance as guidance_presets
@@ -40,8 +45,7 @@ from debris_suite.suite import capture, capture_task, starts
 from debris_suite.suite.capture_task import CaptureTask, TaskSettings
 from debris_suite.suite.scene import PhysicsSettings, SceneSettings, build_scene
 
-_FACTORIES = {}
-_TAGS = collections.defaultdict(list)
+SUITE = containers.TaggedTasks()  # Task name -> factory, with tags (dm_control's suite style).
 
 _COMMON = {'net', 'nodes', 'controller', 'orbit', 'time_limit_s', 'control_timestep_s',
            'physics_timestep_s', 'start_distance_m', 'start_distance_mode', 'guidance',
@@ -54,28 +58,86 @@ _PHYSICS_PARAMS = {'integrator': 'integrator', 'solver': 'solver',
 _NET_PARAMS = {'node_radius_m': 'node_radius_m', 'contact_margin_m': 'contact_margin_m',
                'self_collision': 'self_collision', 'young_pa': 'young_pa',
                'damping': 'damping'}
-_START_PARAMS = {
-    'static_capture': {'start', 'start_direction', 'start_set'},
-    'tumbling_capture': {'spin_deg_s', 'alpha_deg', 'beta_deg', 'preset'},
-}
 
 
 _NET_DEFAULTS, _PHYSICS_DEFAULTS = NetSettings(), PhysicsSettings()
-# Every parameter's default, once: `settings_for` fills these in and `canonical_params`
-# drops them. A default of None means "absent" (drawn from the seed, or no preset).
+_TASK_DEFAULTS, _STATIC, _TUMBLING = TaskSettings(), starts.StaticStart(), starts.TumblingStart()
+# Every parameter's default, read from the settings dataclasses (which hold each default
+# once): `settings_for` fills these in and `canonical_params` drops them. A default of None
+# means "absent" (drawn from the seed, or no preset).
 DEFAULTS = {
     'common': {
-        'net': _NET_DEFAULTS.material, 'nodes': _NET_DEFAULTS.rows, 'controller': 'smc',
-        'orbit': OrbitSettings().model, 'time_limit_s': 600.0, 'control_timestep_s': 0.02,
-        'physics_timestep_s': _PHYSICS_DEFAULTS.timestep_s, 'start_distance_m': 5.0,
-        'start_distance_mode': 'surface', 'guidance': guidance_presets.DEFAULT,
-        'replicate': 0, 'replicate_shift_m': starts.REPLICATE_SHIFT_M,
+        'net': _NET_DEFAULTS.material, 'nodes': _NET_DEFAULTS.rows,
+        'controller': _TASK_DEFAULTS.controller, 'orbit': OrbitSettings().model,
+        'time_limit_s': _TASK_DEFAULTS.time_limit_s,
+        'control_timestep_s': _TASK_DEFAULTS.control_timestep_s,
+        'physics_timestep_s': _PHYSICS_DEFAULTS.timestep_s,
+        'start_distance_m': _STATIC.distance_m, 'start_distance_mode': _STATIC.distance_mode,
+        'guidance': guidance_presets.DEFAULT, 'replicate': _STATIC.replicate,
+        'replicate_shift_m': _STATIC.replicate_shift_m,
         **{key: getattr(_PHYSICS_DEFAULTS, field) for key, field in _PHYSICS_PARAMS.items()},
         **{key: getattr(_NET_DEFAULTS, field) for key, field in _NET_PARAMS.items()}},
-    'static_capture': {'start': None, 'start_direction': None, 'start_set': 'lattice'},
-    'tumbling_capture': {'spin_deg_s': 1.0, 'alpha_deg': 0.0, 'beta_deg': 0.0,
-                         'preset': None},
+    # Each task's own parameters are added by `register` (its `StartKind.defaults`).
 }
+
+
+@dataclasses.dataclass(frozen=True)
+class StartKind:
+  """How a registered task starts its episodes.
+
+  Attributes:
+    defaults: The task's own parameters (beyond the common ones) and their defaults; None
+      means absent.
+    make: `make(take, given, distance)` -> the start settings (`starts.StaticStart`, ...):
+      `take(key)` is a parameter's value or default, `given(key)` whether the caller gave it,
+      `distance` the keyword arguments every start takes (distance_m, distance_mode,
+      replicate, replicate_shift_m).
+  """
+
+  defaults: dict
+  make: Callable
+
+
+_START_KINDS = {}
+
+
+def register(start_kind: StartKind, *tags):
+  """Registers a task factory under its function's name, with its start kind and tags.
+
+  A new task is one factory (`def name(seed=None, **params)` returning
+  `build_environment('name', seed, params)`) under this decorator.
+  """
+  def decorator(factory):
+    SUITE.add(*tags)(factory)
+    _START_KINDS[factory.__name__] = start_kind
+    DEFAULTS[factory.__name__] = dict(start_kind.defaults)
+    return factory
+  return decorator
+
+
+def _static_start(take, given, distance):
+  del given
+  return starts.StaticStart(start_index=take('start'), start_direction=take('start_direction'),
+                            start_set=take('start_set'), **distance)
+
+
+def _tumbling_start(take, given, distance):
+  preset = take('preset')
+  if preset not in (None, 'envisat_2013'):
+    raise ValueError(f"preset must be 'envisat_2013' or absent, got {preset!r}")
+  if preset and given('spin_deg_s'):
+    raise ValueError('preset sets spin_deg_s; give one of them')
+  spin = starts.ENVISAT_2013_SPIN_DEG_S if preset else take('spin_deg_s')
+  return starts.TumblingStart(spin_deg_s=spin, alpha_deg=take('alpha_deg'),
+                              beta_deg=take('beta_deg'), **distance)
+
+
+STATIC_START = StartKind(
+    {'start': _STATIC.start_index, 'start_direction': _STATIC.start_direction,
+     'start_set': _STATIC.start_set}, _static_start)
+TUMBLING_START = StartKind(
+    {'spin_deg_s': _TUMBLING.spin_deg_s, 'alpha_deg': _TUMBLING.alpha_deg,
+     'beta_deg': _TUMBLING.beta_deg, 'preset': None}, _tumbling_start)
 # Parameters whose values are numbers in seconds, metres, degrees, ...: 5 and 5.0 are one value.
 _FLOATS = {'time_limit_s', 'control_timestep_s', 'physics_timestep_s', 'start_distance_m',
            'solver_tolerance', 'node_radius_m', 'contact_margin_m', 'young_pa', 'damping',
@@ -126,9 +188,9 @@ def _normalised(key: str, value):
 
 
 def _allowed(name: str) -> set:
-  if name not in _FACTORIES:
+  if name not in SUITE:
     raise ValueError(f'unknown task {name!r}; available: {", ".join(ALL)}')
-  return _COMMON | set(_PHYSICS_PARAMS) | set(_NET_PARAMS) | _START_PARAMS[name]
+  return _COMMON | set(_PHYSICS_PARAMS) | set(_NET_PARAMS) | set(DEFAULTS[name])
 
 
 def _dotted(params: dict) -> dict:
@@ -190,15 +252,6 @@ def canonical_params(name: str, params: dict) -> dict:
           if key not in defaults or value != defaults[key]}
 
 
-def _register(name, *tags):
-  def decorator(factory):
-    _FACTORIES[name] = factory
-    for tag in tags:
-      _TAGS[tag].append(name)
-    return factory
-  return decorator
-
-
 def settings_for(name: str, params: dict):
   """The (SceneSettings, TaskSettings) a task name and parameters describe.
 
@@ -206,45 +259,34 @@ def settings_for(name: str, params: dict):
     ValueError: For an unknown name, or an unknown or invalid parameter (named).
   """
   full_params(name, params)  # Names and types, each error naming its parameter.
+  defaults = {**DEFAULTS['common'], **DEFAULTS[name]}
   dotted = _dotted(params)
   p = {key: value for key, value in params.items() if key not in dotted}
   for key in ('time_limit_s', 'control_timestep_s'):
     if key in p:
       (limits.require_time_limit if key == 'time_limit_s' else limits.require_timestep)(
           key, p[key])
-  guidance, criteria = _guidance_and_criteria(p.pop('guidance', guidance_presets.DEFAULT),
-                                              dotted)
-  nodes = p.pop('nodes', 10)
+  def take(key):
+    """The parameter `key`, or its default."""
+    return p.pop(key, defaults[key])
+
+  guidance, criteria = _guidance_and_criteria(take('guidance'), dotted)
+  nodes = take('nodes')
   net_fields = {field: p.pop(key) for key, field in _NET_PARAMS.items() if key in p}
   physics_fields = {field: p.pop(key) for key, field in _PHYSICS_PARAMS.items() if key in p}
   scene_settings = SceneSettings(
-      net=NetSettings(material=p.pop('net', 'shell'), rows=nodes, columns=nodes,
-                      **net_fields),
-      orbit=OrbitSettings(model=p.pop('orbit', 'ya')),
-      physics=PhysicsSettings(timestep_s=p.pop('physics_timestep_s', 0.02), **physics_fields))
-  distance = dict(distance_m=p.pop('start_distance_m', 5.0),
-                  distance_mode=p.pop('start_distance_mode', 'surface'),
-                  replicate=p.pop('replicate', 0),
-                  replicate_shift_m=p.pop('replicate_shift_m', starts.REPLICATE_SHIFT_M))
-  if name == 'static_capture':
-    start = starts.StaticStart(start_index=p.pop('start', None),
-                               start_direction=p.pop('start_direction', None),
-                               start_set=p.pop('start_set', 'lattice'), **distance)
-  else:
-    preset = p.pop('preset', None)
-    if preset not in (None, 'envisat_2013'):
-      raise ValueError(f"preset must be 'envisat_2013' or absent, got {preset!r}")
-    spin = starts.ENVISAT_2013_SPIN_DEG_S if preset else p.pop('spin_deg_s', 1.0)
-    if preset and 'spin_deg_s' in p:
-      raise ValueError('preset sets spin_deg_s; give one of them')
-    start = starts.TumblingStart(spin_deg_s=spin, alpha_deg=p.pop('alpha_deg', 0.0),
-                                 beta_deg=p.pop('beta_deg', 0.0), **distance)
-  task_settings = TaskSettings(start=start, controller=p.pop('controller', 'smc'),
-                               control_timestep_s=p.pop('control_timestep_s', 0.02),
-                               time_limit_s=p.pop('time_limit_s', 600.0),
+      net=NetSettings(material=take('net'), rows=nodes, columns=nodes, **net_fields),
+      orbit=OrbitSettings(model=take('orbit')),
+      physics=PhysicsSettings(timestep_s=take('physics_timestep_s'), **physics_fields))
+  distance = dict(distance_m=take('start_distance_m'),
+                  distance_mode=take('start_distance_mode'), replicate=take('replicate'),
+                  replicate_shift_m=take('replicate_shift_m'))
+  start = _START_KINDS[name].make(take, lambda key: key in p, distance)
+  task_settings = TaskSettings(start=start, controller=take('controller'),
+                               control_timestep_s=take('control_timestep_s'),
+                               time_limit_s=take('time_limit_s'),
                                criteria=criteria, state_machine=guidance.fsm,
-                               pid_gains=guidance.pid,
-                               smc_gains=guidance.smc)
+                               pid_gains=guidance.pid, smc_gains=guidance.smc)
   capture_task.physics_steps_per_control_step(task_settings.control_timestep_s,
                                               scene_settings.physics.timestep_s)
   return scene_settings, task_settings
@@ -316,20 +358,20 @@ def build_environment(name: str, seed=None, params: dict | None = None,
                               strip_singleton_obs_buffer_dim=True, legacy_step=False)
 
 
-@_register('static_capture', 'static')
+@register(STATIC_START, 'static')
 def static_capture(seed=None, **params):
   """Envisat at rest, the net starting on a sphere around it (paper's first experiment)."""
   return build_environment('static_capture', seed, params)
 
 
-@_register('tumbling_capture', 'tumbling')
+@register(TUMBLING_START, 'tumbling')
 def tumbling_capture(seed=None, **params):
   """Envisat spinning about its major axis, the net 5 m above (paper's second experiment)."""
   return build_environment('tumbling_capture', seed, params)
 
 
-ALL = tuple(_FACTORIES)
-TAGS = {tag: tuple(names) for tag, names in _TAGS.items()}
+ALL = tuple(SUITE)
+TAGS = {tag: tuple(SUITE.tagged(tag)) for tag in ('static', 'tumbling')}
 
 
 def load(name: str, seed=None, **params) -> composer.Environment:
@@ -339,6 +381,6 @@ def load(name: str, seed=None, **params) -> composer.Environment:
     ValueError: For an unknown name (the message lists the available ones) or an unknown or
       invalid parameter (the message names it).
   """
-  if name not in _FACTORIES:
-    raise ValueError(f'unknown task {name!r}; available: {", ".join(ALL)}')
-  return _FACTORIES[name](seed=seed, **params)
+  if name not in SUITE:
+    raise ValueError(f'unknown task {name!r}; available: {", ".join(SUITE)}')
+  return SUITE[name](seed=seed, **params)

@@ -1,0 +1,80 @@
+"""A new controller or task is one class or factory plus one registration."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import debris_suite
+from debris_suite.agents import tracking
+from debris_suite.runners import batch
+from debris_suite.runners.episode import run_episode
+from debris_suite.suite import registry
+
+
+@dataclasses.dataclass(frozen=True)
+class CoastGains:
+  """Gains of a law that never fires."""
+
+  scale: float = 0.0
+
+
+class CoastTracker:
+  """Commands scale x error: no thrust with the default gains."""
+
+  def __init__(self, gains: CoastGains, thrust_limit_n: float):
+    self.gains = gains
+    self.thrust_limit_n = thrust_limit_n
+
+  def reset(self):
+    pass
+
+  def reset_rows(self, rows):
+    del rows
+
+  def command(self, corners_m, targets_m, masses_kg, phase, timestep_s):
+    del masses_kg, phase, timestep_s
+    return self.gains.scale * (targets_m - corners_m)
+
+
+@pytest.fixture
+def coast():
+  tracking.register_controller('coast', CoastTracker, CoastGains)
+  yield 'coast'
+  del tracking.CONTROLLERS['coast']
+
+
+def test_a_registered_controller_runs_on_both_runners(coast):
+  env = debris_suite.load('static_capture', controller=coast, start=3, time_limit_s=0.2,
+                          nodes=3, seed=0)
+  result = run_episode(env, debris_suite.make_agent(env))
+  assert result.metrics['peak_thrust_n'] == 0.0
+  assert result.metrics['total_propellant_kg'] == 0.0
+  spec = batch.EpisodeSpec.make('static_capture', controller=coast, start=3,
+                                time_limit_s=0.2, nodes=3)
+  (outcome,) = batch.run([spec], nsim=1, nthread=1)
+  assert outcome.metrics == result.metrics
+
+
+def test_an_unregistered_controller_is_refused_with_the_registered_names():
+  with pytest.raises(ValueError, match="'pid', 'smc'"):
+    debris_suite.load('static_capture', controller='lqr')
+
+
+def test_a_registered_task():
+  @registry.register(registry.STATIC_START, 'static', 'test_only')
+  def drifting_capture(seed=None, **params):
+    """Static capture with the orbit switched off."""
+    params.setdefault('orbit', 'none')
+    return registry.build_environment('drifting_capture', seed, params)
+
+  try:
+    env = registry.load('drifting_capture', start=3, time_limit_s=0.1, nodes=3, seed=0)
+    assert env.task.scene.settings.orbit.model == 'none'
+    assert 'drifting_capture' in registry.SUITE.tagged('test_only')
+    assert registry.settings_for('drifting_capture', dict(start=3))[1].start.start_index == 3
+  finally:
+    del registry.SUITE._tasks['drifting_capture']  # pylint: disable=protected-access
+    for tagged in registry.SUITE._tags.values():  # pylint: disable=protected-access
+      tagged.pop('drifting_capture', None)
+    del registry._START_KINDS['drifting_capture'], registry.DEFAULTS['drifting_capture']
