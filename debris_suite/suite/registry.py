@@ -17,6 +17,10 @@ Parameters (all optional):
   start_distance_m, start_distance_mode ('surface' | 'centre')
   replicate, replicate_shift_m (a replicate k > 0 moves the start by replicate_shift_m,
                 default 1e-6 m, along a direction drawn from k: the chaos band)
+  net.<field>, satellite.<field>, envisat.<field>, orbit.<field>, physics.<field>: any field
+                of the scene's settings (`SceneSettings`), resolved by dataclasses.replace;
+                a field with a short name above ('net.material' = net,
+                'physics.iterations' = solver_iterations, `SCENE_ALIASES`) is that name
   guidance      'legacy' | 'paper' | 'improved' (`suite.guidance`), and dotted overrides
                 'fsm.<field>', 'pid.<field>', 'smc.<field>'; 'capture.<field>' for the
                 capture criteria (`suite.capture.CaptureCriteria`)
@@ -40,43 +44,55 @@ from debris_suite import limits
 from debris_suite.suite import guidance as guidance_presets
 from debris_suite.entities.net import NetSettings
 from debris_suite.physics import health
-from debris_suite.physics.orbit import OrbitSettings
 from debris_suite.suite import capture, capture_task, starts
 from debris_suite.suite.capture_task import CaptureTask, TaskSettings
-from debris_suite.suite.scene import PhysicsSettings, SceneSettings, build_scene
+from debris_suite.suite.scene import SceneSettings, build_scene
 
 SUITE = containers.TaggedTasks()  # Task name -> factory, with tags (dm_control's suite style).
 
 _COMMON = {'net', 'nodes', 'controller', 'orbit', 'time_limit_s', 'control_timestep_s',
            'physics_timestep_s', 'start_distance_m', 'start_distance_mode', 'guidance',
            'replicate', 'replicate_shift_m'}
-# Optional settings passed through to PhysicsSettings and NetSettings (name -> field).
-_PHYSICS_PARAMS = {'integrator': 'integrator', 'solver': 'solver',
-                   'solver_iterations': 'iterations', 'solver_tolerance': 'tolerance',
-                   'cone': 'cone', 'disable_flags': 'disable_flags',
-                   'enable_flags': 'enable_flags'}
-_NET_PARAMS = {'node_radius_m': 'node_radius_m', 'contact_margin_m': 'contact_margin_m',
-               'self_collision': 'self_collision', 'young_pa': 'young_pa',
-               'damping': 'damping'}
+_SCENE = SceneSettings()
+# The scene's settings groups: any of their fields is a dotted parameter ('net.side_length_m',
+# 'physics.iterations', 'satellite.propellant_kg', ...), resolved by dataclasses.replace.
+SCENE_GROUPS = tuple(f.name for f in dataclasses.fields(SceneSettings)
+                     if dataclasses.is_dataclass(getattr(_SCENE, f.name)))
+# The short names users, protocols and stored ids already have, each for exactly one field
+# (a dotted parameter with one of these targets is read as its short name, so both spell
+# one episode with one id). `nodes` alone sets two fields, net.rows and net.columns, alike.
+SCENE_ALIASES = {
+    'net': 'net.material', 'orbit': 'orbit.model', 'physics_timestep_s': 'physics.timestep_s',
+    'integrator': 'physics.integrator', 'solver': 'physics.solver',
+    'solver_iterations': 'physics.iterations', 'solver_tolerance': 'physics.tolerance',
+    'cone': 'physics.cone', 'disable_flags': 'physics.disable_flags',
+    'enable_flags': 'physics.enable_flags', 'node_radius_m': 'net.node_radius_m',
+    'contact_margin_m': 'net.contact_margin_m', 'self_collision': 'net.self_collision',
+    'young_pa': 'net.young_pa', 'damping': 'net.damping',
+}
+_ALIAS_OF = {target: alias for alias, target in SCENE_ALIASES.items()}
 
 
-_NET_DEFAULTS, _PHYSICS_DEFAULTS = NetSettings(), PhysicsSettings()
+def _scene_default(dotted: str):
+  group, _, field = dotted.partition('.')
+  return getattr(getattr(_SCENE, group), field)
+
+
 _TASK_DEFAULTS, _STATIC, _TUMBLING = TaskSettings(), starts.StaticStart(), starts.TumblingStart()
 # Every parameter's default, read from the settings dataclasses (which hold each default
 # once): `settings_for` fills these in and `canonical_params` drops them. A default of None
 # means "absent" (drawn from the seed, or no preset).
 DEFAULTS = {
     'common': {
-        'net': _NET_DEFAULTS.material, 'nodes': _NET_DEFAULTS.rows,
-        'controller': _TASK_DEFAULTS.controller, 'orbit': OrbitSettings().model,
+        'net': _SCENE.net.material, 'nodes': _SCENE.net.rows,
+        'controller': _TASK_DEFAULTS.controller, 'orbit': _SCENE.orbit.model,
         'time_limit_s': _TASK_DEFAULTS.time_limit_s,
         'control_timestep_s': _TASK_DEFAULTS.control_timestep_s,
-        'physics_timestep_s': _PHYSICS_DEFAULTS.timestep_s,
+        'physics_timestep_s': _SCENE.physics.timestep_s,
         'start_distance_m': _STATIC.distance_m, 'start_distance_mode': _STATIC.distance_mode,
         'guidance': guidance_presets.DEFAULT, 'replicate': _STATIC.replicate,
         'replicate_shift_m': _STATIC.replicate_shift_m,
-        **{key: getattr(_PHYSICS_DEFAULTS, field) for key, field in _PHYSICS_PARAMS.items()},
-        **{key: getattr(_NET_DEFAULTS, field) for key, field in _NET_PARAMS.items()}},
+        **{alias: _scene_default(target) for alias, target in SCENE_ALIASES.items()}},
     # Each task's own parameters are added by `register` (its `StartKind.defaults`).
 }
 
@@ -190,12 +206,59 @@ def _normalised(key: str, value):
 def _allowed(name: str) -> set:
   if name not in SUITE:
     raise ValueError(f'unknown task {name!r}; available: {", ".join(ALL)}')
-  return _COMMON | set(_PHYSICS_PARAMS) | set(_NET_PARAMS) | set(DEFAULTS[name])
+  return _COMMON | set(SCENE_ALIASES) | set(DEFAULTS[name])
 
 
 def _dotted(params: dict) -> dict:
-  """The dotted overrides among `params` ('fsm.x', 'pid.x', 'smc.x', 'capture.x')."""
-  return {key: value for key, value in params.items() if isinstance(key, str) and '.' in key}
+  """The guidance overrides among `params` ('fsm.x', 'pid.x', 'smc.x', 'capture.x')."""
+  return {key: value for key, value in params.items() if isinstance(key, str) and '.' in key
+          and key.partition('.')[0] not in SCENE_GROUPS}
+
+
+def _scene_dotted(params: dict) -> dict:
+  """The scene overrides among `params` ('net.x', 'physics.x', 'orbit.x', ...), checked.
+
+  Raises:
+    ValueError: For an unknown field (the message lists the group's fields).
+  """
+  out = {}
+  for key, value in params.items():
+    if not (isinstance(key, str) and '.' in key and key.partition('.')[0] in SCENE_GROUPS):
+      continue
+    group, _, field = key.partition('.')
+    names = {f.name for f in dataclasses.fields(getattr(_SCENE, group))}
+    if field not in names:
+      raise ValueError(f'unknown parameter {key!r}; {group}. fields: {", ".join(sorted(names))}')
+    out[key] = value
+  return out
+
+
+def _short_names(params: dict) -> dict:
+  """`params` with each dotted scene parameter that has a short name renamed to it
+  ('net.material' -> 'net', 'physics.iterations' -> 'solver_iterations').
+
+  Raises:
+    ValueError: When a parameter is given under both names.
+  """
+  out = {}
+  for key, value in params.items():
+    alias = _ALIAS_OF.get(key)
+    if alias is not None:
+      if alias in params:
+        raise ValueError(f'{key!r} and {alias!r} are one parameter; give one of them')
+      key = alias
+    out[key] = value
+  return out
+
+
+def _normalised_scene(key: str, value):
+  """A dotted scene override's value: floats for float fields (5 -> 5.0), tuples for lists."""
+  default = _scene_default(key)
+  if isinstance(default, float) and _is_number(value):
+    return float(value)
+  if isinstance(default, tuple) and isinstance(value, list):
+    return tuple(value)
+  return value
 
 
 def _guidance_and_criteria(name, dotted: dict):
@@ -225,8 +288,10 @@ def full_params(name: str, params: dict) -> dict:
     ValueError: For an unknown name or parameter, or a value of the wrong type (named).
   """
   allowed = _allowed(name)
+  params = _short_names(params)
   dotted = _dotted(params)
-  unknown = sorted(set(params) - allowed - set(dotted))
+  scene = _scene_dotted(params)
+  unknown = sorted(set(params) - allowed - set(dotted) - set(scene))
   if unknown:
     raise ValueError(f'unknown parameter(s) {", ".join(map(repr, unknown))} for {name!r}; '
                      f'allowed: {", ".join(sorted(allowed))}')
@@ -237,6 +302,7 @@ def full_params(name: str, params: dict) -> dict:
   if dotted:
     _guidance_and_criteria(out['guidance'], dotted)  # Names each unknown or bad field.
     out.update({key: _normalised_dotted(key, value) for key, value in sorted(dotted.items())})
+  out.update({key: _normalised_scene(key, value) for key, value in sorted(scene.items())})
   return out
 
 
@@ -248,6 +314,9 @@ def canonical_params(name: str, params: dict) -> dict:
   """
   defaults = {key: _normalised(key, value) if value is not None else None
               for key, value in {**DEFAULTS['common'], **DEFAULTS[name]}.items()}
+  scene = {key: _normalised_scene(key, _scene_default(key))
+           for key in _scene_dotted(_short_names(params))}
+  defaults.update(scene)
   return {key: value for key, value in full_params(name, params).items()
           if key not in defaults or value != defaults[key]}
 
@@ -259,9 +328,11 @@ def settings_for(name: str, params: dict):
     ValueError: For an unknown name, or an unknown or invalid parameter (named).
   """
   full_params(name, params)  # Names and types, each error naming its parameter.
+  params = _short_names(params)
   defaults = {**DEFAULTS['common'], **DEFAULTS[name]}
   dotted = _dotted(params)
-  p = {key: value for key, value in params.items() if key not in dotted}
+  scene = _scene_dotted(params)
+  p = {key: value for key, value in params.items() if key not in dotted and key not in scene}
   for key in ('time_limit_s', 'control_timestep_s'):
     if key in p:
       (limits.require_time_limit if key == 'time_limit_s' else limits.require_timestep)(
@@ -272,12 +343,11 @@ def settings_for(name: str, params: dict):
 
   guidance, criteria = _guidance_and_criteria(take('guidance'), dotted)
   nodes = take('nodes')
-  net_fields = {field: p.pop(key) for key, field in _NET_PARAMS.items() if key in p}
-  physics_fields = {field: p.pop(key) for key, field in _PHYSICS_PARAMS.items() if key in p}
-  scene_settings = SceneSettings(
-      net=NetSettings(material=take('net'), rows=nodes, columns=nodes, **net_fields),
-      orbit=OrbitSettings(model=take('orbit')),
-      physics=PhysicsSettings(timestep_s=take('physics_timestep_s'), **physics_fields))
+  for alias, target in SCENE_ALIASES.items():  # Short names given: their dotted fields.
+    if alias in p:
+      scene.setdefault(target, p.pop(alias))
+  scene_settings = _with_scene_overrides(
+      SceneSettings(net=NetSettings(rows=nodes, columns=nodes)), scene)
   distance = dict(distance_m=take('start_distance_m'),
                   distance_mode=take('start_distance_mode'), replicate=take('replicate'),
                   replicate_shift_m=take('replicate_shift_m'))
@@ -290,6 +360,25 @@ def settings_for(name: str, params: dict):
   capture_task.physics_steps_per_control_step(task_settings.control_timestep_s,
                                               scene_settings.physics.timestep_s)
   return scene_settings, task_settings
+
+
+def _with_scene_overrides(scene_settings: SceneSettings, overrides: dict) -> SceneSettings:
+  """`scene_settings` with dotted overrides ('net.material': 'edges', ...) applied.
+
+  Groups are replaced one at a time (so each group's validation names its field), then the
+  scene (which checks the groups together).
+  """
+  by_group = {}
+  for key, value in overrides.items():
+    group, _, field = key.partition('.')
+    by_group.setdefault(group, {})[field] = value
+  groups = {}
+  for group, fields in by_group.items():
+    try:
+      groups[group] = dataclasses.replace(getattr(scene_settings, group), **fields)
+    except TypeError as error:
+      raise ValueError(f'{group}: {error}') from None
+  return dataclasses.replace(scene_settings, **groups)
 
 
 def episode_time_limit(task_settings) -> float:
