@@ -17,7 +17,7 @@ import numpy as np
 from dm_control import composer, mjcf
 from dm_control.composer.observation import observable
 
-from debris_suite import validation
+from debris_suite import constants, validation
 from debris_suite.entities import collision
 
 
@@ -30,12 +30,48 @@ class EnvisatSettings:
     principal_inertia_kg_m2: Ixx, Iyy, Izz about the centre of mass, kg m^2.
   """
 
-  mass_kg: float = 7821.0
+  mass_kg: float = constants.ENVISAT_MASS_KG
   principal_inertia_kg_m2: tuple = (17023.3, 124825.7, 129112.2)
 
   def __post_init__(self):
     validation.require_positive('envisat.mass_kg', self.mass_kg)
     _require_inertia('envisat.principal_inertia_kg_m2', self.principal_inertia_kg_m2)
+
+
+@dataclasses.dataclass(frozen=True)
+class DebrisSettings:
+  """A mesh target (`Debris`) in place of Envisat; `mesh_path` None keeps Envisat.
+
+  Attributes:
+    mesh_path: An OBJ or STL file, or None (the target is Envisat, `EnvisatSettings`).
+    mass_kg: Mass, kg.
+    principal_inertia_kg_m2: Ixx, Iyy, Izz about the centre of mass, kg m^2.
+    center_of_mass_m: Where the centre of mass lies in the mesh's own frame, m.
+    scale: Scale applied to the mesh's vertices.
+  """
+
+  mesh_path: str | None = None
+  mass_kg: float = 1000.0
+  principal_inertia_kg_m2: tuple = (1000.0, 1000.0, 1000.0)
+  center_of_mass_m: tuple = (0.0, 0.0, 0.0)
+  scale: float = 1.0
+
+  def __post_init__(self):
+    validation.require_positive('debris.mass_kg', self.mass_kg)
+    _require_inertia('debris.principal_inertia_kg_m2', self.principal_inertia_kg_m2)
+    validation.require_vector('debris.center_of_mass_m', self.center_of_mass_m, 3)
+    validation.require_positive('debris.scale', self.scale)
+    for name in ('principal_inertia_kg_m2', 'center_of_mass_m'):
+      object.__setattr__(self, name, tuple(float(v) for v in getattr(self, name)))
+    if self.mesh_path is not None:
+      _require_mesh('debris.mesh_path', self.mesh_path)
+
+
+def _require_mesh(name, path):
+  if not isinstance(path, (str, os.PathLike)) or not os.path.isfile(path):
+    raise ValueError(f'{name} must name an existing OBJ or STL file, got {path!r}')
+  if os.path.splitext(str(path))[1].lower() not in ('.obj', '.stl'):
+    raise ValueError(f'{name} must end in .obj or .stl, got {path!r}')
 
 
 def _require_inertia(name, inertia):
@@ -101,10 +137,7 @@ class Debris(_FreeRigidBody):
 
   def _build(self, mesh_path: str, mass_kg: float, principal_inertia_kg_m2,
              center_of_mass_m=(0.0, 0.0, 0.0), scale: float = 1.0, name: str = 'debris'):
-    if not isinstance(mesh_path, (str, os.PathLike)) or not os.path.isfile(mesh_path):
-      raise ValueError(f'mesh_path must name an existing OBJ or STL file, got {mesh_path!r}')
-    if os.path.splitext(str(mesh_path))[1].lower() not in ('.obj', '.stl'):
-      raise ValueError(f'mesh_path must end in .obj or .stl, got {mesh_path!r}')
+    _require_mesh('mesh_path', mesh_path)
     validation.require_positive('mass_kg', mass_kg)
     _require_inertia('principal_inertia_kg_m2', principal_inertia_kg_m2)
     validation.require_vector('center_of_mass_m', center_of_mass_m, 3)
@@ -117,6 +150,15 @@ class Debris(_FreeRigidBody):
         file=mjcf.Asset(contents, os.path.splitext(str(mesh_path))[1].lower()))
     self._add_geom(name='shape', type='mesh', mesh=mesh,
                    pos=-np.asarray(center_of_mass_m, dtype=float), rgba=[0.7, 0.7, 0.7, 1])
+
+
+def build_target(envisat: EnvisatSettings, debris: DebrisSettings) -> _FreeRigidBody:
+  """The capture target the settings describe: a `Debris` mesh if `debris.mesh_path` is set,
+  else Envisat."""
+  if debris.mesh_path is None:
+    return Envisat(envisat)
+  return Debris(debris.mesh_path, debris.mass_kg, debris.principal_inertia_kg_m2,
+                debris.center_of_mass_m, debris.scale)
 
 
 class DebrisObservables(composer.Observables):

@@ -13,7 +13,8 @@ import numpy as np
 from dm_control import composer, mjcf
 
 from debris_suite import constants, geometry, limits, validation
-from debris_suite.entities.debris import Envisat, EnvisatSettings
+from debris_suite.entities import debris as debris_entities
+from debris_suite.entities.debris import DebrisSettings, Envisat, EnvisatSettings
 from debris_suite.entities.net import Net, NetSettings
 from debris_suite.entities.satellite import SatelliteSettings, ThrusterSatellite
 from debris_suite.physics.orbit import OrbitSettings
@@ -87,6 +88,7 @@ class SceneSettings:
     net: The net's geometry and material.
     satellite: The four corner satellites (all alike).
     envisat: Envisat's mass properties.
+    debris: A mesh target in Envisat's place (`debris.mesh_path`); None keeps Envisat.
     orbit: Reference orbit and relative-motion model.
     physics: Integration and solver options.
     net_position_m: Start position of the net's centre in the Hill frame, m (default: 5 m
@@ -97,6 +99,7 @@ class SceneSettings:
   net: NetSettings = NetSettings()
   satellite: SatelliteSettings = SatelliteSettings()
   envisat: EnvisatSettings = EnvisatSettings()
+  debris: DebrisSettings = DebrisSettings()
   orbit: OrbitSettings = OrbitSettings()
   physics: PhysicsSettings = PhysicsSettings()
   net_position_m: tuple = (0.0, 0.0, 5.0)
@@ -104,7 +107,8 @@ class SceneSettings:
 
   def __post_init__(self):
     for name, kind in (('net', NetSettings), ('satellite', SatelliteSettings),
-                       ('envisat', EnvisatSettings), ('orbit', OrbitSettings),
+                       ('envisat', EnvisatSettings), ('debris', DebrisSettings),
+                       ('orbit', OrbitSettings),
                        ('physics', PhysicsSettings)):
       if not isinstance(getattr(self, name), kind):
         raise ValueError(f'{name} must be a {kind.__name__}, got {getattr(self, name)!r}')
@@ -139,15 +143,25 @@ class SpaceArena(composer.Arena):
 
 @dataclasses.dataclass
 class Scene:
-  """The built entities of one capture scene."""
+  """The built entities of one capture scene.
+
+  Attributes:
+    envisat: The capture target: Envisat, or whatever target entity `build_scene` was given
+      (`target` names it too).
+  """
 
   settings: SceneSettings
   arena: SpaceArena
-  envisat: Envisat
+  envisat: composer.Entity
   net: Net
   satellites: list
   cameras: dict  # name in CAMERAS -> MJCF camera element
   contact_sensors: list  # Envisat's contacts, then Envisat against each satellite
+
+  @property
+  def target(self) -> composer.Entity:
+    """The capture target (Envisat by default)."""
+    return self.envisat
 
   def contact_sensor_addresses(self, physics) -> np.ndarray:
     """sensordata indices of `contact_sensors`, (5,)."""
@@ -229,12 +243,20 @@ def _add_contact_sensors(arena, envisat, satellites) -> list:
   return found
 
 
-def build_scene(settings: SceneSettings = SceneSettings()) -> Scene:
-  """Builds the arena and attaches Envisat, the net and a satellite at each net corner."""
+def build_scene(settings: SceneSettings = SceneSettings(), target=None) -> Scene:
+  """Builds the arena and attaches the target, the net and a satellite at each net corner.
+
+  Args:
+    settings: The scene's settings.
+    target: The capture target, a composer entity with one free body (`body`) whose origin
+      is its centre of mass, such as `Envisat` or `Debris`; None: the one `settings`
+      describes (`settings.debris.mesh_path`, else Envisat).
+  """
   if not isinstance(settings, SceneSettings):
     raise ValueError(f'settings must be a SceneSettings, got {settings!r}')
   arena = SpaceArena(settings.physics)
-  envisat = Envisat(settings.envisat)
+  envisat = (debris_entities.build_target(settings.envisat, settings.debris)
+             if target is None else target)
   arena.add_free_entity(envisat)
   net = Net(settings.net)
   net_frame = arena.attach(net)

@@ -176,7 +176,10 @@ class TumblingStart:
 
 
 def surface_distance(physics, envisat_body_id: int, direction: np.ndarray) -> float:
-  """Distance from Envisat's centre to where a ray along `direction` leaves its boxes, m."""
+  """Distance from the target's centre to where a ray along `direction` leaves its boxes, m.
+
+  Box geoms (Envisat's) are exact; any other geom (a mesh) counts as its bounding box.
+  """
   model, data = physics.model, physics.data
   centre = data.xpos[envisat_body_id]
   farthest = 0.0
@@ -184,7 +187,11 @@ def surface_distance(physics, envisat_body_id: int, direction: np.ndarray) -> fl
     rotation = data.geom_xmat[geom].reshape(3, 3)
     origin = rotation.T @ (centre - data.geom_xpos[geom])
     local = rotation.T @ direction
-    size = model.geom_size[geom]
+    if model.geom_type[geom] == mujoco.mjtGeom.mjGEOM_BOX:
+      size = model.geom_size[geom]
+    else:
+      origin = origin - model.geom_aabb[geom, :3]
+      size = model.geom_aabb[geom, 3:]
     with np.errstate(divide='ignore', invalid='ignore'):
       t1, t2 = (-size - origin) / local, (size - origin) / local
     low = np.where(local == 0, np.where(np.abs(origin) <= size, -np.inf, np.inf),
