@@ -22,6 +22,7 @@ import numpy as np
 
 from debris_suite.evaluation import stats
 from debris_suite.evaluation.results import read
+from debris_suite.runners.episode import Observer, run_episode
 from debris_suite.suite.metrics import EpisodeMetrics
 
 # The paper's Table "capture percentage" (5 m sphere).
@@ -208,26 +209,36 @@ def trajectory_figure(npz_path, path) -> None:
   plt.close(figure)
 
 
+class TrajectoryRecorder(Observer):
+  """Keeps the corners, the target, the masses and the thrust after the reset and each step."""
+
+  def __init__(self):
+    self.rows = collections.defaultdict(list)
+
+  def _record(self, env, timestep):
+    obs = timestep.observation
+    self.rows['time_s'].append(float(env.physics.data.time))
+    self.rows['corners_m'].append(obs['corner_positions'])
+    self.rows['envisat_m'].append(obs['envisat_position'])
+    self.rows['masses_kg'].append(obs['satellite_masses'])
+    self.rows['thrust_n'].append(obs['thrust'])
+
+  def begin(self, env, timestep):
+    self._record(env, timestep)
+
+  def step(self, env, timestep, steps):
+    self._record(env, timestep)
+
+
 def record_trajectory(task: str, params: dict, seed: int, path) -> dict:
   """Runs one composer episode and saves its trajectory to `path` (.npz); returns metrics."""
   from debris_suite.agents.policy import make_agent
   from debris_suite.suite import registry
   env = registry.load(task, seed=seed, **params)
-  agent = make_agent(env)
-  timestep = env.reset()
-  rows = collections.defaultdict(list)
-  while True:
-    obs = timestep.observation
-    rows['time_s'].append(float(env.physics.data.time))
-    rows['corners_m'].append(obs['corner_positions'])
-    rows['envisat_m'].append(obs['envisat_position'])
-    rows['masses_kg'].append(obs['satellite_masses'])
-    rows['thrust_n'].append(obs['thrust'])
-    if timestep.last():
-      break
-    timestep = env.step(agent(timestep))
-  np.savez_compressed(path, **{k: np.asarray(v) for k, v in rows.items()})
-  return env.task.metrics()
+  recorder = TrajectoryRecorder()
+  result = run_episode(env, make_agent(env), observers=(recorder,))
+  np.savez_compressed(path, **{k: np.asarray(v) for k, v in recorder.rows.items()})
+  return result.metrics
 
 
 def _with_defaults(record) -> dict:

@@ -10,7 +10,6 @@ from __future__ import annotations
 import os
 import pathlib
 import sys
-import time
 
 import mujoco
 import numpy as np
@@ -19,7 +18,7 @@ from dm_control.mujoco import engine
 from debris_suite import limits
 from debris_suite.agents import fsm
 from debris_suite.progress import ProgressBar
-from debris_suite.runners.episode import EpisodeResult
+from debris_suite.runners.episode import EpisodeResult, Observer, run_episode
 
 ARROW_M_PER_N = 0.25  # Thrust arrow length per newton.
 
@@ -59,7 +58,7 @@ def render_frame(env, camera: str = 'overview', width: int = 640,
   """One RGB frame (height, width, 3) of a capture environment, with arrows and overlay."""
   task = env.task
   physics = env.physics
-  used = task.metrics()['total_propellant_kg']
+  used = task.episode_metrics().total_propellant_kg
   overlay = engine.TextOverlay(
       title=f't = {physics.data.time:6.1f} s', body=f'phase: {fsm.PHASE_NAMES[task.phase]}\n'
       f'propellant used: {used:.3f} kg', position='top left')
@@ -99,36 +98,68 @@ def render_episode(env, agent, out_path, width: int = 640, height: int = 480,
   out_path = pathlib.Path(out_path)
   out_path.parent.mkdir(parents=True, exist_ok=True)
   control_step = env.control_timestep()
-  every = max(1, int(round(1.0 / (fps * control_step))))
   total_steps = int(round(env.task.settings.time_limit_s / control_step))
   bar = ProgressBar(total_steps, label=f'rendering {out_path.name}',
                     stream=sys.stderr if progress else None)
-  start = time.perf_counter()
-  timestep = env.reset()
   try:
     writer = imageio.get_writer(out_path, fps=fps, codec='libx264', quality=7,
                                 macro_block_size=1)
   except OSError as error:
     raise ValueError(f'cannot write {out_path}: {error.strerror or error}') from None
+  recorder = VideoRecorder(writer, imageio, out_path, camera, width, height,
+                           every=max(1, int(round(1.0 / (fps * control_step)))), bar=bar)
   try:
-    steps, frames, poster, total_reward = _write_frames(
-        env, agent, writer, imageio, out_path, camera, width, height, every, control_step,
-        bar, timestep)
+    with writer:
+      result = run_episode(env, agent, observers=(recorder,))
   except BaseException:
-    try:
-      writer.close()
-    except Exception:  # pylint: disable=broad-except  (the first error is the one raised)
-      pass
     try:
       out_path.unlink()  # No empty or half-written video is left behind.
     except OSError:
       pass
     raise
-  if poster is not None:
-    imageio.imwrite(out_path.with_suffix('.png'), poster)
   bar.close()
-  return EpisodeResult(env.task.metrics(), steps, time.perf_counter() - start, [],
-                       total_reward)
+  return result
+
+
+class VideoRecorder(Observer):
+  """Writes frames of an episode to a video writer, and a poster frame beside it.
+
+  A frame after the reset, then every `every` control steps and at the last step. The
+  poster (`out_path` with .png) is the first frame written 5 s after first contact, or the
+  first frame when there is no contact.
+  """
+
+  def __init__(self, writer, imageio, out_path, camera, width, height, every, bar=None):
+    self._writer, self._imageio, self._out_path = writer, imageio, pathlib.Path(out_path)
+    self._camera, self._width, self._height, self._every = camera, width, height, every
+    self._bar = bar
+    self.frames = 0
+    self._poster = None
+
+  def _frame(self, env):
+    frame = render_frame(env, self._camera, self._width, self._height)
+    self._writer.append_data(frame)
+    self.frames += 1
+    return frame
+
+  def begin(self, env, timestep):
+    self._poster = self._frame(env)
+
+  def step(self, env, timestep, steps):
+    if steps % self._every and not timestep.last():
+      return
+    frame = self._frame(env)
+    first_contact_s = env.task.episode_metrics().first_contact_s
+    if first_contact_s is not None and self._poster is not None and \
+        steps * env.control_timestep() >= first_contact_s + 5.0:
+      self._imageio.imwrite(self._out_path.with_suffix('.png'), frame)  # The net wrapping it.
+      self._poster = None
+    if self._bar is not None:
+      self._bar.update(steps, f'frames {self.frames}')
+
+  def end(self, env, timestep, steps):
+    if self._poster is not None:
+      self._imageio.imwrite(self._out_path.with_suffix('.png'), self._poster)
 
 
 def check_output(out_path, width, height, fps) -> None:
@@ -146,26 +177,3 @@ def check_output(out_path, width, height, fps) -> None:
     folder = folder.parent
   if not os.access(folder, os.W_OK | os.X_OK):
     raise ValueError(f'cannot write {out_path}: {folder} is not writable')
-
-
-def _write_frames(env, agent, writer, imageio, out_path, camera, width, height, every,
-                  control_step, bar, timestep):
-  steps, total_reward, frames = 0, 0.0, 0
-  with writer:
-    poster = render_frame(env, camera, width, height)
-    writer.append_data(poster)
-    frames += 1
-    while not timestep.last():
-      timestep = env.step(agent(timestep))
-      steps += 1
-      total_reward += float(timestep.reward or 0.0)
-      if steps % every == 0 or timestep.last():
-        frame = render_frame(env, camera, width, height)
-        writer.append_data(frame)
-        frames += 1
-        if env.task.metrics()['first_contact_s'] is not None and poster is not None and \
-            steps * control_step >= env.task.metrics()['first_contact_s'] + 5.0:
-          imageio.imwrite(out_path.with_suffix('.png'), frame)  # The net wrapping Envisat.
-          poster = None
-        bar.update(steps, f'frames {frames}')
-  return steps, frames, poster, total_reward

@@ -6,6 +6,8 @@ import os
 import sys
 import time
 
+from debris_suite.runners.episode import Observer, run_episode
+
 
 def has_display() -> bool:
   """Whether a window can be opened (a display on Linux; always assumed on macOS/Windows)."""
@@ -20,6 +22,26 @@ NO_DISPLAY_MESSAGE = (
     'instead: debris-suite render TASK ... --out video.mp4')
 
 
+class ViewerSync(Observer):
+  """Shows each step in MuJoCo's passive viewer, in real time if asked; stops when the window
+  closes."""
+
+  def __init__(self, handle, real_time: bool = True):
+    self._handle, self._real_time = handle, real_time
+    self._tick = time.perf_counter()
+
+  def begin(self, env, timestep):
+    self._handle.sync()
+    self._tick = time.perf_counter()
+
+  def step(self, env, timestep, steps):
+    self._handle.sync()
+    if self._real_time:
+      time.sleep(max(0.0, env.control_timestep() - (time.perf_counter() - self._tick)))
+    self._tick = time.perf_counter()
+    return not self._handle.is_running()
+
+
 def view(env, agent, real_time: bool = True) -> int:
   """Runs episodes in MuJoCo's passive viewer until the window is closed.
 
@@ -30,13 +52,9 @@ def view(env, agent, real_time: bool = True) -> int:
     print(NO_DISPLAY_MESSAGE, file=sys.stderr)
     return 1
   import mujoco.viewer  # Imported here: it needs a display to be useful.
-  timestep = env.reset()
+  env.reset()  # Compiles the model the viewer shows (it is compiled once and kept).
   physics = env.physics
   with mujoco.viewer.launch_passive(physics.model.ptr, physics.data.ptr) as handle:
     while handle.is_running():
-      tick = time.perf_counter()
-      timestep = env.step(agent(timestep)) if not timestep.last() else env.reset()
-      handle.sync()
-      if real_time:
-        time.sleep(max(0.0, env.control_timestep() - (time.perf_counter() - tick)))
+      run_episode(env, agent, observers=(ViewerSync(handle, real_time),))
   return 0
