@@ -22,8 +22,8 @@ import numpy as np
 
 from debris_suite import constants
 from debris_suite.checks import maneuvers, open_loop, verification
+from debris_suite.checks.rig import Rig
 from debris_suite.entities.net import MATERIALS, NetSettings
-from debris_suite.physics.dynamics import SpacecraftDynamics
 from debris_suite.physics.orbit import OrbitSettings
 from debris_suite.suite.scene import SceneSettings, build_scene
 
@@ -39,9 +39,8 @@ def _bare_steps_per_second(settings, steps):
 
 def _dynamics_steps_per_second(settings, steps):
   """(closed loop steps/s, steps/s of its mj_step calls alone) on one trajectory."""
-  scene = build_scene(settings)
-  physics = scene.compile()
-  dynamics = SpacecraftDynamics(scene, physics)
+  rig = Rig(settings)
+  physics, dynamics = rig.physics, rig.dynamics
   model, data = physics.model.ptr, physics.data.ptr
   physics_s = 0.0
   start = time.perf_counter()
@@ -56,10 +55,9 @@ def _dynamics_steps_per_second(settings, steps):
 
 
 def _rocket_equation_error():
-  scene = build_scene(SceneSettings(net=NetSettings(rows=3, columns=3),
-                                    orbit=OrbitSettings(model='none')))
-  physics = scene.compile()
-  dynamics = SpacecraftDynamics(scene, physics)
+  rig = Rig(SceneSettings(net=NetSettings(rows=3, columns=3),
+                          orbit=OrbitSettings(model='none')))
+  scene, physics, dynamics = rig.scene, rig.physics, rig.dynamics
   command = np.zeros((4, 3))
   command[0, 2] = 20.0
   for _ in range(5000):

@@ -23,9 +23,9 @@ import mujoco
 import numpy as np
 
 from debris_suite.checks import maneuvers
+from debris_suite.checks.rig import Rig
 from debris_suite.entities.net import MATERIALS, NetSettings
-from debris_suite.physics.dynamics import SpacecraftDynamics
-from debris_suite.suite.scene import SceneSettings, build_scene
+from debris_suite.suite.scene import SceneSettings
 
 WRAP_S = 30.0  # First contact comes at about 16 s.
 
@@ -34,9 +34,8 @@ def _step_cost(material: str, nodes: int) -> tuple[float, int, int]:
   """(mean seconds per mj_step over the run, most contacts, most constraint rows)."""
   settings = SceneSettings(net=dataclasses.replace(NetSettings(), material=material,
                                                    rows=nodes, columns=nodes))
-  scene = build_scene(settings)
-  physics = scene.compile()
-  dynamics = SpacecraftDynamics(scene, physics)
+  rig = Rig(settings)
+  physics, dynamics = rig.physics, rig.dynamics
   model, data = physics.model.ptr, physics.data.ptr
   steps = int(WRAP_S / settings.physics.timestep_s)
   physics_s, ncon, nefc = 0.0, 0, 0

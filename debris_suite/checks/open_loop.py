@@ -8,9 +8,9 @@ import time
 import numpy as np
 
 from debris_suite.checks import maneuvers
+from debris_suite.checks.rig import Rig
 from debris_suite.physics import contacts, health
-from debris_suite.physics.dynamics import SpacecraftDynamics
-from debris_suite.suite.scene import SceneSettings, build_scene
+from debris_suite.suite.scene import SceneSettings
 
 PATTERNS = ('spread', 'wrap', 'coast')
 
@@ -77,21 +77,16 @@ def run(settings: SceneSettings = SceneSettings(), duration_s: float = 60.0,
   if not duration_s > 0:
     raise ValueError(f'duration_s must be > 0, got {duration_s!r}')
   thrust_n = settings.satellite.thrust_limit_n if thrust_n is None else thrust_n
-  scene = build_scene(settings)
-  physics = scene.compile()
-  dynamics = SpacecraftDynamics(scene, physics)
-  envisat_body = physics.bind(scene.envisat.body).element_id
+  rig = Rig(settings)
+  scene, physics, dynamics = rig.scene, rig.physics, rig.dynamics
+  envisat_body = rig.target_body_id
   flex_id = scene.net.flex_id(physics)
   steps = int(round(duration_s / settings.physics.timestep_s))
   every = _steps_per_sample(sample_period_s, settings.physics.timestep_s)
   samples = []
 
   def record():
-    positions = dynamics.index.positions(physics.data.qpos)
-    masses = dynamics.index.masses(physics.model.body_mass)
-    net_rows = slice(1, None)  # Row 0 is the debris.
-    barycentre = (masses[net_rows, None] * positions[net_rows]).sum(0) / masses[net_rows].sum()
-    samples.append((float(physics.data.time), barycentre, positions[dynamics.corner_rows]))
+    samples.append((float(physics.data.time), rig.net_barycentre()[0], rig.corners()))
 
   start = time.perf_counter()
   first_contact, max_contacts, max_strain = None, 0, 0.0

@@ -42,10 +42,11 @@ from dm_control.rl import control
 
 from debris_suite import validation
 from debris_suite.checks import maneuvers
+from debris_suite.checks.rig import Rig
 from debris_suite.entities.net import MATERIALS
 from debris_suite.physics import contacts, health
 from debris_suite.physics.dynamics import SpacecraftDynamics
-from debris_suite.suite.scene import SceneSettings, build_scene
+from debris_suite.suite.scene import SceneSettings
 
 STABLE, UNSTABLE = 'stable', 'unstable'
 DIVERGED = 'diverged'
@@ -284,11 +285,10 @@ def run_cell(material: str, parameters: Mapping[str, float] | None = None, *,
                      f'({limits.settle_s})')
   settings = cell_settings(material, parameters, base)
   start = time.perf_counter()
-  scene = build_scene(settings)
-  physics = scene.compile()
-  dynamics = SpacecraftDynamics(scene, physics)
+  rig = Rig(settings)
+  scene, physics, dynamics = rig.scene, rig.physics, rig.dynamics
   model, data = physics.model.ptr, physics.data.ptr
-  envisat = physics.bind(scene.envisat.body).element_id
+  envisat = rig.target_body_id
   flex_id = scene.net.flex_id(physics)
   inertia = np.asarray(settings.envisat.principal_inertia_kg_m2, dtype=float)
   thrust_n = settings.satellite.thrust_limit_n

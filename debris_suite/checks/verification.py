@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from debris_suite.checks.rig import Rig
 from debris_suite.entities.net import NetSettings
-from debris_suite.physics.dynamics import SpacecraftDynamics
 from debris_suite.physics.orbit import OrbitSettings, cw_closed_form
-from debris_suite.suite.scene import SceneSettings, build_scene
+from debris_suite.suite.scene import SceneSettings
 
 
 def free_drift(model: str, offset_m: float, duration_s: float = 600.0, nodes: int = 3,
@@ -22,16 +22,8 @@ def free_drift(model: str, offset_m: float, duration_s: float = 600.0, nodes: in
   settings = SceneSettings(net=NetSettings(rows=nodes, columns=nodes, material='edges'),
                            orbit=OrbitSettings(model=model), net_position_m=tuple(start),
                            net_velocity_m_s=(0.01, -0.02, 0.015))
-  scene = build_scene(settings)
-  physics = scene.compile()
-  dynamics = SpacecraftDynamics(scene, physics)
-  index = dynamics.index
-  net = np.arange(1, len(index.body_ids))  # Row 0 is the debris.
-
-  def barycentre():
-    mass = index.masses(physics.model.body_mass)[net, None]
-    return ((mass * index.positions(physics.data.qpos)[net]).sum(0) / mass.sum(),
-            (mass * index.velocities(physics.data.qvel)[net]).sum(0) / mass.sum())
+  rig = Rig(settings)
+  physics, dynamics, barycentre = rig.physics, rig.dynamics, rig.net_barycentre
 
   x0, v0 = barycentre()
   trajectory = [x0]
@@ -74,16 +66,10 @@ def thrown_net(material: str, duration_s: float = 8.0):
   from debris_suite.physics import contacts  # Local: only this check needs it.
   settings = SceneSettings(net=NetSettings(material=material), orbit=OrbitSettings(model='none'),
                            net_position_m=(0.5, 0.3, 4.0), net_velocity_m_s=(0.0, 0.0, -1.0))
-  scene = build_scene(settings)
-  physics = scene.compile()
-  dynamics = SpacecraftDynamics(scene, physics)
-  index = dynamics.index
-  flex_id = scene.net.flex_id(physics)
-  envisat = physics.bind(scene.envisat.body).element_id
-
-  def momentum():
-    return (index.masses(physics.model.body_mass)[:, None] *
-            index.velocities(physics.data.qvel)).sum(0)
+  rig = Rig(settings)
+  physics, dynamics, index, momentum = rig.physics, rig.dynamics, rig.index, rig.momentum
+  flex_id = rig.scene.net.flex_id(physics)
+  envisat = rig.target_body_id
 
   initial = momentum()
   touched_steps = 0

@@ -32,6 +32,7 @@ Parameters (all optional):
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
 from typing import Callable
 
@@ -127,8 +128,20 @@ def register(start_kind: StartKind, *tags):
     SUITE.add(*tags)(factory)
     _START_KINDS[factory.__name__] = start_kind
     DEFAULTS[factory.__name__] = dict(start_kind.defaults)
+    factory.__signature__ = _signature(factory.__name__)
     return factory
   return decorator
+
+
+def _signature(name: str) -> inspect.Signature:
+  """A factory's explicit keyword signature: `seed`, then every parameter with its default
+  (from `DEFAULTS`, so none is restated), then `**overrides` for the dotted ones."""
+  keyword = inspect.Parameter.KEYWORD_ONLY
+  return inspect.Signature(
+      [inspect.Parameter('seed', inspect.Parameter.POSITIONAL_OR_KEYWORD, default=None)] +
+      [inspect.Parameter(key, keyword, default=value)
+       for key, value in {**DEFAULTS['common'], **DEFAULTS[name]}.items()] +
+      [inspect.Parameter('overrides', inspect.Parameter.VAR_KEYWORD)])
 
 
 def _static_start(take, given, distance):

@@ -14,7 +14,7 @@ from dm_control import composer, mjcf
 
 from debris_suite import constants, geometry, limits, validation
 from debris_suite.entities import debris as debris_entities
-from debris_suite.entities.debris import DebrisSettings, Envisat, EnvisatSettings
+from debris_suite.entities.debris import DebrisSettings, EnvisatSettings
 from debris_suite.entities.net import Net, NetSettings
 from debris_suite.entities.satellite import SatelliteSettings, ThrusterSatellite
 from debris_suite.physics.orbit import OrbitSettings
@@ -88,7 +88,7 @@ class SceneSettings:
     net: The net's geometry and material.
     satellite: The four corner satellites (all alike).
     envisat: Envisat's mass properties.
-    debris: A mesh target in Envisat's place (`debris.mesh_path`); None keeps Envisat.
+    debris: A mesh target in Envisat's place; `debris.mesh_path` None keeps Envisat.
     orbit: Reference orbit and relative-motion model.
     physics: Integration and solver options.
     net_position_m: Start position of the net's centre in the Hill frame, m (default: 5 m

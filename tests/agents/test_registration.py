@@ -2,7 +2,6 @@
 
 import dataclasses
 
-import numpy as np
 import pytest
 
 import debris_suite
@@ -78,3 +77,12 @@ def test_a_registered_task():
     for tagged in registry.SUITE._tags.values():  # pylint: disable=protected-access
       tagged.pop('drifting_capture', None)
     del registry._START_KINDS['drifting_capture'], registry.DEFAULTS['drifting_capture']
+
+
+def test_factories_show_their_parameters_and_defaults():
+  import inspect
+  signature = inspect.signature(registry.static_capture)
+  assert signature.parameters['net'].default == 'shell'
+  assert signature.parameters['start'].default is None
+  assert 'spin_deg_s' not in signature.parameters
+  assert 'spin_deg_s' in inspect.signature(registry.tumbling_capture).parameters
