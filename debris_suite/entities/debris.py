@@ -15,7 +15,6 @@ from importlib import resources
 
 import numpy as np
 from dm_control import composer, mjcf
-from dm_control.composer.observation import observable
 
 from debris_suite import constants, validation
 from debris_suite.entities import collision
@@ -100,9 +99,6 @@ class _FreeRigidBody(composer.Entity):
     return self._body.add('geom', mass=0, contype=collision.DEBRIS,
                           conaffinity=collision.DEBRIS_AFFINITY, condim=3, **attributes)
 
-  def _build_observables(self):
-    return DebrisObservables(self)
-
   @property
   def mjcf_model(self):
     return self._mjcf_root
@@ -159,24 +155,3 @@ def build_target(envisat: EnvisatSettings, debris: DebrisSettings) -> _FreeRigid
     return Envisat(envisat)
   return Debris(debris.mesh_path, debris.mass_kg, debris.principal_inertia_kg_m2,
                 debris.center_of_mass_m, debris.scale)
-
-
-class DebrisObservables(composer.Observables):
-  """Pose and velocity of the debris."""
-
-  @composer.observable
-  def position(self):
-    """Centre-of-mass position in the Hill frame, (3,) m."""
-    return observable.MJCFFeature('xpos', self._entity.body)
-
-  @composer.observable
-  def orientation(self):
-    """Orientation quaternion (w, x, y, z)."""
-    return observable.MJCFFeature('xquat', self._entity.body)
-
-  @composer.observable
-  def angular_velocity(self):
-    """Angular velocity in the body frame, (3,) rad/s."""
-    def body_rate(physics):
-      return physics.bind(mjcf.get_frame_freejoint(self._entity.mjcf_model)).qvel[3:].copy()
-    return observable.Generic(body_rate)

@@ -22,7 +22,6 @@ import dataclasses
 import mujoco
 import numpy as np
 from dm_control import composer, mjcf
-from dm_control.composer.observation import observable
 
 from debris_suite import constants, limits, validation
 from debris_suite.entities import collision
@@ -147,9 +146,6 @@ class Net(composer.Entity):
     if settings.material in ('edges', 'shell'):
       self._mjcf_root.equality.add('flex', name='inextensible_edges', flex=self._flex)
 
-  def _build_observables(self):
-    return NetObservables(self)
-
   def scope_flex_bodies(self) -> None:
     """Writes the flex's body list with the namescoped names the compiler will see.
 
@@ -189,17 +185,3 @@ class Net(composer.Entity):
     """Index of the net's flex in the compiled model (PyMJCF cannot bind flexes)."""
     return mujoco.mj_name2id(physics.model.ptr, mujoco.mjtObj.mjOBJ_FLEX,
                              self._flex.full_identifier)
-
-
-class NetObservables(composer.Observables):
-  """Node and corner positions and velocities of the net."""
-
-  @composer.observable
-  def node_positions(self):
-    """World positions of all nodes, (N*M, 3) m."""
-    return observable.MJCFFeature('xpos', self._entity.node_bodies)
-
-  @composer.observable
-  def corner_positions(self):
-    """World positions of the four corner nodes, (4, 3) m."""
-    return observable.MJCFFeature('xpos', self._entity.corner_bodies)

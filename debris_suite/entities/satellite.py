@@ -12,7 +12,6 @@ import dataclasses
 
 import numpy as np
 from dm_control import composer, mjcf
-from dm_control.composer.observation import observable
 
 from debris_suite import constants, validation
 from debris_suite.entities import collision
@@ -72,9 +71,6 @@ class ThrusterSatellite(composer.Entity):
                    mass=0, contype=collision.SATELLITE,
                    conaffinity=collision.SATELLITE_AFFINITY, rgba=[0.2, 0.4, 0.9, 1])
 
-  def _build_observables(self):
-    return SatelliteObservables(self)
-
   def set_mass(self, physics, mass_kg) -> None:
     """Writes the current mass, kg, and the inertia that scales with it into the model."""
     binding = physics.bind(self._body)
@@ -92,17 +88,3 @@ class ThrusterSatellite(composer.Entity):
   @property
   def body(self):
     return self._body
-
-
-class SatelliteObservables(composer.Observables):
-  """Position and mass of a satellite."""
-
-  @composer.observable
-  def position(self):
-    """World position of the satellite, (3,) m."""
-    return observable.MJCFFeature('xipos', self._entity.body)
-
-  @composer.observable
-  def mass(self):
-    """Current mass of the satellite, kg."""
-    return observable.Generic(lambda physics: physics.bind(self._entity.body).mass.copy())

@@ -141,10 +141,6 @@ def _short(value) -> str:
     text = f'{len(value)} values {_short(value[:3])[:-1]}, ...]'
   return text
 
-  def configurations(self) -> list:
-    """Names of the grid parameters other than the per-episode sweep ones."""
-    return sorted(self.grid)
-
 
 def _grid_values(path, key, value):
   where = f'{path}: [grid].{key}'

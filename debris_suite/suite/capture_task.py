@@ -185,9 +185,6 @@ class CaptureTask(composer.Task):
   def envisat_position(self, physics) -> np.ndarray:
     return self._dynamics.index.positions(physics.data.qpos)[0]
 
-  def net_centre(self, physics) -> np.ndarray:
-    return self._dynamics.index.positions(physics.data.qpos)[1:].mean(axis=0)
-
   @property
   def phase(self) -> int:
     return int(self._logic.machine.phase[0])
