@@ -255,6 +255,72 @@ def kinetic_energy_j(dynamics: SpacecraftDynamics, physics, debris_inertia_kg_m2
 Disturbance = Callable[[object, str], None]
 
 
+def _step(dynamics, physics, command, disturbance, phase):
+  """One physics step of a cell; (DIVERGED or MUJOCO_ERROR, detail) if it failed, else None."""
+  try:
+    dynamics.before_step(physics, command)
+    if disturbance is not None:
+      disturbance(physics, phase)
+    physics.step()
+    dynamics.after_step(physics)
+  except health.SimulationDivergedError as error:
+    return DIVERGED, error.cause
+  except control.PhysicsError as error:  # dm_control's own check of MuJoCo's warnings.
+    return DIVERGED, str(error)
+  except (mujoco.FatalError, mujoco.UnexpectedError) as error:
+    return MUJOCO_ERROR, str(error)
+  return None
+
+
+class _CellMonitor:
+  """The checks after each healthy step of a cell (stretch, penetration, coast energy) and
+  what they measured so far."""
+
+  def __init__(self, limits, node_radius_m, wrap_steps, settle_steps, flex_id, target_body,
+               inertia_kg_m2):
+    self._limits = limits
+    self._penetration_limit_m = limits.penetration_radii * node_radius_m
+    self._wrap_steps, self._settle_steps = wrap_steps, settle_steps
+    self._flex_id, self._target_body, self._inertia = flex_id, target_body, inertia_kg_m2
+    self.first_contact = None
+    self.max_strain = self.max_penetration = 0.0
+    self.reference = self.max_coast = None
+
+  def check(self, dynamics, physics, steps):
+    """(reason, detail) of the first check that fails after `steps` steps, else None."""
+    model, data, limits = physics.model.ptr, physics.data.ptr, self._limits
+    strain = health.max_edge_strain(model, data)
+    self.max_strain = max(self.max_strain, strain)
+    penetration = contacts.flex_body_penetration_m(model, data, self._flex_id,
+                                                   self._target_body)
+    self.max_penetration = max(self.max_penetration, penetration)
+    if self.first_contact is None and contacts.flex_body_contacts(
+        model, data, self._flex_id, self._target_body):
+      self.first_contact = float(data.time)
+    if strain > limits.max_strain:
+      return EXCESSIVE_STRETCH, f'edge strain {strain:.3g} > {limits.max_strain:g}'
+    if penetration > self._penetration_limit_m:
+      return PENETRATION, (f'net-Envisat penetration {penetration:.3g} m > '
+                           f'{self._penetration_limit_m:.3g} m '
+                           f'({limits.penetration_radii:g} node radii)')
+    if steps >= self._wrap_steps:
+      return self._check_energy(kinetic_energy_j(dynamics, physics, self._inertia), steps)
+    return None
+
+  def _check_energy(self, energy, steps):
+    limits = self._limits
+    if steps <= self._settle_steps or self.reference is None:
+      self.reference = energy if self.reference is None else max(self.reference, energy)
+      return None
+    self.max_coast = energy if self.max_coast is None else max(self.max_coast, energy)
+    bound = limits.energy_growth_factor * self.reference + limits.energy_floor_j
+    if energy > bound:
+      return ENERGY_GROWTH, (f'coast kinetic energy {energy:.4g} J > {bound:.4g} J '
+                             f'({limits.energy_growth_factor:g} x reference '
+                             f'{self.reference:.4g} J + {limits.energy_floor_j:g} J)')
+    return None
+
+
 def run_cell(material: str, parameters: Mapping[str, float] | None = None, *,
              base: SceneSettings = SceneSettings(), phases: Phases = Phases(),
              limits: StabilityLimits = StabilityLimits(),
@@ -287,7 +353,7 @@ def run_cell(material: str, parameters: Mapping[str, float] | None = None, *,
   start = time.perf_counter()
   rig = Rig(settings)
   scene, physics, dynamics = rig.scene, rig.physics, rig.dynamics
-  model, data = physics.model.ptr, physics.data.ptr
+  data = physics.data.ptr
   envisat = rig.target_body_id
   flex_id = scene.net.flex_id(physics)
   inertia = np.asarray(settings.envisat.principal_inertia_kg_m2, dtype=float)
@@ -296,11 +362,9 @@ def run_cell(material: str, parameters: Mapping[str, float] | None = None, *,
   wrap_steps = int(round(phases.wrap_s / timestep))
   settle_steps = wrap_steps + int(round(limits.settle_s / timestep))
   total_steps = wrap_steps + int(round(phases.coast_s / timestep))
-  penetration_limit = limits.penetration_radii * settings.net.node_radius_m
 
-  first_contact = None
-  max_strain = max_penetration = 0.0
-  reference = max_coast = None
+  monitor = _CellMonitor(limits, settings.net.node_radius_m, wrap_steps, settle_steps,
+                         flex_id, envisat, inertia)
   reason, detail, trouble = None, '', None
   steps = 0
   while steps < total_steps:
@@ -310,52 +374,19 @@ def run_cell(material: str, parameters: Mapping[str, float] | None = None, *,
       command = maneuvers.wrap(corners, data.qpos[:3], thrust_n)
     else:
       command = np.zeros((4, 3))
-    try:
-      dynamics.before_step(physics, command)
-      if disturbance is not None:
-        disturbance(physics, phase)
-      physics.step()
-      dynamics.after_step(physics)
-    # MuJoCo resets the state (and its clock) on a bad one, so time comes from the count.
-    except health.SimulationDivergedError as error:
-      reason, detail = DIVERGED, error.cause
-    except control.PhysicsError as error:  # dm_control's own check of MuJoCo's warnings.
-      reason, detail = DIVERGED, str(error)
-    except (mujoco.FatalError, mujoco.UnexpectedError) as error:
-      reason, detail = MUJOCO_ERROR, str(error)
+    failure = _step(dynamics, physics, command, disturbance, phase)
     steps += 1
-    if reason is not None:
-      trouble = steps * timestep
+    if failure is not None:
+      # MuJoCo resets the state (and its clock) on a bad one, so time comes from the count.
+      (reason, detail), trouble = failure, steps * timestep
       break
-    now = float(data.time)
-    strain = health.max_edge_strain(model, data)
-    max_strain = max(max_strain, strain)
-    penetration = contacts.flex_body_penetration_m(model, data, flex_id, envisat)
-    max_penetration = max(max_penetration, penetration)
-    if first_contact is None and contacts.flex_body_contacts(model, data, flex_id, envisat):
-      first_contact = now
-    if strain > limits.max_strain:
-      reason, trouble = EXCESSIVE_STRETCH, now
-      detail = f'edge strain {strain:.3g} > {limits.max_strain:g}'
+    failure = monitor.check(dynamics, physics, steps)
+    if failure is not None:
+      (reason, detail), trouble = failure, float(data.time)
       break
-    if penetration > penetration_limit:
-      reason, trouble = PENETRATION, now
-      detail = (f'net-Envisat penetration {penetration:.3g} m > {penetration_limit:.3g} m '
-                f'({limits.penetration_radii:g} node radii)')
-      break
-    if steps >= wrap_steps:
-      energy = kinetic_energy_j(dynamics, physics, inertia)
-      if steps <= settle_steps or reference is None:
-        reference = energy if reference is None else max(reference, energy)
-      else:
-        max_coast = energy if max_coast is None else max(max_coast, energy)
-        bound = limits.energy_growth_factor * reference + limits.energy_floor_j
-        if energy > bound:
-          reason, trouble = ENERGY_GROWTH, now
-          detail = (f'coast kinetic energy {energy:.4g} J > {bound:.4g} J '
-                    f'({limits.energy_growth_factor:g} x reference {reference:.4g} J + '
-                    f'{limits.energy_floor_j:g} J)')
-          break
+  first_contact, max_strain = monitor.first_contact, monitor.max_strain
+  max_penetration, reference, max_coast = (monitor.max_penetration, monitor.reference,
+                                           monitor.max_coast)
   wall = time.perf_counter() - start
   if max_coast is None or reference is None:
     ratio = None
