@@ -37,6 +37,7 @@ import json
 import os
 import platform
 import time
+from typing import Callable, NamedTuple
 
 import _output
 import mujoco
@@ -185,6 +186,27 @@ class _Store:
     return self.rows[key]
 
 
+class Scenario(NamedTuple):
+  """A scenario: its name, `runner(change)` -> row, `errors_of(row, reference)` and the key of
+  its main error."""
+
+  name: str
+  runner: Callable
+  errors_of: Callable
+  main_error: str
+
+
+class TableRow(NamedTuple):
+  """One setting of one scenario: the stored row, its errors against its reference."""
+
+  scenario: str
+  family: str
+  label: str
+  row: dict
+  errors: dict
+  is_default: bool
+
+
 def _fmt(value, spec) -> str:
   """A number formatted, or '-' where there is none (a refused or failed run)."""
   if value is None or (isinstance(value, float) and not np.isfinite(value)):
@@ -233,11 +255,11 @@ def main():
   materials = ('edges',) if args.quick else ('edges', 'shell', 'elasticity')
   controllers = ('pid',) if args.quick else ('pid', 'smc')
 
-  table = []  # (scenario, family, label, row, errors, is_default)
-  scenarios = [(f'drop/{m}', lambda change, m=m: _run_drop(m, change), _drop_errors,
-                'barycentre_error_m') for m in materials]
-  scenarios += [(f'capture/{c}', lambda change, c=c: _run_capture(c, change),
-                 _capture_errors, 'capture_time_error_s') for c in controllers]
+  table = []  # TableRow per scenario and setting.
+  scenarios = [Scenario(f'drop/{m}', lambda change, m=m: _run_drop(m, change), _drop_errors,
+                        'barycentre_error_m') for m in materials]
+  scenarios += [Scenario(f'capture/{c}', lambda change, c=c: _run_capture(c, change),
+                         _capture_errors, 'capture_time_error_s') for c in controllers]
   noise = {}
   for name, runner, errors_of, _ in scenarios:
     print(name, flush=True)
@@ -252,8 +274,8 @@ def main():
       controller = name.split('/')[1]
       moved = store.get(f'{name}/noise', lambda: _run_capture(controller, {}, NOISE_START))
       noise[name] = _capture_errors(moved, default)
-    table.append((name, 'default', 'default', default,
-                  errors_of(default, references[None]), True))
+    table.append(TableRow(name, 'default', 'default', default,
+                          errors_of(default, references[None]), True))
     for family, changes in scenario_families.items():
       reference = references.get(family, references[None])
       for change in changes:
@@ -261,8 +283,8 @@ def main():
           row = default
         else:
           row = store.get(f'{name}/{family}/{_label(change)}', lambda c=change: runner(c))
-        table.append((name, family, _label(change), row, errors_of(row, reference),
-                      _params(change) == _params({})))
+        table.append(TableRow(name, family, _label(change), row, errors_of(row, reference),
+                              _params(change) == _params({})))
 
   lines = [f'# Work-precision ({platform.processor() or platform.machine()}, '
            f'{os.cpu_count()} CPUs, mujoco {mujoco.__version__})', '',
@@ -277,24 +299,25 @@ def main():
            'this machine). Not run (cost): ' +
            '; '.join(f'{k}: {", ".join(v)}' for k, v in SKIPPED.items()) + '.', '']
   for name, _, _, main_error in scenarios:
-    rows = [entry for entry in table if entry[0] == name]
+    rows = [entry for entry in table if entry.scenario == name]
     # Errors against different references are not comparable: one front per reference.
     groups = collections.defaultdict(list)
     for i, entry in enumerate(rows):
-      groups[entry[1] if entry[1] in FAMILY_REFERENCE else 'main'].append(i)
+      groups[entry.family if entry.family in FAMILY_REFERENCE else 'main'].append(i)
     front, default_on_front, all_front, default_on_all = set(), {}, set(), {}
     errors = ALL_ERRORS[name.split('/')[0]]
     for group, members in groups.items():
-      cost = [rows[i][3].get('wall_per_sim_s', np.inf) for i in members]
-      main_points = [(c, rows[i][4].get(main_error, np.inf)) for c, i in zip(cost, members)]
-      all_points = [(c,) + tuple(rows[i][4].get(e, np.inf) for e in errors)
+      cost = [rows[i].row.get('wall_per_sim_s', np.inf) for i in members]
+      main_points = [(c, rows[i].errors.get(main_error, np.inf))
+                     for c, i in zip(cost, members)]
+      all_points = [(c,) + tuple(rows[i].errors.get(e, np.inf) for e in errors)
                     for c, i in zip(cost, members)]
       group_front = {members[j] for j in _pareto(main_points)}
       group_all = {members[j] for j in _pareto(all_points)}
       front |= group_front
       all_front |= group_all
-      default_on_front[group] = any(rows[i][5] and i in group_front for i in members)
-      default_on_all[group] = any(rows[i][5] and i in group_all for i in members)
+      default_on_front[group] = any(rows[i].is_default and i in group_front for i in members)
+      default_on_all[group] = any(rows[i].is_default and i in group_all for i in members)
     lines += [f'## {name}', '']
     if name.startswith('drop/'):
       lines += ['| family | setting | status | wall s / sim s | barycentre err m | '
@@ -344,18 +367,18 @@ def _plot(table, scenarios, noise, path):
   import matplotlib.ticker
   fig, axes = plt.subplots(1, len(scenarios), figsize=(4.6 * len(scenarios), 4.4), squeeze=False)
   for ax, (name, _, _, main_error) in zip(axes[0], scenarios):
-    rows = [entry for entry in table if entry[0] == name and entry[1] != 'default']
-    for family in dict.fromkeys(entry[1] for entry in rows):
-      points = [(entry[3]['wall_per_sim_s'], max(entry[4][main_error], 1e-6))
-                for entry in rows if entry[1] == family and entry[3]['status'] == 'done'
-                and np.isfinite(entry[4].get(main_error, np.inf))]
+    rows = [entry for entry in table if entry.scenario == name and entry.family != 'default']
+    for family in dict.fromkeys(entry.family for entry in rows):
+      points = [(entry.row['wall_per_sim_s'], max(entry.errors[main_error], 1e-6))
+                for entry in rows if entry.family == family and entry.row['status'] == 'done'
+                and np.isfinite(entry.errors.get(main_error, np.inf))]
       if points:
         own = family in FAMILY_REFERENCE  # Errors against its own reference: dashed.
         ax.plot(*zip(*sorted(points)), 'o--' if own else 'o-', markersize=4,
                 color=f'C{list(FAMILIES).index(family)}',
                 label=f'{family} (vs {_label(FAMILY_REFERENCE[family])})' if own else family)
-    default = next(entry for entry in table if entry[0] == name and entry[5])
-    ax.plot(default[3]['wall_per_sim_s'], max(default[4][main_error], 1e-6), 'k*',
+    default = next(entry for entry in table if entry.scenario == name and entry.is_default)
+    ax.plot(default.row['wall_per_sim_s'], max(default.errors[main_error], 1e-6), 'k*',
             markersize=12, label='default')
     if name in noise and np.isfinite(noise[name].get(main_error, np.inf)):
       ax.axhline(max(noise[name][main_error], 1e-6), color='grey', linestyle='--',
