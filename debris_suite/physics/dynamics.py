@@ -137,7 +137,7 @@ class SpacecraftDynamics:
   """Applies orbital forces and thrust to one compiled scene and spends propellant.
 
   Attributes:
-    model: The batched arithmetic (`SpacecraftModel`), here with a batch of one.
+    spacecraft: The batched step path (`SpacecraftModel`), here with a batch of one.
     propellant_kg: Propellant left in each satellite, (4,) kg.
     thrust_n: Thrust delivered during the last step, (4, 3) N.
     orbital_force_n: Orbital force on every point mass during the last step, (P, 3) N.
@@ -150,7 +150,7 @@ class SpacecraftDynamics:
       raise ValueError('the debris must be the first free body of the scene (point mass 0)')
     corner_ids = physics.bind(scene.net.corner_bodies).element_id
     # Ids bound once: a PyMJCF binding per step would cost more than the mass update itself.
-    self.model = SpacecraftModel(
+    self.spacecraft = SpacecraftModel(
         index, np.searchsorted(index.body_ids, corner_ids), scene.settings.satellite,
         scene.settings.orbit, scene.settings.physics.timestep_s,
         physics.bind([s.body for s in scene.satellites]).element_id.copy())
@@ -158,21 +158,21 @@ class SpacecraftDynamics:
 
   @property
   def index(self) -> PointMassIndex:
-    return self.model.index
+    return self.spacecraft.index
 
   @property
   def satellite_ids(self) -> np.ndarray:
     """Body ids of the four satellites, (4,)."""
-    return self.model.satellite_body_ids
+    return self.spacecraft.satellite_body_ids
 
   @property
   def corner_rows(self) -> np.ndarray:
     """Rows of the satellites' corner nodes among the point masses, (4,)."""
-    return self.model.corner_rows
+    return self.spacecraft.corner_rows
 
   def reset(self, physics) -> None:
     """Refills the tanks and restores the satellites' initial masses."""
-    self._propellant = self.model.initial_propellant(1)
+    self._propellant = self.spacecraft.initial_propellant(1)
     self._thrust = np.zeros((1, 4, 3))
     self._orbital = np.zeros((1, len(self.index.body_ids), 3))
     self._total = self._orbital
@@ -195,7 +195,7 @@ class SpacecraftDynamics:
   @property
   def satellite_masses_kg(self) -> np.ndarray:
     """Current satellite masses, m0 minus the propellant spent, (4,) kg."""
-    return self.model.satellite_masses(self._propellant)[0]
+    return self.spacecraft.satellite_masses(self._propellant)[0]
 
   def before_step(self, physics, command_n) -> None:
     """Clips the thrust command, computes orbital forces and writes them to xfrc_applied.
@@ -210,7 +210,7 @@ class SpacecraftDynamics:
     data, model = physics.data, physics.model
     self._time_before = np.array([data.time])
     self._warnings_before = health.warning_records(data.ptr)
-    self._thrust, self._orbital, self._total = self.model.apply_forces(
+    self._thrust, self._orbital, self._total = self.spacecraft.apply_forces(
         command_n[None], self._propellant, data.qpos[None], data.qvel[None],
         model.body_mass[None], self._time_before, data.xfrc_applied[None])
 
@@ -221,12 +221,12 @@ class SpacecraftDynamics:
       SimulationDivergedError: `health.step_causes` found the step untrustworthy.
     """
     data = physics.data
-    self._propellant = self.model.spend_propellant(
+    self._propellant = self.spacecraft.spend_propellant(
         self._propellant, self._thrust, physics.model.body_mass[None],
         physics.model.body_inertia[None])
     cause = health.step_causes(
         data.qpos[None], data.qvel[None], np.array([data.time]), self._time_before,
-        self.model.timestep_s, self._total, self._warnings_before,
+        self.spacecraft.timestep_s, self._total, self._warnings_before,
         health.warning_records(data.ptr))[0]
     if cause:
       raise health.SimulationDivergedError(float(data.time), cause)
@@ -248,5 +248,5 @@ class SpacecraftDynamics:
     self.after_step(physics)
 
   def _write_masses(self, physics) -> None:
-    self.model.write_masses(self._propellant, physics.model.body_mass[None],
-                            physics.model.body_inertia[None])
+    self.spacecraft.write_masses(self._propellant, physics.model.body_mass[None],
+                                 physics.model.body_inertia[None])

@@ -77,7 +77,7 @@ class _Group:
     self.scene = build_scene(scene_settings)
     self.physics = self.scene.compile()  # Scratch: episode starts are built here.
     self.mj_model = self.physics.model.ptr
-    self.spacecraft = SpacecraftDynamics(self.scene, self.physics).model
+    self.spacecraft = SpacecraftDynamics(self.scene, self.physics).spacecraft
     self.task_settings = task_settings
     self.n_sub = capture_task.physics_steps_per_control_step(
         task_settings.control_timestep_s, scene_settings.physics.timestep_s)

@@ -126,7 +126,7 @@ class CaptureTask(composer.Task):
   def after_compile(self, physics, random_state):
     self._scene.settings.physics.apply_flags(physics.model.ptr)
     self._dynamics = SpacecraftDynamics(self._scene, physics)
-    self._logic = CaptureLogic(self._dynamics.model, self._settings,
+    self._logic = CaptureLogic(self._dynamics.spacecraft, self._settings,
                                self._scene.settings.net.side_length_m,
                                self._scene.contact_sensor_addresses(physics), batch=1,
                                target_boxes=self._scene.target_boxes(physics))
