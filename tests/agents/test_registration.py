@@ -76,7 +76,7 @@ def test_a_registered_task():
     del registry.SUITE._tasks['drifting_capture']  # pylint: disable=protected-access
     for tagged in registry.SUITE._tags.values():  # pylint: disable=protected-access
       tagged.pop('drifting_capture', None)
-    del registry._START_KINDS['drifting_capture'], registry.DEFAULTS['drifting_capture']
+    del registry.parameters.START_KINDS['drifting_capture'], registry.DEFAULTS['drifting_capture']
 
 
 def test_factories_show_their_parameters_and_defaults():

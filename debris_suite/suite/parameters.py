@@ -1,0 +1,379 @@
+"""Task parameters: names, defaults, normalisation, canonical ids and the settings they give.
+
+Every default is read from the settings dataclasses (`SceneSettings` and its groups,
+`TaskSettings`, the starts, the guidance presets), which hold each one once. `full_params`
+fills them in, `canonical_params` leaves them out (episode ids name only what differs), and
+`settings_for` turns parameters into (SceneSettings, TaskSettings). Tasks add their own
+parameters with a `StartKind` when they are registered (`suite.registry.register`).
+
+Parameters (all optional):
+
+  net           'edges' | 'shell' | 'elasticity' (net material)
+  nodes         nodes per side of the net (>= 2)
+  controller    a name in `agents.tracking.CONTROLLERS`: 'pid' | 'smc' (the agent
+                `make_agent` builds)
+  orbit         'none' | 'cw' | 'ya' | 'nonlinear'
+  time_limit_s, control_timestep_s, physics_timestep_s
+  integrator, solver, solver_iterations, solver_tolerance, cone, disable_flags,
+  enable_flags (MuJoCo's options; flags are sequences of `<flag>` names)
+  node_radius_m, contact_margin_m, self_collision, young_pa, damping (the net)
+  start_distance_m, start_distance_mode ('surface' | 'centre')
+  replicate, replicate_shift_m (a replicate k > 0 moves the start by replicate_shift_m,
+                default 1e-6 m, along a direction drawn from k: the chaos band)
+  net.<field>, satellite.<field>, envisat.<field>, orbit.<field>, physics.<field>: any field
+                of the scene's settings (`SceneSettings`), resolved by dataclasses.replace;
+                a field with a short name above ('net.material' = net,
+                'physics.iterations' = solver_iterations, `SCENE_ALIASES`) is that name
+  guidance      'legacy' | 'paper' | 'improved' (`suite.guidance`), and dotted overrides
+                'fsm.<field>', 'pid.<field>', 'smc.<field>'; 'capture.<field>' for the
+                capture criteria (`suite.capture.CaptureCriteria`)
+  static_capture only:    start (index 0..199) or start_direction (3 numbers);
+                          start_set ('lattice' | 'random': which 200 directions `start` picks)
+  tumbling_capture only:  spin_deg_s, alpha_deg, beta_deg, preset ('envisat_2013')
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Callable
+
+from debris_suite import limits
+from debris_suite.entities.net import NetSettings
+from debris_suite.suite import capture, capture_task, starts
+from debris_suite.suite import guidance as guidance_presets
+from debris_suite.suite.capture_task import TaskSettings
+from debris_suite.suite.scene import SceneSettings
+
+_COMMON = {'net', 'nodes', 'controller', 'orbit', 'time_limit_s', 'control_timestep_s',
+           'physics_timestep_s', 'start_distance_m', 'start_distance_mode', 'guidance',
+           'replicate', 'replicate_shift_m'}
+_SCENE = SceneSettings()
+# The scene's settings groups: any of their fields is a dotted parameter ('net.side_length_m',
+# 'physics.iterations', 'satellite.propellant_kg', ...), resolved by dataclasses.replace.
+SCENE_GROUPS = tuple(f.name for f in dataclasses.fields(SceneSettings)
+                     if dataclasses.is_dataclass(getattr(_SCENE, f.name)))
+# The short names users, protocols and stored ids already have, each for exactly one field
+# (a dotted parameter with one of these targets is read as its short name, so both spell
+# one episode with one id). `nodes` alone sets two fields, net.rows and net.columns, alike.
+SCENE_ALIASES = {
+    'net': 'net.material', 'orbit': 'orbit.model', 'physics_timestep_s': 'physics.timestep_s',
+    'integrator': 'physics.integrator', 'solver': 'physics.solver',
+    'solver_iterations': 'physics.iterations', 'solver_tolerance': 'physics.tolerance',
+    'cone': 'physics.cone', 'disable_flags': 'physics.disable_flags',
+    'enable_flags': 'physics.enable_flags', 'node_radius_m': 'net.node_radius_m',
+    'contact_margin_m': 'net.contact_margin_m', 'self_collision': 'net.self_collision',
+    'young_pa': 'net.young_pa', 'damping': 'net.damping',
+}
+_ALIAS_OF = {target: alias for alias, target in SCENE_ALIASES.items()}
+
+
+def _scene_default(dotted: str):
+  group, _, field = dotted.partition('.')
+  return getattr(getattr(_SCENE, group), field)
+
+
+_TASK_DEFAULTS, _STATIC, _TUMBLING = TaskSettings(), starts.StaticStart(), starts.TumblingStart()
+# Every parameter's default, read from the settings dataclasses (which hold each default
+# once): `settings_for` fills these in and `canonical_params` drops them. A default of None
+# means "absent" (drawn from the seed, or no preset).
+DEFAULTS = {
+    'common': {
+        'net': _SCENE.net.material, 'nodes': _SCENE.net.rows,
+        'controller': _TASK_DEFAULTS.controller, 'orbit': _SCENE.orbit.model,
+        'time_limit_s': _TASK_DEFAULTS.time_limit_s,
+        'control_timestep_s': _TASK_DEFAULTS.control_timestep_s,
+        'physics_timestep_s': _SCENE.physics.timestep_s,
+        'start_distance_m': _STATIC.distance_m, 'start_distance_mode': _STATIC.distance_mode,
+        'guidance': guidance_presets.DEFAULT, 'replicate': _STATIC.replicate,
+        'replicate_shift_m': _STATIC.replicate_shift_m,
+        **{alias: _scene_default(target) for alias, target in SCENE_ALIASES.items()}},
+    # Each task's own parameters are added by `register` (its `StartKind.defaults`).
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class StartKind:
+  """How a registered task starts its episodes.
+
+  Attributes:
+    defaults: The task's own parameters (beyond the common ones) and their defaults; None
+      means absent.
+    make: `make(take, given, distance)` -> the start settings (`starts.StaticStart`, ...):
+      `take(key)` is a parameter's value or default, `given(key)` whether the caller gave it,
+      `distance` the keyword arguments every start takes (distance_m, distance_mode,
+      replicate, replicate_shift_m).
+  """
+
+  defaults: dict
+  make: Callable
+
+
+START_KINDS = {}  # Task name -> its StartKind (`add_task`).
+
+
+def add_task(name: str, start_kind: StartKind) -> None:
+  """Records a task's own parameters and start; `suite.registry.register` calls it."""
+  START_KINDS[name] = start_kind
+  DEFAULTS[name] = dict(start_kind.defaults)
+
+
+def _static_start(take, given, distance):
+  del given
+  return starts.StaticStart(start_index=take('start'), start_direction=take('start_direction'),
+                            start_set=take('start_set'), **distance)
+
+
+def _tumbling_start(take, given, distance):
+  preset = take('preset')
+  if preset not in (None, 'envisat_2013'):
+    raise ValueError(f"preset must be 'envisat_2013' or absent, got {preset!r}")
+  if preset and given('spin_deg_s'):
+    raise ValueError('preset sets spin_deg_s; give one of them')
+  spin = starts.ENVISAT_2013_SPIN_DEG_S if preset else take('spin_deg_s')
+  return starts.TumblingStart(spin_deg_s=spin, alpha_deg=take('alpha_deg'),
+                              beta_deg=take('beta_deg'), **distance)
+
+
+STATIC_START = StartKind(
+    {'start': _STATIC.start_index, 'start_direction': _STATIC.start_direction,
+     'start_set': _STATIC.start_set}, _static_start)
+TUMBLING_START = StartKind(
+    {'spin_deg_s': _TUMBLING.spin_deg_s, 'alpha_deg': _TUMBLING.alpha_deg,
+     'beta_deg': _TUMBLING.beta_deg, 'preset': None}, _tumbling_start)
+# Parameters whose values are numbers in seconds, metres, degrees, ...: 5 and 5.0 are one value.
+_FLOATS = {'time_limit_s', 'control_timestep_s', 'physics_timestep_s', 'start_distance_m',
+           'solver_tolerance', 'node_radius_m', 'contact_margin_m', 'young_pa', 'damping',
+           'spin_deg_s', 'alpha_deg', 'beta_deg', 'replicate_shift_m'}
+_INTS = {'nodes', 'solver_iterations', 'start', 'replicate'}
+_STRINGS = {'net', 'controller', 'orbit', 'start_distance_mode', 'integrator', 'solver',
+            'cone', 'preset', 'guidance', 'start_set'}
+_FLAGS = {'disable_flags', 'enable_flags'}
+
+
+def _is_number(value) -> bool:
+  return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _normalised(key: str, value):
+  """One canonical value of a parameter; raises ValueError naming it for a wrong type."""
+  if value is None and key in ('start', 'start_direction', 'preset'):
+    return None
+  if key in _FLOATS:
+    if not _is_number(value) or not math.isfinite(value):
+      raise ValueError(f'{key} must be a finite number, got {value!r}')
+    return float(value)
+  if key in _INTS:
+    if not isinstance(value, int) or isinstance(value, bool):
+      raise ValueError(f'{key} must be an integer, got {value!r}')
+    return int(value)
+  if key in _STRINGS:
+    if not isinstance(value, str):
+      raise ValueError(f'{key} must be a string, got {value!r}')
+    return value
+  if key in _FLAGS:
+    if isinstance(value, str) or not isinstance(value, (tuple, list)) or not all(
+        isinstance(flag, str) for flag in value):
+      raise ValueError(f'{key} must be a list of flag names, got {value!r}')
+    return tuple(sorted(set(value)))
+  if key == 'start_direction':
+    if (isinstance(value, str) or not isinstance(value, (tuple, list)) or
+        not all(_is_number(v) and math.isfinite(v) for v in value)):
+      raise ValueError(f'start_direction must be 3 finite numbers, got {value!r}')
+    return tuple(float(v) for v in value)
+  if key == 'self_collision':
+    if isinstance(value, bool):
+      return 'auto' if value else 'none'
+    if not isinstance(value, str):
+      raise ValueError(f'self_collision must be a mode name or a boolean, got {value!r}')
+    return value
+  return value
+
+
+def _allowed(name: str) -> set:
+  if name not in START_KINDS:
+    raise ValueError(f'unknown task {name!r}; available: {", ".join(START_KINDS)}')
+  return _COMMON | set(SCENE_ALIASES) | set(DEFAULTS[name])
+
+
+def _dotted(params: dict) -> dict:
+  """The guidance overrides among `params` ('fsm.x', 'pid.x', 'smc.x', 'capture.x')."""
+  return {key: value for key, value in params.items() if isinstance(key, str) and '.' in key
+          and key.partition('.')[0] not in SCENE_GROUPS}
+
+
+def _scene_dotted(params: dict) -> dict:
+  """The scene overrides among `params` ('net.x', 'physics.x', 'orbit.x', ...), checked.
+
+  Raises:
+    ValueError: For an unknown field (the message lists the group's fields).
+  """
+  out = {}
+  for key, value in params.items():
+    if not (isinstance(key, str) and '.' in key and key.partition('.')[0] in SCENE_GROUPS):
+      continue
+    group, _, field = key.partition('.')
+    names = {f.name for f in dataclasses.fields(getattr(_SCENE, group))}
+    if field not in names:
+      raise ValueError(f'unknown parameter {key!r}; {group}. fields: {", ".join(sorted(names))}')
+    out[key] = value
+  return out
+
+
+def _short_names(params: dict) -> dict:
+  """`params` with each dotted scene parameter that has a short name renamed to it
+  ('net.material' -> 'net', 'physics.iterations' -> 'solver_iterations').
+
+  Raises:
+    ValueError: When a parameter is given under both names.
+  """
+  out = {}
+  for key, value in params.items():
+    alias = _ALIAS_OF.get(key)
+    if alias is not None:
+      if alias in params:
+        raise ValueError(f'{key!r} and {alias!r} are one parameter; give one of them')
+      key = alias
+    out[key] = value
+  return out
+
+
+def _normalised_scene(key: str, value):
+  """A dotted scene override's value: floats for float fields (5 -> 5.0), tuples for lists."""
+  default = _scene_default(key)
+  if isinstance(default, float) and _is_number(value):
+    return float(value)
+  if isinstance(default, tuple) and isinstance(value, list):
+    return tuple(value)
+  return value
+
+
+def _guidance_and_criteria(name, dotted: dict):
+  """The guidance preset with its dotted overrides, and its capture criteria."""
+  guidance = guidance_presets.resolve(name, dotted)
+  return guidance, guidance.capture
+
+
+def _normalised_dotted(key: str, value):
+  """A dotted override's value: floats for float fields (5 -> 5.0), others as given."""
+  if _is_number(value) and not isinstance(value, bool) and isinstance(value, int):
+    group, _, field = key.partition('.')
+    default = (getattr(capture.CaptureCriteria(), field, None) if group == 'capture' else
+               getattr(getattr(guidance_presets.Guidance(), group, None), field, None))
+    if isinstance(default, float) or (default is None and not field.endswith('_steps')):
+      return float(value)
+  return value
+
+
+def full_params(name: str, params: dict) -> dict:
+  """Every parameter of task `name`, normalised, with the defaults filled in.
+
+  A preset replaces `spin_deg_s`, which is then absent. Dotted overrides ('fsm.x', 'pid.x',
+  'smc.x', 'capture.x') are checked and kept as given. The result is accepted by `load`.
+
+  Raises:
+    ValueError: For an unknown name or parameter, or a value of the wrong type (named).
+  """
+  allowed = _allowed(name)
+  params = _short_names(params)
+  dotted = _dotted(params)
+  scene = _scene_dotted(params)
+  unknown = sorted(set(params) - allowed - set(dotted) - set(scene))
+  if unknown:
+    raise ValueError(f'unknown parameter(s) {", ".join(map(repr, unknown))} for {name!r}; '
+                     f'allowed: {", ".join(sorted(allowed))}')
+  defaults = {**DEFAULTS['common'], **DEFAULTS[name]}
+  out = {key: _normalised(key, params.get(key, defaults[key])) for key in sorted(defaults)}
+  if out.get('preset') is not None and 'spin_deg_s' not in params:
+    del out['spin_deg_s']
+  if dotted:
+    _guidance_and_criteria(out['guidance'], dotted)  # Names each unknown or bad field.
+    out.update({key: _normalised_dotted(key, value) for key, value in sorted(dotted.items())})
+  out.update({key: _normalised_scene(key, value) for key, value in sorted(scene.items())})
+  return out
+
+
+def canonical_params(name: str, params: dict) -> dict:
+  """The parameters that differ from their defaults, normalised (5 -> 5.0 for floats).
+
+  Two parameter sets describe the same episode exactly when their canonical forms are
+  equal: a default given explicitly and one left out give the same result.
+  """
+  defaults = {key: _normalised(key, value) if value is not None else None
+              for key, value in {**DEFAULTS['common'], **DEFAULTS[name]}.items()}
+  scene = {key: _normalised_scene(key, _scene_default(key))
+           for key in _scene_dotted(_short_names(params))}
+  defaults.update(scene)
+  return {key: value for key, value in full_params(name, params).items()
+          if key not in defaults or value != defaults[key]}
+
+
+def settings_for(name: str, params: dict):
+  """The (SceneSettings, TaskSettings) a task name and parameters describe.
+
+  Raises:
+    ValueError: For an unknown name, or an unknown or invalid parameter (named).
+  """
+  full_params(name, params)  # Names and types, each error naming its parameter.
+  params = _short_names(params)
+  defaults = {**DEFAULTS['common'], **DEFAULTS[name]}
+  dotted = _dotted(params)
+  scene = _scene_dotted(params)
+  p = {key: value for key, value in params.items() if key not in dotted and key not in scene}
+  for key in ('time_limit_s', 'control_timestep_s'):
+    if key in p:
+      (limits.require_time_limit if key == 'time_limit_s' else limits.require_timestep)(
+          key, p[key])
+  def take(key):
+    """The parameter `key`, or its default."""
+    return p.pop(key, defaults[key])
+
+  guidance, criteria = _guidance_and_criteria(take('guidance'), dotted)
+  nodes = take('nodes')
+  for alias, target in SCENE_ALIASES.items():  # Short names given: their dotted fields.
+    if alias in p:
+      scene.setdefault(target, p.pop(alias))
+  scene_settings = _with_scene_overrides(
+      SceneSettings(net=NetSettings(rows=nodes, columns=nodes)), scene)
+  distance = dict(distance_m=take('start_distance_m'),
+                  distance_mode=take('start_distance_mode'), replicate=take('replicate'),
+                  replicate_shift_m=take('replicate_shift_m'))
+  start = START_KINDS[name].make(take, lambda key: key in p, distance)
+  task_settings = TaskSettings(start=start, controller=take('controller'),
+                               control_timestep_s=take('control_timestep_s'),
+                               time_limit_s=take('time_limit_s'),
+                               criteria=criteria, state_machine=guidance.fsm,
+                               pid_gains=guidance.pid, smc_gains=guidance.smc)
+  capture_task.physics_steps_per_control_step(task_settings.control_timestep_s,
+                                              scene_settings.physics.timestep_s)
+  return scene_settings, task_settings
+
+
+def _with_scene_overrides(scene_settings: SceneSettings, overrides: dict) -> SceneSettings:
+  """`scene_settings` with dotted overrides ('net.material': 'edges', ...) applied.
+
+  Groups are replaced one at a time (so each group's validation names its field), then the
+  scene (which checks the groups together).
+  """
+  by_group = {}
+  for key, value in overrides.items():
+    group, _, field = key.partition('.')
+    by_group.setdefault(group, {})[field] = value
+  groups = {}
+  for group, fields in by_group.items():
+    try:
+      groups[group] = dataclasses.replace(getattr(scene_settings, group), **fields)
+    except TypeError as error:
+      raise ValueError(f'{group}: {error}') from None
+  return dataclasses.replace(scene_settings, **groups)
+
+
+def episode_time_limit(task_settings) -> float:
+  """The time at which an episode ends, s: the limit less half a control step.
+
+  Half a control step of slack: the summed time step falls just short of the limit
+  (300 x 0.02 s = 5.99999... s), which would otherwise cost one extra step.
+  """
+  return task_settings.time_limit_s - 0.5 * task_settings.control_timestep_s
+
+
