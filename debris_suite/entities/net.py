@@ -11,7 +11,7 @@ Each node is a body with three world-aligned slide joints (a point mass), as MuJ
   modulus, Poisson ratio and damping, the successor of the ``mujoco.elasticity.membrane``
   plugin; no edge constraints, so the net stretches.
 
-See `debris_suite.physics.materials` for how the paper's MuJoCo 3 plugin constants map onto
+See `debris_suite.entities.materials` for how the paper's MuJoCo 3 plugin constants map onto
 MuJoCo 4's native ones.
 """
 
@@ -22,11 +22,10 @@ import dataclasses
 import mujoco
 import numpy as np
 from dm_control import composer, mjcf
-from dm_control.composer.observation import observable
 
 from debris_suite import constants, limits, validation
 from debris_suite.entities import collision
-from debris_suite.physics import materials
+from debris_suite.entities import materials
 
 MATERIALS = ('edges', 'shell', 'elasticity')
 SELF_COLLISION_MODES = ('none', 'auto', 'narrow', 'bvh', 'sap')
@@ -46,7 +45,7 @@ class NetSettings:
     material: One of `MATERIALS`.
     young_pa: Young's modulus as set on the paper's MuJoCo 3 plugins, Pa (paper: 10 kPa).
     poisson: Poisson ratio (paper: 0.3), in [0, 0.5), or in [0, 1/3) for `elasticity`
-      (MuJoCo 4 refuses negative ratios; see `debris_suite.physics.materials`).
+      (MuJoCo 4 refuses negative ratios; see `debris_suite.entities.materials`).
     damping: Rayleigh damping coefficient of the elastic forces, s (paper: 1e-2).
     thickness_m: Shell thickness used by the elastic models, m.
     contact_margin_m: Distance at which the net's contacts become active, m (MuJoCo's
@@ -147,9 +146,6 @@ class Net(composer.Entity):
     if settings.material in ('edges', 'shell'):
       self._mjcf_root.equality.add('flex', name='inextensible_edges', flex=self._flex)
 
-  def _build_observables(self):
-    return NetObservables(self)
-
   def scope_flex_bodies(self) -> None:
     """Writes the flex's body list with the namescoped names the compiler will see.
 
@@ -189,17 +185,3 @@ class Net(composer.Entity):
     """Index of the net's flex in the compiled model (PyMJCF cannot bind flexes)."""
     return mujoco.mj_name2id(physics.model.ptr, mujoco.mjtObj.mjOBJ_FLEX,
                              self._flex.full_identifier)
-
-
-class NetObservables(composer.Observables):
-  """Node and corner positions and velocities of the net."""
-
-  @composer.observable
-  def node_positions(self):
-    """World positions of all nodes, (N*M, 3) m."""
-    return observable.MJCFFeature('xpos', self._entity.node_bodies)
-
-  @composer.observable
-  def corner_positions(self):
-    """World positions of the four corner nodes, (4, 3) m."""
-    return observable.MJCFFeature('xpos', self._entity.corner_bodies)

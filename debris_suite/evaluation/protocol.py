@@ -44,7 +44,7 @@ import numpy as np
 
 from debris_suite import limits
 from debris_suite.evaluation.results import jsonable
-from debris_suite.runners.batch import EpisodeSpec
+from debris_suite.runners.spec import EpisodeSpec
 from debris_suite.suite import registry
 
 _TOP_LEVEL = {'name', 'task', 'description', 'seed', 'fixed', 'grid'}
@@ -140,10 +140,6 @@ def _short(value) -> str:
   if isinstance(value, list) and len(text) > 60:
     text = f'{len(value)} values {_short(value[:3])[:-1]}, ...]'
   return text
-
-  def configurations(self) -> list:
-    """Names of the grid parameters other than the per-episode sweep ones."""
-    return sorted(self.grid)
 
 
 def _grid_values(path, key, value):

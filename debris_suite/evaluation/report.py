@@ -15,23 +15,38 @@ paper's figures for the static sphere) and writes PNG figures with matplotlib:
 from __future__ import annotations
 
 import collections
+import functools
 import pathlib
 
 import numpy as np
 
 from debris_suite.evaluation import stats
 from debris_suite.evaluation.results import read
+from debris_suite.runners.episode import Observer, run_episode
+from debris_suite.suite.metrics import EpisodeMetrics
 
 # The paper's Table "capture percentage" (5 m sphere).
 PAPER_CAPTURE_PERCENT = {('pid', 'edges'): 88.5, ('pid', 'shell'): 86.5,
                          ('pid', 'elasticity'): 93.5, ('smc', 'edges'): 99.5,
                          ('smc', 'shell'): 99.5, ('smc', 'elasticity'): 100.0}
 MATERIAL_ORDER = ('edges', 'shell', 'elasticity')
+_LINE_STYLES = ('-', '--', ':', '-.')  # One per controller, in name order (pid: -, smc: --).
+
+
+@functools.cache
+def _default(name: str):
+  """A parameter's default (imported here so that reading results stays light)."""
+  from debris_suite.suite import registry
+  return registry.DEFAULTS['common'][name]
 
 
 def _config(record):
   params = record['params']
-  return (params.get('controller', 'smc'), params.get('net', 'shell'))
+  return (params.get('controller', _default('controller')), params.get('net', _default('net')))
+
+
+def _metrics(record) -> EpisodeMetrics:
+  return EpisodeMetrics.from_record(record['metrics'])
 
 
 def summary(records) -> list:
@@ -43,11 +58,11 @@ def summary(records) -> list:
   for (controller, net) in sorted(groups, key=lambda k: (k[0], MATERIAL_ORDER.index(k[1])
                                                          if k[1] in MATERIAL_ORDER else 9)):
     group = groups[(controller, net)]
-    captured = [r for r in group if r['metrics']['captured']]
-    fuel = [r['metrics']['total_propellant_kg'] for r in captured]
-    times = [r['metrics']['time_to_capture_s'] for r in captured]
-    areas = [r['metrics']['effective_area_m2'] for r in group
-             if r['metrics']['effective_area_m2'] is not None]
+    captured = [r for r in group if _metrics(r).captured]
+    fuel = [_metrics(r).total_propellant_kg for r in captured]
+    times = [_metrics(r).time_to_capture_s for r in captured]
+    areas = [_metrics(r).effective_area_m2 for r in group
+             if _metrics(r).effective_area_m2 is not None]
     low, high = stats.wilson_interval(len(captured), len(group))
     rows.append(dict(controller=controller, net=net, episodes=len(group),
                      diverged=sum(r['status'] == 'diverged' for r in group),
@@ -99,7 +114,7 @@ def sphere_figure(records, path) -> None:
   controllers = sorted({c for c, _ in configs})
   nets = [n for n in MATERIAL_ORDER if any(n == m for _, m in configs)]
   plt, figure, axes = _figure(len(controllers), len(nets), projection='3d')
-  times = [r['metrics']['time_to_capture_s'] for r in records if r['metrics']['captured']]
+  times = [_metrics(r).time_to_capture_s for r in records if _metrics(r).captured]
   vmax = max(times) if times else 1.0
   for i, controller in enumerate(controllers):
     for j, net in enumerate(nets):
@@ -108,11 +123,11 @@ def sphere_figure(records, path) -> None:
       if not group:
         ax.set_axis_off()
         continue
-      start = np.array([r['metrics']['start_position_m'] for r in group])
-      area = np.array([r['metrics']['effective_area_m2'] or 0.0 for r in group])
+      start = np.array([_metrics(r).start_position_m for r in group])
+      area = np.array([_metrics(r).effective_area_m2 or 0.0 for r in group])
       size = 4 + 40 * area / max(area.max(), 1e-9)
-      ok = np.array([r['metrics']['captured'] for r in group])
-      t = np.array([r['metrics']['time_to_capture_s'] or 0.0 for r in group])
+      ok = np.array([_metrics(r).captured for r in group])
+      t = np.array([_metrics(r).time_to_capture_s or 0.0 for r in group])
       points = ax.scatter(*start[ok].T, c=t[ok], s=size[ok], cmap='viridis', vmin=0, vmax=vmax)
       ax.scatter(*start[~ok].T, c='red', s=size[~ok])
       ax.set_title(f'{net}, {controller.upper()}: {stats.format_rate(int(ok.sum()), len(ok))}',
@@ -130,7 +145,7 @@ def _rate_by(records, key):
   """config -> sorted (value, rate %, interval low %, interval high %)."""
   out = collections.defaultdict(lambda: collections.defaultdict(list))
   for r in records:
-    out[_config(r)][r['params'][key]].append(bool(r['metrics']['captured']))
+    out[_config(r)][r['params'][key]].append(bool(_metrics(r).captured))
   def point(x, outcomes):
     low, high = stats.wilson_interval(sum(outcomes), len(outcomes))
     return (x, 100.0 * np.mean(outcomes), 100.0 * low, 100.0 * high)
@@ -145,10 +160,12 @@ def rate_figure(records, key, label, path) -> None:
   """
   plt, figure, axes = _figure(1, 1, width=6.0, height=4.0)
   ax = axes[0][0]
-  for (controller, net), points in sorted(_rate_by(records, key).items()):
+  rates = _rate_by(records, key)
+  controllers = sorted({controller for controller, _ in rates})
+  for (controller, net), points in sorted(rates.items()):
     x, y, low, high = map(np.asarray, zip(*points))
     ax.errorbar(x, y, yerr=[y - low, high - y], marker='o', capsize=2,
-                linestyle='-' if controller == 'pid' else '--',
+                linestyle=_LINE_STYLES[controllers.index(controller) % len(_LINE_STYLES)],
                 label=f'{net}, {controller.upper()}')
   ax.set_xlabel(label)
   ax.set_ylabel('success rate (%)')
@@ -192,25 +209,36 @@ def trajectory_figure(npz_path, path) -> None:
   plt.close(figure)
 
 
+class TrajectoryRecorder(Observer):
+  """Keeps the corners, the target, the masses and the thrust after the reset and each step."""
+
+  def __init__(self):
+    self.rows = collections.defaultdict(list)
+
+  def _record(self, env, timestep):
+    obs = timestep.observation
+    self.rows['time_s'].append(float(env.physics.data.time))
+    self.rows['corners_m'].append(obs['corner_positions'])
+    self.rows['envisat_m'].append(obs['envisat_position'])
+    self.rows['masses_kg'].append(obs['satellite_masses'])
+    self.rows['thrust_n'].append(obs['thrust'])
+
+  def begin(self, env, timestep):
+    self._record(env, timestep)
+
+  def step(self, env, timestep, steps):
+    self._record(env, timestep)
+
+
 def record_trajectory(task: str, params: dict, seed: int, path) -> dict:
   """Runs one composer episode and saves its trajectory to `path` (.npz); returns metrics."""
-  import debris_suite
-  env = debris_suite.load(task, seed=seed, **params)
-  agent = debris_suite.make_agent(env)
-  timestep = env.reset()
-  rows = collections.defaultdict(list)
-  while True:
-    obs = timestep.observation
-    rows['time_s'].append(float(env.physics.data.time))
-    rows['corners_m'].append(obs['corner_positions'])
-    rows['envisat_m'].append(obs['envisat_position'])
-    rows['masses_kg'].append(obs['satellite_masses'])
-    rows['thrust_n'].append(obs['thrust'])
-    if timestep.last():
-      break
-    timestep = env.step(agent(timestep))
-  np.savez_compressed(path, **{k: np.asarray(v) for k, v in rows.items()})
-  return env.task.metrics()
+  from debris_suite.agents.policy import make_agent
+  from debris_suite.suite import registry
+  env = registry.load(task, seed=seed, **params)
+  recorder = TrajectoryRecorder()
+  result = run_episode(env, make_agent(env), observers=(recorder,))
+  np.savez_compressed(path, **{k: np.asarray(v) for k, v in recorder.rows.items()})
+  return result.metrics
 
 
 def _with_defaults(record) -> dict:

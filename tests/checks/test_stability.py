@@ -4,7 +4,7 @@
 warning or non-finite value, so finishing is the main assertion; the strain bounds catch a
 net that tears apart without going to NaN.
 
-The second part tests the stress-test classifier `debris_suite.physics.stability` (the
+The second part tests the stress-test classifier `debris_suite.checks.stability` (the
 `bench/stability.py` sweep): defaults stable, each failure detected with its reason, bad
 input refused (`-k classif` runs only these, in seconds).
 """
@@ -17,9 +17,8 @@ import mujoco
 import numpy as np
 import pytest
 
+from debris_suite.checks import open_loop, stability
 from debris_suite.entities.net import MATERIALS, NetSettings
-from debris_suite.physics import stability
-from debris_suite.suite import open_loop
 from debris_suite.suite.scene import PhysicsSettings, SceneSettings
 
 # Largest edge stretch allowed: inextensible edges hold to a few percent even next to the
@@ -27,6 +26,7 @@ from debris_suite.suite.scene import PhysicsSettings, SceneSettings
 STRAIN_BOUND = {'edges': 0.1, 'shell': 0.1, 'elasticity': 0.6}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('pattern', ['spread', 'wrap'])
 @pytest.mark.parametrize('material', MATERIALS)
 def test_600_seconds_at_full_thrust(material, pattern):
@@ -65,6 +65,7 @@ def _envisat_id(physics):
   return int(model.jnt_bodyid[0])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('material', MATERIALS)
 def test_classifies_the_default_cell_stable(material):
   result = stability.run_cell(material)  # 10 x 10 net, 20 s wrap + 10 s coast at 20 ms.
