@@ -24,10 +24,8 @@ from debris_suite.agents import fsm, tracking
 from debris_suite.physics.dynamics import SpacecraftDynamics
 from debris_suite.suite import capture, starts
 from debris_suite.suite.capture_logic import CaptureLogic
+from debris_suite.suite.metrics import EpisodeMetrics
 from debris_suite.suite.scene import Scene
-
-CONTROLLERS = ('pid', 'smc')
-
 
 @dataclasses.dataclass(frozen=True)
 class TaskSettings:
@@ -35,14 +33,16 @@ class TaskSettings:
 
   Attributes:
     start: A `starts.StaticStart` or `starts.TumblingStart`.
-    controller: The low-level controller this task is meant for ('pid' or 'smc'); the task
-      does not use it, `debris_suite.agents.make_agent` does.
+    controller: The low-level controller this task is meant for (a name in
+      `agents.tracking.CONTROLLERS`); the task does not use it,
+      `debris_suite.agents.make_agent` and the batch runner do.
     control_timestep_s: Agent step, s (paper: 20 ms); a multiple of the physics step.
     time_limit_s: Episode length, s (paper: 600).
     criteria: Capture thresholds.
     state_machine: State machine thresholds.
     pid_gains: Gains of the PID tracker (`controller='pid'`).
-    smc_gains: Gains of the SMC tracker (`controller='smc'`).
+    smc_gains: Gains of the SMC tracker (`controller='smc'`). A controller registered
+      without a `<name>_gains` field here runs with its gains class's defaults.
   """
 
   start: object = starts.StaticStart()
@@ -56,13 +56,14 @@ class TaskSettings:
 
   @property
   def gains(self):
-    """The gains of `controller`."""
-    return self.pid_gains if self.controller == 'pid' else self.smc_gains
+    """The gains of `controller`: the field `<controller>_gains`, else its class's defaults."""
+    gains = getattr(self, f'{self.controller}_gains', None)
+    return tracking.CONTROLLERS[self.controller].gains() if gains is None else gains
 
   def __post_init__(self):
     if not isinstance(self.start, (starts.StaticStart, starts.TumblingStart)):
       raise ValueError(f'start must be a StaticStart or TumblingStart, got {self.start!r}')
-    validation.require_choice('controller', self.controller, CONTROLLERS)
+    validation.require_choice('controller', self.controller, tuple(tracking.CONTROLLERS))
     validation.require_positive('control_timestep_s', self.control_timestep_s)
     validation.require_positive('time_limit_s', self.time_limit_s)
 
@@ -125,7 +126,7 @@ class CaptureTask(composer.Task):
   def after_compile(self, physics, random_state):
     self._scene.settings.physics.apply_flags(physics.model.ptr)
     self._dynamics = SpacecraftDynamics(self._scene, physics)
-    self._logic = CaptureLogic(self._dynamics.model, self._settings,
+    self._logic = CaptureLogic(self._dynamics.spacecraft, self._settings,
                                self._scene.settings.net.side_length_m,
                                self._scene.contact_sensor_addresses(physics), batch=1,
                                target_boxes=self._scene.target_boxes(physics))
@@ -184,18 +185,18 @@ class CaptureTask(composer.Task):
   def envisat_position(self, physics) -> np.ndarray:
     return self._dynamics.index.positions(physics.data.qpos)[0]
 
-  def net_centre(self, physics) -> np.ndarray:
-    return self._dynamics.index.positions(physics.data.qpos)[1:].mean(axis=0)
-
   @property
   def phase(self) -> int:
     return int(self._logic.machine.phase[0])
 
-  def metrics(self) -> dict:
-    """Episode metrics so far; see the README's "Capture tasks" section."""
+  def episode_metrics(self) -> EpisodeMetrics:
+    """Episode metrics so far, typed; see the README's "Capture tasks" section."""
     used = self._scene.settings.satellite.propellant_kg - self._dynamics.propellant_kg
-    return dict(self._logic.metrics(0, used),
-                start_position_m=[float(x) for x in self.start_position_m])
+    return self._logic.metrics(0, used, self.start_position_m)
+
+  def metrics(self) -> dict:
+    """Episode metrics so far, as the results store keeps them (`EpisodeMetrics.to_record`)."""
+    return self.episode_metrics().to_record()
 
   def _build_observables(self):
     def index():
