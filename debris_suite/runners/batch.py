@@ -45,7 +45,7 @@ from debris_suite.suite.scene import build_scene
 _STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
 
-def _group_key(scene_settings, task_settings):
+def settings_group_key(scene_settings, task_settings):
   """Episodes that can share one compiled model and one tracker law."""
   return (scene_settings, task_settings.controller, task_settings.gains,
           task_settings.control_timestep_s, task_settings.criteria, task_settings.state_machine)
@@ -53,7 +53,7 @@ def _group_key(scene_settings, task_settings):
 
 def group_key(spec: EpisodeSpec):
   """The key under which `run` batches a spec with others."""
-  return _group_key(*spec.settings())
+  return settings_group_key(*spec.settings())
 
 
 @dataclasses.dataclass
@@ -171,7 +171,7 @@ def run(specs: Iterable[EpisodeSpec], nsim: int = 64, nthread: int = 0,
   groups = collections.OrderedDict()
   for spec in specs:
     scene_settings, task_settings = spec.settings()
-    groups.setdefault(_group_key(scene_settings, task_settings), []).append(
+    groups.setdefault(settings_group_key(scene_settings, task_settings), []).append(
         (spec, task_settings))
   work = [(key[0], members[0][1], _SharedQueue(members)) for key, members in groups.items()]
   per_stream = max(1, -(-nsim // streams))

@@ -52,7 +52,8 @@ import numpy as np
 
 from debris_suite.agents import tracking
 from debris_suite.physics.dynamics import SpacecraftDynamics
-from debris_suite.runners.batch import EpisodeOutcome, EpisodeSpec, _group_key
+from debris_suite.runners.batch import EpisodeOutcome, settings_group_key
+from debris_suite.runners.spec import EpisodeSpec
 from debris_suite.suite import capture_task, registry, starts
 from debris_suite.suite.capture_logic import CaptureLogic
 from debris_suite.suite.scene import build_scene
@@ -156,7 +157,7 @@ class WarpGroup:
     self.physics = self.scene.compile()  # Scratch: episode starts are built here.
     self.model = self.physics.model.ptr
     self.dynamics = SpacecraftDynamics(self.scene, self.physics)
-    self.spacecraft = self.dynamics.model
+    self.spacecraft = self.dynamics.spacecraft
     self.task_settings = task_settings
     self.dt = scene_settings.physics.timestep_s
     self.n_sub = capture_task.physics_steps_per_control_step(
@@ -351,7 +352,7 @@ def run(specs: Iterable[EpisodeSpec], nworld: int = 256, device: str | None = No
   groups = collections.OrderedDict()
   for spec in specs:
     scene_settings, task_settings = spec.settings()
-    groups.setdefault(_group_key(scene_settings, task_settings), []).append(
+    groups.setdefault(settings_group_key(scene_settings, task_settings), []).append(
         (spec, task_settings))
   for key, members in groups.items():
     yield from _run_group(key[0], members[0][1], collections.deque(members), int(nworld),
@@ -460,8 +461,7 @@ def episodes(group: WarpGroup, members: collections.deque, timing: dict | None =
       started = np.zeros(group.nworld, bool)
       for row in np.flatnonzero(finished):
         used = spacecraft.satellite.propellant_kg - group.propellant[row]
-        metrics = dict(logic.metrics(row, used),
-                       start_position_m=[float(x) for x in group.starts[row]])
+        metrics = logic.metrics(row, used, group.starts[row]).to_record()
         if diverged[row]:
           yield EpisodeOutcome(group.specs[row], 'diverged', metrics, int(group.steps[row]),
                                f'{reasons[row]} at t = {failed_at_s[row]:.3f} s')

@@ -13,6 +13,7 @@ from debris_suite.evaluation import protocol as protocols
 from debris_suite.evaluation import results
 from debris_suite.physics.dynamics import SpacecraftDynamics
 from debris_suite.runners import batch
+from debris_suite.runners.spec import EpisodeSpec
 from debris_suite.suite import starts
 from debris_suite.suite.scene import build_scene
 
@@ -35,7 +36,7 @@ def _warp():
 
 
 def _spec(material, seed=0, **params):
-  return batch.EpisodeSpec.make('static_capture', seed=seed, net=material, controller='pid',
+  return EpisodeSpec.make('static_capture', seed=seed, net=material, controller='pid',
                                 **dict(dict(start=0, time_limit_s=2.0), **params))
 
 
@@ -191,7 +192,7 @@ def test_per_world_masses_give_what_cpu_mujoco_gives_with_that_mass():
     physics.model.body_mass[satellites] *= factor
     physics.model.body_inertia[satellites] *= factor
     for _ in range(10):
-      total, _ = dynamics.model.forces(physics.data.qpos[None], physics.data.qvel[None],
+      total, _ = dynamics.spacecraft.forces(physics.data.qpos[None], physics.data.qvel[None],
                                        physics.model.body_mass[None],
                                        np.array([physics.data.time]), command[:1])
       physics.data.xfrc_applied[dynamics.index.body_ids, :3] = total[0]
