@@ -288,7 +288,7 @@ def where_time_goes(args, budget, lines, path):
                 traces.append(dict((n, ms) for _, n, ms in _flatten(tracer.trace())))
           tick = time.perf_counter()  # The same step untraced (the tracer's own cost).
           for _ in range(3):
-            group._step_physics()  # pylint: disable=protected-access
+            group.step_physics()
           wp.synchronize()
           traces[-1]['(step untraced)'] = 1e3 * (time.perf_counter() - tick) / 3
         if contact:
@@ -401,7 +401,7 @@ def _host_piece(group, command, rows):
   group.body_inertia[:, group.dynamics.satellite_ids] = \
       masses[..., None] * spacecraft.inertia_per_kg
   with wp.ScopedDevice(group.device):
-    group._upload_masses()  # pylint: disable=protected-access
+    group.upload_masses()
     wp.synchronize()
   return thrust, propellant
 
@@ -484,7 +484,7 @@ def host_floor(args, budget, lines, path):
     try:
       group = warp.WarpGroup(starts.scene_settings, starts.task_settings, nworld,
                              device=args.device)
-      group._step_physics = lambda: None  # pylint: disable=protected-access
+      group.step_physics = lambda: None
       runs = {'host': [], 'device': []}
       for _ in range(args.floor_reps):
         for logic in ('host', 'device'):

@@ -220,10 +220,11 @@ class WarpGroup:
       mjw.reset_data(self.mjw_model, data, reset=wp.array(rows.astype(bool), dtype=bool))
       data.qpos.assign(self.qpos.astype(np.float32))
       data.qvel.assign(self.qvel.astype(np.float32))
-      self._upload_masses()
+      self.upload_masses()
     self.timing['transfer_s'] += time.perf_counter() - tick
 
-  def _upload_masses(self) -> None:
+  def upload_masses(self) -> None:
+    """Writes the host's `body_mass` and `body_inertia` to the device model."""
     self.mjw_model.body_mass.assign(self.body_mass.astype(np.float32))
     self.mjw_model.body_inertia.assign(self.body_inertia.astype(np.float32))
 
@@ -235,10 +236,10 @@ class WarpGroup:
     with wp.ScopedDevice(self.device):
       if upload:
         data.xfrc_applied.assign(self.xfrc.astype(np.float32))
-        self._upload_masses()
+        self.upload_masses()
       wp.synchronize()
       tock = time.perf_counter()
-      self._step_physics()
+      self.step_physics()
       wp.synchronize()
       tack = time.perf_counter()
       self.qpos = data.qpos.numpy().astype(np.float64)  # Copies (on the CPU device a view).
@@ -263,7 +264,8 @@ class WarpGroup:
     sensordata[:, self.contact_addresses[1:]] = 0.0
     return sensordata
 
-  def _step_physics(self) -> None:
+  def step_physics(self) -> None:
+    """One `mujoco_warp.step` of every world (a CUDA graph replayed where one was captured)."""
     wp, mjw = self.wp, self.mjw
     if self._graph is not None:
       wp.capture_launch(self._graph)

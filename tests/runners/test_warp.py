@@ -154,7 +154,7 @@ def test_forces_clipping_propellant_and_masses_equal_the_cpu_code():
                                  rtol=2 ** -24, atol=1e-30)
       np.testing.assert_allclose(group.propellant[world], propellant, **FLOAT32)
       np.testing.assert_allclose(group.body_mass[world], mass, **FLOAT32)
-  group._upload_masses()  # pylint: disable=protected-access  (each step uploads them first)
+  group.upload_masses()  # Each step uploads them first.
   device_mass = group.mjw_model.body_mass.numpy()
   for world in range(2):
     np.testing.assert_allclose(device_mass[world], reference[world][-1][4], rtol=2e-7)
