@@ -386,20 +386,17 @@ def static_sphere(args, budget, lines, path):
 
 
 def _host_piece(group, command, rows):
-  """The host path of the piece: clip, forces, upload; (step); spend, masses, upload."""
+  """The host path of the piece, as `warp.episodes` runs it: `apply_forces`, upload;
+  (step); `spend_propellant` (masses), upload."""
   spacecraft, wp = group.spacecraft, group.wp
-  thrust = np.where(rows[:, None, None], spacecraft.clip(command, group.propellant), 0.0)
-  total, _ = spacecraft.forces(group.qpos, group.qvel, group.body_mass, group.time, thrust)
-  group.xfrc[:, spacecraft.index.body_ids, :3] = total
+  thrust, _, _ = spacecraft.apply_forces(command, group.propellant, group.qpos, group.qvel,
+                                         group.body_mass, group.time, group.xfrc, rows=rows)
+  group.xfrc[~rows] = 0.0
   with wp.ScopedDevice(group.device):
     group.mjw_data.xfrc_applied.assign(group.xfrc.astype(np.float32))
     wp.synchronize()
-  propellant = np.where(rows[:, None], spacecraft.spend(group.propellant, thrust),
-                        group.propellant)
-  masses = spacecraft.satellite_masses(propellant)
-  group.body_mass[:, group.dynamics.satellite_ids] = masses
-  group.body_inertia[:, group.dynamics.satellite_ids] = \
-      masses[..., None] * spacecraft.inertia_per_kg
+  propellant = spacecraft.spend_propellant(group.propellant, thrust, group.body_mass,
+                                           group.body_inertia, rows=rows)
   with wp.ScopedDevice(group.device):
     group.upload_masses()
     wp.synchronize()

@@ -2,15 +2,18 @@
 
 `mujoco_warp` (extra `gpu`: `pip install '.[gpu]'`) steps `nworld` copies of one compiled
 model at once, on a CUDA GPU or on Warp's CPU device (slow: for tests). This runner mirrors
-`runners.batch._run_group` step for step, with the same batched numpy code on the host:
-`SpacecraftModel` (thrust clipping, orbital force, propellant), `CaptureLogic` (contact,
-capture, metrics, state machine) and the PID/SMC trackers. Per physics step there is one
+`runners.batch`'s loop step for step, with the same batched numpy code on the host: the
+one step path `SpacecraftModel.apply_forces` (thrust clipping, orbital force) before a step
+and `spend_propellant` (propellant, masses) after it, `health.step_causes` (the runners'
+one rule set for a step that cannot be trusted), `CaptureLogic` (contact, capture,
+`EpisodeMetrics`, state machine) and the PID/SMC trackers. Per physics step there is one
 round trip between host and device: the forces (`xfrc_applied`) and the satellites' masses
 go up, the state (`qpos`, `qvel`, `sensordata`, the overflow flags) comes down. With
 `step_logic='device'` (the default where the orbit model allows) thrust clipping, orbital
-force, propellant and masses run as Warp kernels instead (`DeviceSpacecraft`): the
-commands go up and thrust and propellant come down; state machine, trackers and capture
-logic stay numpy on the host.
+force, propellant and masses run as Warp kernels instead (`DeviceSpacecraft`, tested equal
+to `apply_forces` / `spend_propellant`): the commands go up and thrust and propellant come
+down (the host's masses from them by `SpacecraftModel.write_masses`); state machine,
+trackers, health rules and capture logic stay numpy on the host.
 
 * **Per-world masses.** `body_mass` and `body_inertia` are Model fields with a leading batch
   axis in MuJoCo Warp (array spec `("*", "nbody")`, read as `field[worldid % shape[0]]`).
@@ -32,14 +35,16 @@ logic stay numpy on the host.
   reads; the clock is kept on the host in float64 (`time += dt`, as `mj_step` does) because a
   float32 clock is 37 ms short after 30 000 steps of 20 ms (600 s): two steps more per
   episode, and shifted capture times.
-* **Failures.** A non-finite state or force, or a world whose contacts or constraints
-  overflowed MuJoCo Warp's fixed buffers (`Data.overflow`, sticky until the world is reset;
-  the solver's iteration-limit bits are ignored; raise `nconmax`/`njmax`), ends that
-  episode as `diverged` with the reason and the time; the other worlds go on. (The contact
-  buffer is shared: its overflow flags every world.)
+* **Failures.** What `health.step_causes` finds (a non-finite state or applied force; the
+  clock is the host's, and MuJoCo Warp keeps no warning counters, so its other rules never
+  hold here), or a world whose contacts or constraints overflowed MuJoCo Warp's fixed
+  buffers (`Data.overflow`, sticky until the world is reset; the solver's iteration-limit
+  bits are ignored; raise `nconmax`/`njmax`), ends that episode as `diverged` with the
+  reason and the time of the step's start; the other worlds go on. A non-finite force is
+  not sent to the device. (The contact buffer is shared: its overflow flags every world.)
 
 Every world steps on every call (MuJoCo Warp has no per-world step mask); worlds without an
-episode are held at the model's reference state.
+episode are held at the model's reference state (no force, with either step logic).
 """
 
 from __future__ import annotations
@@ -51,6 +56,7 @@ from typing import Iterable, Iterator
 import numpy as np
 
 from debris_suite.agents import tracking
+from debris_suite.physics import health
 from debris_suite.physics.dynamics import SpacecraftDynamics
 from debris_suite.runners.batch import EpisodeOutcome, settings_group_key
 from debris_suite.runners.spec import EpisodeSpec
@@ -322,6 +328,7 @@ class WarpGroup:
 
 
 STEP_LOGIC = ('auto', 'host', 'device')
+OVERFLOW = 'MuJoCo Warp buffer overflow'
 
 
 def run(specs: Iterable[EpisodeSpec], nworld: int = 256, device: str | None = None,
@@ -384,7 +391,6 @@ def episodes(group: WarpGroup, members: collections.deque, timing: dict | None =
   if on_device is not None:
     on_device.load(group.propellant)
   spacecraft, logic = group.spacecraft, group.logic
-  body_ids = spacecraft.index.body_ids
   control_dt = group.task_settings.control_timestep_s
   host = 0.0
   try:
@@ -397,29 +403,19 @@ def episodes(group: WarpGroup, members: collections.deque, timing: dict | None =
       reasons, failed_at_s = {}, {}
       for _ in range(group.n_sub):
         stepping = active & ~diverged
-        if on_device is None:
-          group.thrust = np.where(stepping[:, None, None],
-                                  spacecraft.clip(command, group.propellant), 0.0)
-          total, _ = spacecraft.forces(group.qpos, group.qvel, group.body_mass, group.time,
-                                       group.thrust)
-          group.xfrc[:, body_ids, :3] = np.where(stepping[:, None, None], total, 0.0)
-          forces_finite = np.isfinite(total).all(axis=(1, 2))
-        else:
-          forces_finite = True  # From a finite state and command (checked here).
-        broken = stepping & ~(np.isfinite(group.qpos).all(axis=1) &
-                              np.isfinite(group.qvel).all(axis=1) & forces_finite)
-        for sim in np.flatnonzero(broken):
-          reasons[sim] = 'non-finite state or force'
-          failed_at_s[sim] = float(group.time[sim])
-        diverged |= broken
-        stepping &= ~broken
-        group.xfrc[broken] = 0.0
         before = group.time.copy()
         previous = group.qpos, group.qvel
-        host += time.perf_counter() - tick
         if on_device is None:
+          group.thrust, _, force = spacecraft.apply_forces(
+              command, group.propellant, group.qpos, group.qvel, group.body_mass, group.time,
+              group.xfrc, rows=stepping)
+          # Worlds without a stepping episode are held (no force); a non-finite force is not
+          # sent, `health.step_causes` names it below.
+          group.xfrc[~(stepping & np.isfinite(force).all(axis=(1, 2)))] = 0.0
+          host += time.perf_counter() - tick
           group.step()
         else:
+          host += time.perf_counter() - tick
           tock = time.perf_counter()
           on_device.before_step(command, stepping)
           group.timing['device_logic_s'] += time.perf_counter() - tock
@@ -429,24 +425,26 @@ def episodes(group: WarpGroup, members: collections.deque, timing: dict | None =
           group.thrust = on_device.thrust_numpy()
           propellant = on_device.propellant_numpy()
           group.timing['device_logic_s'] += time.perf_counter() - tock
+          # The orbital force came from the state checked finite after the last step; the
+          # thrust is the rest of the force.
+          force = group.thrust
         tick = time.perf_counter()
         group.time = np.where(stepping, group.time + group.dt, group.time)
         if on_device is None:
-          group.propellant = np.where(stepping[:, None],
-                                      spacecraft.spend(group.propellant, group.thrust),
-                                      group.propellant)
-        else:
+          group.propellant = spacecraft.spend_propellant(
+              group.propellant, group.thrust, group.body_mass, group.body_inertia,
+              rows=stepping)
+        else:  # The device wrote its masses; the host's copy for the capture logic.
           group.propellant = propellant
-        masses = spacecraft.satellite_masses(group.propellant)
-        group.body_mass[:, group.dynamics.satellite_ids] = masses
-        group.body_inertia[:, group.dynamics.satellite_ids] = \
-            masses[..., None] * spacecraft.inertia_per_kg
-        finite = np.isfinite(group.qpos).all(axis=1) & np.isfinite(group.qvel).all(axis=1)
-        bad = stepping & (~finite | ((group.overflow & group.overflow_mask) != 0))
+          spacecraft.write_masses(propellant, group.body_mass, group.body_inertia)
+        # The runners' one rule set (no MuJoCo warnings here: `Data.overflow` instead).
+        causes = health.step_causes(group.qpos, group.qvel, group.time, before, group.dt,
+                                    force)
+        overflow = group.overflow & group.overflow_mask
+        bad = stepping & ((causes != '') | (overflow != 0))
         for sim in np.flatnonzero(bad):
-          reasons[sim] = ('non-finite state' if not finite[sim] else
-                          'MuJoCo Warp buffer overflow (flags '
-                          f'{int(group.overflow[sim] & group.overflow_mask)}; raise nconmax/njmax)')
+          reasons[sim] = causes[sim] or (f'{OVERFLOW} (flags {int(overflow[sim])}; '
+                                         'raise nconmax/njmax)')
           failed_at_s[sim] = float(before[sim])
         diverged |= bad
         stepping &= ~diverged
@@ -494,13 +492,15 @@ def episodes(group: WarpGroup, members: collections.deque, timing: dict | None =
 
 # The same piece of the step logic as Warp kernels. --------------------------------------
 #
-# `DeviceSpacecraft` computes what `SpacecraftModel` computes between two steps (thrust
-# clipping, orbital force into `xfrc_applied`, propellant, the satellites' masses) on the
-# device, from the device's state: per step only the commands and the orbit's reference
-# state go up, and the thrust and propellant come down for the host's capture logic.
-# Propellant is float64 on the device too (a float32 tank of 26 kg would lose about 1 % of
-# each 0.16 g step to rounding). bench/gpu.py times it against the host numpy path; the
-# runner keeps the host path (see the README for the measured comparison).
+# `DeviceSpacecraft` computes what the step path computes around a step
+# (`SpacecraftModel.apply_forces`: thrust clipping, orbital force into `xfrc_applied`;
+# `spend_propellant`: propellant, the satellites' masses) on the device, from the device's
+# state: per step only the commands and the orbit's reference state go up, and the thrust
+# and propellant come down for the host's capture logic. tests/runners/test_warp.py holds
+# the kernels equal to those host functions. Propellant is float64 on the device too (a
+# float32 tank of 26 kg would lose about 1 % of each 0.16 g step to rounding).
+# bench/gpu.py times it against the host numpy path (section 5; the README has the
+# measured comparison); `run`'s step_logic='auto' picks the kernels where they exist.
 
 _KERNELS = None
 
@@ -530,7 +530,8 @@ def _kernels():
     thrust[w, s] = c * scale
 
   @wp.kernel
-  def forces(model: int, reference: wp.array(dtype=wp.vec4d), qpos: wp.array2d(dtype=float),
+  def forces(model: int, active: wp.array(dtype=int), reference: wp.array(dtype=wp.vec4d),
+             qpos: wp.array2d(dtype=float),
              qvel: wp.array2d(dtype=float), body_mass: wp.array2d(dtype=float),
              qpos_adr: wp.array(dtype=wp.vec3i), qvel_adr: wp.array(dtype=wp.vec3i),
              offsets: wp.array(dtype=wp.vec3d), member_ids: wp.array(dtype=int),
@@ -539,6 +540,9 @@ def _kernels():
              thrust: wp.array2d(dtype=wp.vec3d),
              xfrc: wp.array2d(dtype=wp.spatial_vector)):
     w, p = wp.tid()
+    if active[w] == 0:  # Held: no force (as the runner's host path).
+      xfrc[w, body_ids[p]] = wp.spatial_vector(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+      return
     qa = qpos_adr[p]
     va = qvel_adr[p]
     o = offsets[p]
@@ -594,7 +598,8 @@ def _kernels():
 
 
 class DeviceSpacecraft:
-  """`SpacecraftModel`'s clip, forces and spend for the worlds of a `WarpGroup`, on device.
+  """`SpacecraftModel.apply_forces` and `spend_propellant` for a `WarpGroup`'s worlds, on
+  device (worlds not in `rows` get no force: they are held, as on the runner's host path).
 
   Call `before_step(command, rows)` before `mujoco_warp.step` (clips, writes the forces to
   `xfrc_applied`) and `after_step()` after it (spends propellant, writes the masses);
@@ -666,7 +671,7 @@ class DeviceSpacecraft:
                         self.propellant, self.thrust])
       data, model = group.mjw_data, group.mjw_model
       wp.launch(k['forces'], dim=(nworld, self.npoint),
-                inputs=[self.model, self.reference, data.qpos, data.qvel, model.body_mass,
+                inputs=[self.model, self.active, self.reference, data.qpos, data.qvel, model.body_mass,
                         self.qpos_adr, self.qvel_adr, self.offsets, self.member_ids,
                         self.member_start, self.member_end, self.body_ids, self.corner_of,
                         self.thrust, data.xfrc_applied])

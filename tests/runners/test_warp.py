@@ -11,6 +11,7 @@ import pytest
 from debris_suite import cli
 from debris_suite.evaluation import protocol as protocols
 from debris_suite.evaluation import results
+from debris_suite.physics import health
 from debris_suite.physics.dynamics import SpacecraftDynamics
 from debris_suite.runners import batch
 from debris_suite.runners.spec import EpisodeSpec
@@ -66,19 +67,16 @@ def _commands(nworld, steps):
 
 
 def _warp_step(group, command):
-  """One physics step of every world under `command`, through the host step logic."""
+  """One physics step of every world under `command`, through the host step path
+  (`apply_forces`, the step, `spend_propellant`); (total, orbital) force."""
   spacecraft = group.spacecraft
-  group.thrust = spacecraft.clip(command, group.propellant)
-  total, orbital = spacecraft.forces(group.qpos, group.qvel, group.body_mass, group.time,
-                                     group.thrust)
-  group.xfrc[:, spacecraft.index.body_ids, :3] = total
+  group.thrust, orbital, total = spacecraft.apply_forces(
+      command, group.propellant, group.qpos, group.qvel, group.body_mass, group.time,
+      group.xfrc)
   group.step()
   group.time = group.time + group.dt
-  group.propellant = spacecraft.spend(group.propellant, group.thrust)
-  masses = spacecraft.satellite_masses(group.propellant)
-  group.body_mass[:, group.dynamics.satellite_ids] = masses
-  group.body_inertia[:, group.dynamics.satellite_ids] = \
-      masses[..., None] * spacecraft.inertia_per_kg
+  group.propellant = spacecraft.spend_propellant(group.propellant, group.thrust,
+                                                 group.body_mass, group.body_inertia)
   return total, orbital
 
 
@@ -223,7 +221,7 @@ def test_a_diverging_world_is_reported_and_the_others_go_on(monkeypatch, logic):
   monkeypatch.setattr(warp.WarpGroup, 'start', poisoned_start)
   outcomes = {o.spec.seed: o for o in warp.run(specs, nworld=2, device='cpu', step_logic=logic)}
   assert outcomes[1].status == 'diverged'
-  assert 'non-finite' in outcomes[1].reason
+  assert outcomes[1].reason.startswith(health.NON_FINITE_STATE)  # The runners' one rule set.
   assert outcomes[0].status == outcomes[2].status == 'done'
   assert outcomes[0].steps == outcomes[2].steps == 50
 
@@ -266,34 +264,38 @@ def test_backend_warp_without_mujoco_warp_is_one_line_and_no_folder(tmp_path, mo
 
 
 def test_device_kernels_equal_the_host_step_logic():
-  """`DeviceSpacecraft` (Warp kernels) gives the host numpy's clipped thrust and propellant
-  bit for bit, the forces to float32 rounding, with a tank running dry and an idle world."""
+  """`DeviceSpacecraft` (Warp kernels) gives what the host step path gives
+  (`SpacecraftModel.apply_forces`, `spend_propellant`): the clipped thrust and propellant bit
+  for bit, the forces and masses to float32 rounding, with a tank running dry and an idle
+  world (held: no force, as the runner's host path sends it)."""
   warp = _warp()
   spec = _spec('edges')
   group = _group(warp, spec, 3)
   group.propellant[2] = 3e-4
   device = warp.DeviceSpacecraft(group)
   device.load(group.propellant)
-  spacecraft, body_ids = group.spacecraft, group.spacecraft.index.body_ids
+  spacecraft = group.spacecraft
   rows = np.array([True, False, True])
   for command in _commands(3, 6):
-    thrust = np.where(rows[:, None, None], spacecraft.clip(command, group.propellant), 0.0)
-    total, _ = spacecraft.forces(group.qpos, group.qvel, group.body_mass, group.time, thrust)
+    xfrc = np.zeros_like(group.xfrc)
+    thrust, _, total = spacecraft.apply_forces(command, group.propellant, group.qpos,
+                                               group.qvel, group.body_mass, group.time, xfrc,
+                                               rows=rows)
+    xfrc[~rows] = 0.0  # What `warp.episodes` sends for a world without a stepping episode.
     device.before_step(command, rows)
     np.testing.assert_array_equal(device.thrust_numpy(), thrust)
-    device_force = group.mjw_data.xfrc_applied.numpy()[:, body_ids, :3]
-    np.testing.assert_allclose(device_force, total, rtol=2 ** -23,
+    np.testing.assert_allclose(group.mjw_data.xfrc_applied.numpy(), xfrc, rtol=2 ** -23,
                                atol=2 ** -23 * np.abs(total).max())
     group.step(upload=False)
     device.after_step()
     group.time = group.time + group.dt
-    group.propellant = np.where(rows[:, None], spacecraft.spend(group.propellant, thrust),
-                                group.propellant)
+    group.propellant = spacecraft.spend_propellant(group.propellant, thrust, group.body_mass,
+                                                   group.body_inertia, rows=rows)
     np.testing.assert_array_equal(device.propellant_numpy(), group.propellant)
-    masses = spacecraft.satellite_masses(group.propellant)
-    device_masses = group.mjw_model.body_mass.numpy()[:, group.dynamics.satellite_ids]
-    np.testing.assert_allclose(device_masses, masses, rtol=2 ** -24)
-    group.body_mass[:, group.dynamics.satellite_ids] = masses
+    np.testing.assert_allclose(group.mjw_model.body_mass.numpy(), group.body_mass,
+                               rtol=2 ** -24)
+    np.testing.assert_allclose(group.mjw_model.body_inertia.numpy(), group.body_inertia,
+                               rtol=2 ** -24)
   assert np.all(group.propellant[2] == 0.0)
 
 
@@ -309,7 +311,6 @@ def test_step_logic_device_gives_the_host_runs_metrics():
       assert other.metrics[name] == outcome.metrics[name]
     np.testing.assert_allclose(other.metrics['propellant_used_kg'],
                                outcome.metrics['propellant_used_kg'], rtol=1e-5)
-
 
 
 
