@@ -2,7 +2,8 @@
 
 Needs the `gpu` extra (`pip install '.[gpu]'`); without it every test that steps MuJoCo Warp
 is skipped. The first run compiles Warp's kernels (about 80 s per net material on the CPU
-device), later runs load them from Warp's cache.
+device), later runs load them from Warp's cache; so every test that steps MuJoCo Warp is
+`slow` (`COMPILES`), and the fast tier keeps only the checks that compile nothing.
 """
 
 import numpy as np
@@ -28,6 +29,8 @@ FLOAT32 = dict(rtol=2e-6, atol=1e-9)
 # The orbital force along the Warp and CPU trajectories, as a fraction of its largest
 # component: they differ by the float32 state (velocities enter through 2 w v).
 ORBITAL_FORCE_BOUND = 2e-4  # Measured 4.5e-5.
+# Steps MuJoCo Warp on the CPU device: compiles its kernels (about 80 s per material cold).
+COMPILES = pytest.mark.slow
 
 
 def _warp():
@@ -80,9 +83,8 @@ def _warp_step(group, command):
   return total, orbital
 
 
-@pytest.mark.parametrize('material', [
-    'edges', pytest.param('shell', marks=pytest.mark.slow),
-    pytest.param('elasticity', marks=pytest.mark.slow)])
+@COMPILES
+@pytest.mark.parametrize('material', MATERIALS)
 def test_free_flight_agrees_with_cpu_mujoco(material):
   warp = _warp()
   spec = _spec(material)
@@ -104,6 +106,7 @@ def test_free_flight_agrees_with_cpu_mujoco(material):
     np.testing.assert_allclose(group.propellant[world], dynamics.propellant_kg, **FLOAT32)
 
 
+@COMPILES
 def test_forces_clipping_propellant_and_masses_equal_the_cpu_code():
   """Orbital force, clipped thrust, propellant and the per-world masses written to the
   device equal the CPU step path's to float32 precision, tanks running dry included."""
@@ -164,6 +167,7 @@ def test_forces_clipping_propellant_and_masses_equal_the_cpu_code():
   assert np.all(group.thrust[1] == 0.0)
 
 
+@COMPILES
 def test_per_world_masses_give_what_cpu_mujoco_gives_with_that_mass():
   """Worlds of one model with different satellite masses step like CPU MuJoCo models with
   those masses (`body_mass`/`body_inertia` have a world axis in MuJoCo Warp)."""
@@ -207,6 +211,7 @@ def test_per_world_masses_give_what_cpu_mujoco_gives_with_that_mass():
   assert travel[0] > 1.5 * travel[2]
 
 
+@COMPILES
 @pytest.mark.parametrize('logic', ['host', 'device'])
 def test_a_diverging_world_is_reported_and_the_others_go_on(monkeypatch, logic):
   warp = _warp()
@@ -226,6 +231,7 @@ def test_a_diverging_world_is_reported_and_the_others_go_on(monkeypatch, logic):
   assert outcomes[0].steps == outcomes[2].steps == 50
 
 
+@COMPILES
 def test_a_protocol_runs_end_to_end_through_backend_warp(tmp_path):
   _warp()
   protocol = tmp_path / 'tiny.toml'
@@ -263,6 +269,15 @@ def test_backend_warp_without_mujoco_warp_is_one_line_and_no_folder(tmp_path, mo
   assert not out.exists()
 
 
+def test_run_checks_its_arguments_before_compiling_anything():
+  warp = _warp()
+  with pytest.raises(ValueError, match='step_logic'):
+    next(warp.run([_spec('edges')], step_logic='gpu'))
+  with pytest.raises(ValueError, match='nworld'):
+    next(warp.run([_spec('edges')], nworld=0))
+
+
+@COMPILES
 def test_device_kernels_equal_the_host_step_logic():
   """`DeviceSpacecraft` (Warp kernels) gives what the host step path gives
   (`SpacecraftModel.apply_forces`, `spend_propellant`): the clipped thrust and propellant bit
@@ -299,6 +314,7 @@ def test_device_kernels_equal_the_host_step_logic():
   assert np.all(group.propellant[2] == 0.0)
 
 
+@COMPILES
 def test_step_logic_device_gives_the_host_runs_metrics():
   warp = _warp()
   specs = [_spec('edges', start=s, seed=s, time_limit_s=2.0) for s in range(3)]
@@ -314,9 +330,8 @@ def test_step_logic_device_gives_the_host_runs_metrics():
 
 
 
-@pytest.mark.parametrize('material', [
-    'edges', pytest.param('shell', marks=pytest.mark.slow),
-    pytest.param('elasticity', marks=pytest.mark.slow)])
+@COMPILES
+@pytest.mark.parametrize('material', MATERIALS)
 def test_the_net_meets_envisat_when_cpu_mujoco_says_it_does(material):
   """The net thrown at Envisat (0.5 m off, 0.5 m/s, no thrust): the net's contacts with
   Envisat that reach the capture logic follow CPU MuJoCo's sensors, first contact in the
