@@ -531,8 +531,8 @@ def _kernels():
 
   @wp.kernel
   def forces(model: int, active: wp.array(dtype=int), reference: wp.array(dtype=wp.vec4d),
-             qpos: wp.array2d(dtype=float),
-             qvel: wp.array2d(dtype=float), body_mass: wp.array2d(dtype=float),
+             qpos: wp.array2d(dtype=float), qvel: wp.array2d(dtype=float),
+             body_mass: wp.array2d(dtype=float),
              qpos_adr: wp.array(dtype=wp.vec3i), qvel_adr: wp.array(dtype=wp.vec3i),
              offsets: wp.array(dtype=wp.vec3d), member_ids: wp.array(dtype=int),
              member_start: wp.array(dtype=int), member_end: wp.array(dtype=int),
@@ -671,10 +671,10 @@ class DeviceSpacecraft:
                         self.propellant, self.thrust])
       data, model = group.mjw_data, group.mjw_model
       wp.launch(k['forces'], dim=(nworld, self.npoint),
-                inputs=[self.model, self.active, self.reference, data.qpos, data.qvel, model.body_mass,
-                        self.qpos_adr, self.qvel_adr, self.offsets, self.member_ids,
-                        self.member_start, self.member_end, self.body_ids, self.corner_of,
-                        self.thrust, data.xfrc_applied])
+                inputs=[self.model, self.active, self.reference, data.qpos, data.qvel,
+                        model.body_mass, self.qpos_adr, self.qvel_adr, self.offsets,
+                        self.member_ids, self.member_start, self.member_end, self.body_ids,
+                        self.corner_of, self.thrust, data.xfrc_applied])
 
   def after_step(self) -> None:
     wp, group = self.wp, self.group
