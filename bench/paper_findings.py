@@ -31,7 +31,8 @@ import compare_runs  # noqa: E402  (bench helper)
 from debris_suite.evaluation import stats  # noqa: E402
 
 RESULTS = pathlib.Path(__file__).parent / 'results'
-DEFAULT_RUNS = ('static_sphere', 'static_sphere_paper', 'static_sphere_improved')
+DEFAULT_RUNS = ('static_sphere', 'static_sphere_paper', 'static_sphere_improved',
+                'static_sphere_improved_v1')
 NETS = ('edges', 'shell', 'elasticity')
 CONTROLLERS = ('pid', 'smc')
 BANDS = ('above', 'sides', 'below')
