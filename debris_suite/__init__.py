@@ -1,10 +1,17 @@
 """debris_suite: active soft nets capturing space debris, on MuJoCo 4 and dm_control."""
 
 import os
+import sys
 
 # dm_control picks its OpenGL backend on import; without a display the default (GLFW) only
 # warns. Offscreen EGL is what works on headless machines; a user's own choice wins.
 os.environ.setdefault('MUJOCO_GL', 'egl')
+if (os.environ['MUJOCO_GL'] == 'glfw' and sys.platform.startswith('linux')
+    and not (os.environ.get('DISPLAY') or os.environ.get('WAYLAND_DISPLAY'))):
+  import warnings
+  # GLFW warns on import that it found no display; `render.video.check_backend` (and the
+  # viewer's guard) say so in one line instead.
+  warnings.filterwarnings('ignore', module='glfw')
 
 __version__ = '0.1.0'
 

@@ -65,27 +65,73 @@ def _load(args):
   return env, debris_suite.make_agent(env), params
 
 
-def _print_result(args, params, result):
+# Printed precision per unit suffix of a metric's key: what the number means, not float noise.
+_DIGITS = (('_m2', 1), ('_kg', 3), ('_s', 2), ('_n', 2), ('_m', 3))
+_UNITS = {'_m2': 'm^2', '_kg': 'kg', '_s': 's', '_n': 'N', '_m': 'm'}
+
+
+def _rounded(key: str, value):
+  """`value` rounded to the precision its unit (the key's suffix) means, as text."""
+  for suffix, digits in _DIGITS:
+    if key.endswith(suffix):
+      if isinstance(value, (list, tuple)):
+        return '[' + ', '.join(f'{v:.{digits}f}' for v in value) + f'] {_UNITS[suffix]}'
+      if isinstance(value, float):
+        return f'{value:.{digits}f} {_UNITS[suffix]}'
+  return str(value)
+
+
+def end_reason(metrics: dict, steps: int, control_timestep_s: float,
+               time_limit_s: float) -> str:
+  """Why an episode ended, in words, for display (not stored; records are unchanged).
+
+  Args:
+    metrics: The episode's metrics (`EpisodeMetrics.to_record()`).
+    steps: Control steps taken.
+    control_timestep_s: The control step, s.
+    time_limit_s: The task's time limit, s.
+  """
+  if metrics['captured']:
+    return 'captured'
+  if steps * control_timestep_s >= time_limit_s - 0.5 * control_timestep_s:
+    return (f'time limit {time_limit_s:g} s reached without capture (phase '
+            f'{metrics["phase"]}, {metrics["retries"]} retries, first contact '
+            + ('never' if metrics['first_contact_s'] is None
+               else f'at {metrics["first_contact_s"]:.2f} s') + ')')
+  return f'stopped after {steps * control_timestep_s:.2f} s, before the time limit'
+
+
+def format_metrics(metrics: dict) -> list:
+  """One `key: value unit` line per metric, rounded to meaningful precision."""
+  return [f'{key}: {_rounded(key, value)}' for key, value in metrics.items()]
+
+
+def _print_result(args, params, result, env):
   print(f'{args.task} {params} seed {args.seed}: {result.steps} steps in {result.wall_s:.1f} s '
         f'wall ({result.steps / result.wall_s:.0f} steps/s)')
-  for key, value in result.metrics.items():
-    print(f'  {key}: {value}')
+  reason = end_reason(result.metrics, result.steps, env.control_timestep(),
+                      env.task.settings.time_limit_s)
+  for line in [f'end_reason: {reason}'] + format_metrics(result.metrics):
+    print(f'  {line}')
 
 
 def _run_command(args) -> int:
   from debris_suite.runners.episode import run_episode
   env, agent, params = _load(args)
-  _print_result(args, params, run_episode(env, agent))
+  _print_result(args, params, run_episode(env, agent), env)
   return 0
 
 
 def _render_command(args) -> int:
   from debris_suite.render import video
-  video.check_output(args.out, args.width, args.height, args.fps)  # Before any work.
+  video.check_output(args.out, args.width, args.height, args.fps,  # Before any work.
+                     frame_stride=args.frame_stride)
+  video.check_backend()
   env, agent, params = _load(args)
   result = video.render_episode(env, agent, args.out, width=args.width, height=args.height,
-                                fps=args.fps, camera=args.camera)
-  _print_result(args, params, result)
+                                fps=args.fps, camera=args.camera,
+                                frame_stride=args.frame_stride)
+  _print_result(args, params, result, env)
   print(f'wrote {args.out} and its poster frame {pathlib.Path(args.out).with_suffix(".png")}')
   return 0
 
@@ -129,6 +175,10 @@ def _record_a_trajectory(records, out, tries: int = 3) -> None:
     try:
       report.record_trajectory(record['task'], record['params'], record['seed'],
                                out / 'trajectory.npz')
+      what = ('a captured episode' if record['metrics']['captured'] else
+              'a non-captured episode (none of this run was captured)')
+      print(f'recorded the trajectory of {what}, {record["id"]}, in {out / "trajectory.npz"} '
+            f'(figure: trajectory.png)')
       return
     except health.SimulationDivergedError as error:
       print(f'debris-suite: no trajectory from {record["id"]}: {error}', file=sys.stderr)
@@ -154,22 +204,52 @@ def _import_command(args) -> int:
 def _report_command(args) -> int:
   from debris_suite.evaluation import report
   print(report.write_report(args.folder))
+  folder = pathlib.Path(args.folder)
+  if (folder / 'trajectory.npz').exists():
+    print(f'rebuilt {folder / "trajectory.png"} from {folder / "trajectory.npz"}')
+  elif (folder / 'trajectory.png').exists():
+    print(f'{folder / "trajectory.png"} kept as it is: no trajectory.npz to rebuild it from '
+          f'(evaluate records one)')
   return 0
 
 
 def _add_episode_arguments(parser) -> None:
-  parser.add_argument('task', help='a registered task: static_capture or tumbling_capture')
-  parser.add_argument('--net', choices=MATERIALS)
-  parser.add_argument('--nodes', type=int)
-  parser.add_argument('--controller', choices=tuple(CONTROLLERS))
-  parser.add_argument('--orbit', choices=MODELS)
-  parser.add_argument('--time-limit', type=float, help='episode length, s')
-  parser.add_argument('--start', type=int, help='static_capture: start point index 0..199')
-  parser.add_argument('--spin', type=float, help='tumbling_capture: spin rate, deg/s')
-  parser.add_argument('--alpha', type=float, help='tumbling_capture: spin axis from z, deg')
-  parser.add_argument('--beta', type=float, help='tumbling_capture: axis azimuth from y, deg')
+  from debris_suite.suite import registry  # The registered names and their defaults.
+  common = registry.DEFAULTS['common']
+  tumbling = registry.DEFAULTS.get('tumbling_capture', {})
+  parser.add_argument('task', choices=registry.ALL, help='a registered task')
+  parser.add_argument('--net', choices=MATERIALS, help=f'net material (default: '
+                      f'{common["net"]})')
+  parser.add_argument('--nodes', type=int,
+                      help=f'nodes per side of the net (default: {common["nodes"]})')
+  parser.add_argument('--controller', choices=tuple(CONTROLLERS),
+                      help=f'tracking controller (default: {common["controller"]})')
+  parser.add_argument('--orbit', choices=MODELS,
+                      help=f'orbital force model (default: {common["orbit"]})')
+  parser.add_argument('--time-limit', type=float, help=f'episode length, s (default: '
+                      f'{common["time_limit_s"]:g})')
+  parser.add_argument('--start', type=int, help='static_capture: start point index 0..199 '
+                      '(default: drawn from the seed)')
+  parser.add_argument('--spin', type=float, help='tumbling_capture: spin rate, deg/s ('
+                      f'default: {tumbling.get("spin_deg_s")})')
+  parser.add_argument('--alpha', type=float, help='tumbling_capture: spin axis from z, deg '
+                      f'(default: {tumbling.get("alpha_deg")})')
+  parser.add_argument('--beta', type=float, help='tumbling_capture: axis azimuth from y, deg '
+                      f'(default: {tumbling.get("beta_deg")})')
   parser.add_argument('--preset', choices=('envisat_2013',), help='tumbling_capture preset')
-  parser.add_argument('--seed', type=int, default=0)
+  parser.add_argument('--seed', type=int, default=0, help='episode seed')
+
+
+class _Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
+  """Keeps the description's lines and shows every option's default.
+
+  Options left to the task (default None) name the task's default in their own help.
+  """
+
+  def _get_help_string(self, action):
+    if action.default in (None, False, argparse.SUPPRESS):
+      return action.help
+    return super()._get_help_string(action)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -180,8 +260,11 @@ class _Parser(argparse.ArgumentParser):
 
 
 def main(argv=None) -> int:
-  parser = _Parser(prog='debris-suite', description=__doc__)
-  commands = parser.add_subparsers(dest='command', required=True, parser_class=_Parser)
+  parser = _Parser(prog='debris-suite', description=__doc__, formatter_class=_Formatter)
+  commands = parser.add_subparsers(dest='command', required=True, metavar='COMMAND',
+                                   title='commands', parser_class=_Parser)
+  add = commands.add_parser
+  commands.add_parser = lambda name, **kw: add(name, formatter_class=_Formatter, **kw)
   scene = commands.add_parser('scene', help='build the capture scene and step it open loop')
   scene.add_argument('--material', choices=MATERIALS, default='shell')
   scene.add_argument('--nodes', type=int, default=10, help='nodes per side of the net')
@@ -197,9 +280,14 @@ def main(argv=None) -> int:
   render = commands.add_parser('render', help='render one episode offscreen to an MP4')
   _add_episode_arguments(render)
   render.add_argument('--out', required=True, help='video file to write (.mp4)')
-  render.add_argument('--width', type=int, default=640)
-  render.add_argument('--height', type=int, default=480)
-  render.add_argument('--fps', type=float, default=25.0)
+  render.add_argument('--width', type=int, default=640, help='frame width, pixels (even)')
+  render.add_argument('--height', type=int, default=480, help='frame height, pixels (even)')
+  render.add_argument('--fps', type=float, default=25.0,
+                      help='frames per second of video; one frame per 1 / fps simulated s')
+  render.add_argument('--frame-stride', type=int,
+                      help='render one frame every N control steps instead (a faster '
+                           'preview: the video plays N / (fps * 0.02 s) times faster than '
+                           'real time); rendering runs about 31 steps/s at 640x480 here')
   render.add_argument('--camera', default='overview',
                       help='overview, follow_net or approach')
   render.set_defaults(handler=_render_command)
@@ -229,6 +317,10 @@ def main(argv=None) -> int:
   importer.add_argument('folder')
   importer.add_argument('--from', dest='source', help='JSONL file (default FOLDER/episodes.jsonl)')
   importer.set_defaults(handler=_import_command)
+  for sub in commands.choices.values():  # An option without help still shows its default.
+    for action in sub._actions:  # pylint: disable=protected-access
+      if action.help is None and action.default not in (None, False, argparse.SUPPRESS):
+        action.help = '(default: %(default)s)'
   args = parser.parse_args(argv)
   try:
     return args.handler(args)
@@ -237,10 +329,18 @@ def main(argv=None) -> int:
   except OSError as error:  # A path that cannot be read or written.
     where = f'{error.filename}: ' if error.filename else ''
     parser.exit(2, f'debris-suite: error: {where}{error.strerror or error}\n')
+  except _rendering_unavailable() as error:  # Unusable MUJOCO_GL: a setup problem, like bad input.
+    parser.exit(2, f'debris-suite: error: {_one_line(error)}\n')
   except health.SimulationDivergedError as error:
     parser.exit(3, f'debris-suite: {_one_line(error)}\n')
   except RuntimeError as error:  # Rendering unavailable, or the render extra missing.
     parser.exit(4, f'debris-suite: error: {_one_line(error)}\n')
+
+
+def _rendering_unavailable():
+  """`video.RenderingUnavailableError` if rendering was imported, else no class."""
+  video = sys.modules.get('debris_suite.render.video')
+  return video.RenderingUnavailableError if video else ()
 
 
 def _one_line(error) -> str:

@@ -97,7 +97,7 @@ def test_bad_render_options_before_any_work(tmp_path, capsys, monkeypatch, optio
 @pytest.mark.parametrize('argv, message', [
     (['run', 'static_capture', '--nodes', '10000'], 'net of 10000 x 10000 nodes'),
     (['run', 'static_capture', '--seed', 'a'], "argument --seed: invalid int value: 'a'"),
-    (['run', 'juggle'], "unknown task 'juggle'"),
+    (['run', 'juggle'], "argument task: invalid choice: 'juggle'"),
     (['scene', '--timestep', '1e-300'], 'physics.timestep_s must be'),
     (['scene', '--duration', 'inf'], '--duration must be a number'),
     (['report', 'no/such/folder'], 'no results in no/such/folder'),

@@ -32,7 +32,7 @@ def check_available(address: str | None = None,
     import ray  # noqa: F401
   except ImportError as error:
     raise RuntimeError("the ray backend needs the cluster extra: pip install "
-                       "'debris_suite[cluster]'") from error
+                       "'.[cluster]' (from a checkout of debris_suite)") from error
   if address is None or address in ('auto', 'local'):
     return
   hostport = address.split('://', 1)[1] if '://' in address else address
@@ -75,7 +75,7 @@ def run(specs: Sequence, address: str | None = None, chunk_size: int = 16, nsim:
     import ray
   except ImportError as error:
     raise RuntimeError("the ray backend needs the cluster extra: pip install "
-                       "'debris_suite[cluster]'") from error
+                       "'.[cluster]' (from a checkout of debris_suite)") from error
   started_here = not ray.is_initialized()
   if started_here:
     ray.init(address=address, num_cpus=None if address else num_cpus,
