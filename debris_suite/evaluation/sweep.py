@@ -11,9 +11,10 @@ import pathlib
 import sys
 import time
 
+from tqdm import tqdm
+
 from debris_suite import limits, validation
 from debris_suite.evaluation.results import ResultStore
-from debris_suite.progress import ProgressBar
 from debris_suite.runners import batch
 
 BACKENDS = ('local', 'ray')
@@ -72,7 +73,8 @@ def evaluate(protocol, out, backend: str = 'local', address: str | None = None,
     ray_backend.check_available(address)
   with ResultStore(out, protocol=protocol) as store:
     todo = [spec for spec in protocol.episodes() if spec.id not in store.done_ids]
-    bar = ProgressBar(len(todo), label=protocol.name, stream=sys.stderr if progress else None)
+    bar = tqdm(total=len(todo), desc=protocol.name, unit='episode', file=sys.stderr,
+               disable=not progress)
     if backend == 'local':
       outcomes = batch.run(todo, nsim=nsim, nthread=nthread)
     else:
@@ -83,7 +85,8 @@ def evaluate(protocol, out, backend: str = 'local', address: str | None = None,
       store.append(outcome)
       done += 1
       captures += bool(outcome.metrics['captured'])
-      bar.update(done, f'captured {captures}')
+      bar.set_postfix_str(f'captured {captures}', refresh=False)
+      bar.update(1)
     bar.close()
     if todo and progress:
       print(f'{protocol.name}: {done} episodes in {time.perf_counter() - start:.1f} s',

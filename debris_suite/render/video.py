@@ -14,23 +14,61 @@ import sys
 import mujoco
 import numpy as np
 from dm_control.mujoco import engine
+from tqdm import tqdm
 
 from debris_suite import limits
 from debris_suite.agents import fsm
-from debris_suite.progress import ProgressBar
 from debris_suite.runners.episode import EpisodeResult, Observer, run_episode
 
 ARROW_M_PER_N = 0.25  # Thrust arrow length per newton.
+# Measured on the 2-core development machine (Mesa EGL on the CPU, shell net, 640x480, a
+# frame every second control step): rendering runs about 31 control steps/s, so a 600 s
+# episode (30 000 steps) takes about 16 min. Fewer frames (`frame_stride`) or smaller ones
+# preview faster.
+RENDER_STEPS_PER_S = 31
 
 
 class RenderingUnavailableError(RuntimeError):
   """No OpenGL backend could render offscreen."""
 
 
+def _silence_gl_teardown() -> None:
+  """Drops the errors dm_control's GL objects raise when freed after a failed context.
+
+  Once the failure has been reported in one line, the half-made contexts' `__del__` (an
+  `AttributeError` for GLFW, a `NullFunctionError` for OSMesa) would print a traceback at
+  exit that says nothing more.
+  """
+  default = sys.unraisablehook
+
+  def hook(unraisable):
+    modules = (getattr(unraisable.object, '__module__', None) or '',
+               getattr(unraisable.exc_type, '__module__', None) or '')
+    if not any(module.startswith(('dm_control', 'OpenGL')) for module in modules):
+      default(unraisable)
+  sys.unraisablehook = hook
+
+
+def check_backend() -> None:
+  """Raises `RenderingUnavailableError` before any work when MUJOCO_GL cannot work here.
+
+  Today that is `MUJOCO_GL=glfw` on Linux without a display (GLFW needs a window system).
+  """
+  backend = os.environ.get('MUJOCO_GL', '')
+  if (backend == 'glfw' and sys.platform.startswith('linux')
+      and not (os.environ.get('DISPLAY') or os.environ.get('WAYLAND_DISPLAY'))):
+    raise RenderingUnavailableError(
+        'MUJOCO_GL=glfw needs a display, and none was found (DISPLAY and WAYLAND_DISPLAY are '
+        'unset). On a headless machine use MUJOCO_GL=egl (the default debris_suite sets; '
+        'Debian/Ubuntu: apt-get install libegl1 libgl1-mesa-dri).')
+
+
 def _gl_help(error: Exception) -> RenderingUnavailableError:
+  _silence_gl_teardown()
   backend = os.environ.get('MUJOCO_GL', '(unset)')
+  reason = str(error).split('. ')[0].rstrip('.')
   return RenderingUnavailableError(
-      f'offscreen rendering failed with MUJOCO_GL={backend}: {error}. On a machine without a '
+      f'offscreen rendering failed with MUJOCO_GL={backend}: {reason}. On a machine without a '
       'display install Mesa EGL (Debian/Ubuntu: apt-get install libegl1 libgl1-mesa-dri) and '
       'keep MUJOCO_GL=egl (the default debris_suite sets); with a display, MUJOCO_GL=glfw '
       'also works.')
@@ -74,7 +112,7 @@ def render_frame(env, camera: str = 'overview', width: int = 640,
 
 def render_episode(env, agent, out_path, width: int = 640, height: int = 480,
                    fps: float = 25.0, camera: str = 'overview',
-                   progress: bool = True) -> EpisodeResult:
+                   progress: bool = True, frame_stride: int | None = None) -> EpisodeResult:
   """Runs one episode and writes it to `out_path` (.mp4), plus a poster frame (.png).
 
   Args:
@@ -84,34 +122,41 @@ def render_episode(env, agent, out_path, width: int = 640, height: int = 480,
     width, height: Frame size, pixels (multiples of 16 keep every player happy).
     fps: Frames per second of video; one frame per 1 / fps simulated seconds.
     camera: One of `debris_suite.suite.scene.CAMERAS`.
-    progress: Print a progress bar on stderr.
+    progress: Print a progress bar on stderr (steps done, steps/s, ETA).
+    frame_stride: Render one frame every this many control steps, instead of one per
+      1 / fps simulated seconds: a faster preview (the video then plays faster than real
+      time). Rendering, not physics, sets the pace: about `RENDER_STEPS_PER_S` control
+      steps/s at 640x480 and a frame every second step on the development machine.
 
   Returns:
     The episode's `EpisodeResult` (the same as without rendering).
   """
-  check_output(out_path, width, height, fps)
+  check_output(out_path, width, height, fps, frame_stride)
   try:
     import imageio.v2 as imageio  # The optional `render` extra.
   except ImportError as error:
-    raise RuntimeError("writing video needs the render extra: pip install 'debris_suite[render]'"
-                       ) from error
+    raise RuntimeError("writing video needs the render extra: pip install '.[render]' "
+                       '(from a checkout of debris_suite)') from error
   out_path = pathlib.Path(out_path)
   out_path.parent.mkdir(parents=True, exist_ok=True)
   control_step = env.control_timestep()
   total_steps = int(round(env.task.settings.time_limit_s / control_step))
-  bar = ProgressBar(total_steps, label=f'rendering {out_path.name}',
-                    stream=sys.stderr if progress else None)
+  every = frame_stride or max(1, int(round(1.0 / (fps * control_step))))
+  bar = tqdm(total=total_steps, unit='step', disable=not progress, file=sys.stderr, delay=1.0,
+             desc=f'rendering {out_path.name} (~{RENDER_STEPS_PER_S} steps/s at 640x480, '
+                  '~16 min per 600 s; --frame-stride N is faster)')
   try:
     writer = imageio.get_writer(out_path, fps=fps, codec='libx264', quality=7,
                                 macro_block_size=1)
   except OSError as error:
     raise ValueError(f'cannot write {out_path}: {error.strerror or error}') from None
   recorder = VideoRecorder(writer, imageio, out_path, camera, width, height,
-                           every=max(1, int(round(1.0 / (fps * control_step)))), bar=bar)
+                           every=every, bar=bar)
   try:
     with writer:
       result = run_episode(env, agent, observers=(recorder,))
   except BaseException:
+    bar.close()
     try:
       out_path.unlink()  # No empty or half-written video is left behind.
     except OSError:
@@ -155,15 +200,20 @@ class VideoRecorder(Observer):
       self._imageio.imwrite(self._out_path.with_suffix('.png'), frame)  # The net wrapping it.
       self._poster = None
     if self._bar is not None:
-      self._bar.update(steps, f'frames {self.frames}')
+      self._bar.update(steps - self._bar.n)
+      self._bar.set_postfix_str(f'frames {self.frames}', refresh=False)
 
   def end(self, env, timestep, steps):
     if self._poster is not None:
       self._imageio.imwrite(self._out_path.with_suffix('.png'), self._poster)
 
 
-def check_output(out_path, width, height, fps) -> None:
-  """Raises ValueError for a bad output path, frame size or rate, before anything runs."""
+def check_output(out_path, width, height, fps, frame_stride: int | None = None) -> None:
+  """Raises ValueError for a bad output path, frame size, rate or stride, before anything runs."""
+  if frame_stride is not None and (isinstance(frame_stride, bool) or
+                                   not isinstance(frame_stride, int) or frame_stride < 1):
+    raise ValueError(f'--frame-stride must be a whole number of control steps >= 1, got '
+                     f'{frame_stride!r}')
   limits.require_render_size('width', width)
   limits.require_render_size('height', height)
   limits.require_fps(fps)
