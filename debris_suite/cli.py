@@ -152,15 +152,21 @@ def _evaluate_command(args) -> int:
   out = pathlib.Path(args.out or pathlib.Path('results') / loaded.name)
   if args.new_folder:
     out = sweep.next_free_folder(out)
+  agent = None
+  if args.agent is not None:
+    from debris_suite.runners import user_agent
+    agent = user_agent.resolve(args.agent)  # Before any work: a bad name is one line.
   records = sweep.evaluate(loaded, out, backend=args.backend, address=args.address,
-                           nsim=args.nsim, nthread=args.threads, chunk_size=args.chunk)
-  _record_a_trajectory(records, out)
+                           nsim=args.nsim, nthread=args.threads, chunk_size=args.chunk,
+                           agent=agent)
+  name = agent.name if agent is not None else None
+  _record_a_trajectory([r for r in records if r['params'].get('agent') == name], out, agent)
   print(report.write_report(out))
   print(f'results and figures in {out}')
   return 0
 
 
-def _record_a_trajectory(records, out, tries: int = 3) -> None:
+def _record_a_trajectory(records, out, agent=None, tries: int = 3) -> None:
   """Records one episode's trajectory for the report: a capture if any, else a finished one.
 
   An episode that diverges through the composer environment is reported on one line and the
@@ -174,7 +180,7 @@ def _record_a_trajectory(records, out, tries: int = 3) -> None:
   for record in candidates[:tries]:
     try:
       report.record_trajectory(record['task'], record['params'], record['seed'],
-                               out / 'trajectory.npz')
+                               out / 'trajectory.npz', agent=agent)
       what = ('a captured episode' if record['metrics']['captured'] else
               'a non-captured episode (none of this run was captured)')
       print(f'recorded the trajectory of {what}, {record["id"]}, in {out / "trajectory.npz"} '
@@ -302,6 +308,12 @@ def main(argv=None) -> int:
   evaluate.add_argument('--nsim', type=int, default=32, help='simulations per batch')
   evaluate.add_argument('--threads', type=int, default=0, help='threads in all (0: all CPUs), as up to 4 streams of batches')
   evaluate.add_argument('--chunk', type=int, default=16, help='episodes per Ray task')
+  evaluate.add_argument('--agent', metavar='MODULE:FACTORY',
+                        help="a user's agent instead of the built-in controllers: a dm_env "
+                             'agent factory (env -> TimeStep -> action), run in the composer '
+                             'environment, or a batched policy factory (attribute batched = '
+                             'True; observation arrays (B, ...) -> (B, 12) N), run on the batch '
+                             'runner; e.g. debris_suite.agents.examples:PdPolicy')
   evaluate.add_argument('--new-folder', action='store_true',
                         help='if --out holds results, write to the first free OUT-2, OUT-3, ...')
   evaluate.set_defaults(handler=_evaluate_command)

@@ -41,8 +41,40 @@ def _default(name: str):
 
 
 def _config(record):
+  """(controller, net); a user's agent's name stands in for the controller it replaced."""
   params = record['params']
-  return (params.get('controller', _default('controller')), params.get('net', _default('net')))
+  return (params.get('agent') or params.get('controller', _default('controller')),
+          params.get('net', _default('net')))
+
+
+def agent_label(record) -> str:
+  """Who drove an episode: a user's agent's name, else the built-in controller's."""
+  params = record['params']
+  return params.get('agent') or f'{params.get("controller", _default("controller"))} (built-in)'
+
+
+def agents_table(records) -> str:
+  """Agents side by side, over all their episodes: capture % with its 95 % Wilson interval,
+  mean time to capture, mean propellant over captures, mean effective area."""
+  groups = collections.defaultdict(list)
+  for record in records:
+    groups[agent_label(record)].append(record)
+  lines = ['| agent | episodes | captured % [95 % interval] | diverged | mean time to capture s '
+           '| mean propellant kg (captures) | mean effective area m^2 |',
+           '|---|---|---|---|---|---|---|']
+  def mean(values, spec):
+    return format(float(np.mean(values)), spec) if values else '-'
+  for label in sorted(groups):
+    group = groups[label]
+    metrics = [_metrics(r) for r in group]
+    captured = [m for m in metrics if m.captured]
+    lines.append(
+        f'| {label} | {len(group)} | {stats.format_rate(len(captured), len(group))} | '
+        f'{sum(r["status"] == "diverged" for r in group)} | '
+        f'{mean([m.time_to_capture_s for m in captured], ".1f")} | '
+        f'{mean([m.total_propellant_kg for m in captured], ".3f")} | '
+        f'{mean([m.effective_area_m2 for m in metrics if m.effective_area_m2 is not None], ".1f")} |')
+  return '\n'.join(lines)
 
 
 def _metrics(record) -> EpisodeMetrics:
@@ -230,13 +262,27 @@ class TrajectoryRecorder(Observer):
     self._record(env, timestep)
 
 
-def record_trajectory(task: str, params: dict, seed: int, path) -> dict:
-  """Runs one composer episode and saves its trajectory to `path` (.npz); returns metrics."""
+def record_trajectory(task: str, params: dict, seed: int, path, agent=None) -> dict:
+  """Runs one composer episode and saves its trajectory to `path` (.npz); returns metrics.
+
+  Args:
+    task, params, seed: The episode (a record's; a stored `agent` parameter is the agent's
+      name and is not passed to the task).
+    path: The .npz file to write.
+    agent: A user's agent ('module:factory' or a factory, `runners.user_agent`); None: the
+      stored `agent` parameter if any, else the task's built-in controller.
+  """
   from debris_suite.agents.policy import make_agent
+  from debris_suite.runners import user_agent
   from debris_suite.suite import registry
+  params = dict(params)
+  agent = agent or params.pop('agent', None)
+  params.pop('agent', None)
   env = registry.load(task, seed=seed, **params)
   recorder = TrajectoryRecorder()
-  result = run_episode(env, make_agent(env), observers=(recorder,))
+  policy = (make_agent(env) if agent is None
+            else user_agent.dm_env_agent(user_agent.resolve(agent), env))
+  result = run_episode(env, policy, observers=(recorder,))
   np.savez_compressed(path, **{k: np.asarray(v) for k, v in recorder.rows.items()})
   return result.metrics
 
@@ -245,10 +291,14 @@ def _with_defaults(record) -> dict:
   """The record with every parameter's default filled in (older stores kept only the given
   ones), a preset's spin rate included, so figures can group by any parameter."""
   from debris_suite.suite import registry, starts
+  given = dict(record['params'])
+  agent = given.pop('agent', None)
   try:
-    params = registry.full_params(record['task'], record['params'])
+    params = registry.full_params(record['task'], given)
   except ValueError:
     return record
+  if agent:
+    params['agent'] = agent
   if params.get('preset') == 'envisat_2013':
     params['spin_deg_s'] = starts.ENVISAT_2013_SPIN_DEG_S
   return dict(record, params=params)
@@ -270,6 +320,8 @@ def write_report(folder, out=None) -> str:
   protocol = records[0].get('protocol', '')
   text = (f'{protocol or task}: {len(records)} episodes\n\n' +
           format_summary(summary(records), compare_with_paper=protocol == 'static_sphere'))
+  if any(r['params'].get('agent') for r in records):
+    text += '\n\nAgents side by side (all episodes of each):\n\n' + agents_table(records)
   if task == 'static_capture':
     sphere_figure(records, folder / 'sphere.png')
   else:

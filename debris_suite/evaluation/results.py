@@ -31,6 +31,7 @@ accepts a folder holding either the database or an exported / older `episodes.js
 from __future__ import annotations
 
 import csv
+import dataclasses
 import datetime
 import errno
 import fcntl
@@ -230,9 +231,11 @@ def jsonable(value):
 def _record(outcome) -> dict:
   from debris_suite.suite import registry  # Imported here so readers stay light.
   spec = outcome.spec
+  params = jsonable(registry.full_params(spec.task, dict(spec.params)))
+  if getattr(spec, 'agent', ''):  # A user's agent; absent for the built-in controllers.
+    params['agent'] = spec.agent
   return dict(id=spec.id, status=outcome.status, reason=outcome.reason, task=spec.task,
-              seed=spec.seed, protocol=spec.protocol,
-              params=jsonable(registry.full_params(spec.task, dict(spec.params))),
+              seed=spec.seed, protocol=spec.protocol, params=params,
               metrics=outcome.metrics, steps=int(outcome.steps), finished_unix_s=time.time())
 
 
@@ -568,10 +571,15 @@ def import_jsonl(folder, source=None) -> dict:
   converted, renamed, seen = [], 0, {}
   for record in records:
     try:
-      params = registry.canonical_params(record['task'], record['params'])
-      spec = EpisodeSpec.make(record['task'], seed=record.get('seed', 0),
-                              protocol=record.get('protocol', ''), **params)
-      full = jsonable(registry.full_params(record['task'], record['params']))
+      given = dict(record['params'])
+      agent = given.pop('agent', '') or ''  # A user's agent's name (`EpisodeSpec.agent`).
+      params = registry.canonical_params(record['task'], given)
+      spec = dataclasses.replace(EpisodeSpec.make(
+          record['task'], seed=record.get('seed', 0), protocol=record.get('protocol', ''),
+          **params), agent=agent)
+      full = jsonable(registry.full_params(record['task'], given))
+      if agent:
+        full['agent'] = agent
     except ValueError as error:
       raise ResultsError(f'{source}: episode {record["id"]}: {error}') from None
     renamed += spec.id != record['id']

@@ -48,7 +48,7 @@ def next_free_folder(out) -> pathlib.Path:
 
 def evaluate(protocol, out, backend: str = 'local', address: str | None = None,
              nsim: int = 32, nthread: int = 0, chunk_size: int = 16,
-             progress: bool = True) -> list:
+             progress: bool = True, agent=None) -> list:
   """Runs every episode of `protocol` not yet in `out`; returns all records.
 
   Args:
@@ -61,6 +61,10 @@ def evaluate(protocol, out, backend: str = 'local', address: str | None = None,
     nthread: Batch threads for the local backend (0: all CPUs).
     chunk_size: Episodes per Ray task.
     progress: Print a progress bar on stderr.
+    agent: A user's agent instead of the built-in controllers: 'module:factory', a factory,
+      or a `runners.user_agent.UserAgent` (see there for the two kinds). Its episodes get
+      their own ids (naming the agent), so they can share a folder with the built-in
+      controllers' and `report` puts them side by side. Local backend only.
 
   Raises:
     ValueError: A bad option (named), before anything is created.
@@ -68,15 +72,26 @@ def evaluate(protocol, out, backend: str = 'local', address: str | None = None,
     results.ProtocolChangedError: `out` holds results of a different protocol.
   """
   check_options(backend, address, nsim, nthread, chunk_size)
+  if agent is not None:
+    from debris_suite.runners import user_agent
+    agent = user_agent.resolve(agent)
+    if backend != 'local':
+      raise ValueError(f'--agent runs on the local backend only, got --backend {backend}')
   if backend == 'ray':
     from debris_suite.runners import ray_backend
     ray_backend.check_available(address)
   with ResultStore(out, protocol=protocol) as store:
-    todo = [spec for spec in protocol.episodes() if spec.id not in store.done_ids]
+    specs = protocol.episodes()
+    if agent is not None:
+      specs = user_agent.with_agent(specs, agent)
+    todo = [spec for spec in specs if spec.id not in store.done_ids]
     bar = tqdm(total=len(todo), desc=protocol.name, unit='episode', file=sys.stderr,
                disable=not progress)
-    if backend == 'local':
-      outcomes = batch.run(todo, nsim=nsim, nthread=nthread)
+    if agent is not None and not agent.batched:
+      outcomes = user_agent.run_composer(todo, agent)
+    elif backend == 'local':
+      outcomes = batch.run(todo, nsim=nsim, nthread=nthread,
+                           policy=agent.factory if agent is not None else None)
     else:
       outcomes = ray_backend.run(todo, address=address, chunk_size=chunk_size, nsim=nsim)
     done = captures = 0

@@ -144,7 +144,8 @@ _DONE = object()
 
 
 def run(specs: Iterable[EpisodeSpec], nsim: int = 64, nthread: int = 0,
-        timing: dict | None = None, streams: int | None = None) -> Iterator[EpisodeOutcome]:
+        timing: dict | None = None, streams: int | None = None,
+        policy=None) -> Iterator[EpisodeOutcome]:
   """Runs episodes on batches and yields each outcome as it finishes.
 
   The episodes are spread over `streams` batches, each stepped by its own Python thread:
@@ -163,6 +164,9 @@ def run(specs: Iterable[EpisodeSpec], nsim: int = 64, nthread: int = 0,
       over streams) and `timing['steps']` the simulation steps taken (for benchmarks).
     streams: Batches stepped concurrently (default: `min(nthread, 4)`); each gets
       `nthread // streams` threads of mujoco.batch's pool.
+    policy: A batched policy's factory (`runners.user_agent`): each batch calls it once and
+      commands its thrust with the result instead of the task's PID/SMC tracker. None: the
+      tracker (the default; then nothing here changes).
   """
   nthread = nthread or os.cpu_count() or 1
   streams = streams or min(nthread, 4)
@@ -179,7 +183,7 @@ def run(specs: Iterable[EpisodeSpec], nsim: int = 64, nthread: int = 0,
   if streams == 1:
     for scene_settings, task_settings, shared in work:
       yield from _run_group(scene_settings, task_settings, shared, per_stream, threads_each,
-                            timing, threading.Event())
+                            timing, threading.Event(), policy)
     return
   outcomes = queue.Queue()
   stop = threading.Event()
@@ -189,7 +193,7 @@ def run(specs: Iterable[EpisodeSpec], nsim: int = 64, nthread: int = 0,
     try:
       for scene_settings, task_settings, shared in work:
         for outcome in _run_group(scene_settings, task_settings, shared, per_stream,
-                                  threads_each, timings[index], stop):
+                                  threads_each, timings[index], stop, policy):
           outcomes.put(outcome)
     except BaseException as error:  # pylint: disable=broad-except  (re-raised by the caller)
       outcomes.put(error)
@@ -219,11 +223,35 @@ def run(specs: Iterable[EpisodeSpec], nsim: int = 64, nthread: int = 0,
           timing[name] = timing.get(name, 0) + value
 
 
-def _run_group(scene_settings, task_settings, shared, nsim, nthread, timing, stop):
+def _observations(group, masses) -> dict:
+  """A batched policy's observations (`user_agent.BATCH_OBSERVATIONS`), (B, ...) each."""
+  index, logic = group.spacecraft.index, group.logic
+  positions, velocities = index.positions(group.qpos), index.velocities(group.qvel)
+  corners = group.spacecraft.corner_rows
+  return dict(corner_positions=positions[:, corners], corner_velocities=velocities[:, corners],
+              corner_targets=logic.targets.copy(), envisat_position=positions[:, 0],
+              satellite_masses=masses,
+              propellant=group.propellant.copy(),
+              net_in_contact=logic.in_contact.astype(float)[:, None],
+              phase=logic.machine.phase.astype(np.int64)[:, None])
+
+
+def _policy_command(policy, observations, batch) -> np.ndarray:
+  command = np.asarray(policy(observations), dtype=float)
+  if command.shape not in ((batch, 12), (batch, 4, 3)):
+    raise ValueError(f'a batched policy must return thrust of shape ({batch}, 12) or '
+                     f'({batch}, 4, 3) N, got {command.shape}')
+  return command.reshape(batch, 4, 3)
+
+
+def _run_group(scene_settings, task_settings, shared, nsim, nthread, timing, stop,
+               policy_factory=None):
   first = shared.pop()
   if first is None:
     return
   group = _Group(scene_settings, task_settings, min(nsim, len(shared) + 1), nthread)
+  policy = policy_factory() if policy_factory is not None else None
+  reset = getattr(policy, 'reset', None)
   active = np.zeros(len(group.specs), bool)
   for row in range(len(group.specs)):
     member = first if row == 0 else shared.pop()
@@ -231,13 +259,18 @@ def _run_group(scene_settings, task_settings, shared, nsim, nthread, timing, sto
       break
     group.start(row, *member)
     active[row] = True
+  if reset is not None:
+    reset(active.copy())
   spacecraft, logic = group.spacecraft, group.logic
   dt = scene_settings.physics.timestep_s
   control_dt = group.task_settings.control_timestep_s
   while np.any(active):
     masses = spacecraft.satellite_masses(group.propellant)
-    command = group.tracker.command(logic.corners(group.qpos), logic.targets, masses,
-                                    logic.machine.phase, control_dt)
+    if policy is None:
+      command = group.tracker.command(logic.corners(group.qpos), logic.targets, masses,
+                                      logic.machine.phase, control_dt)
+    else:
+      command = _policy_command(policy, _observations(group, masses), len(active))
     diverged = np.zeros(len(active), bool)
     reasons = {}
     failed_at_s = {}  # Row -> start of the failing step (MuJoCo may have reset the clock).
@@ -286,6 +319,10 @@ def _run_group(scene_settings, task_settings, shared, nsim, nthread, timing, sto
       member = shared.pop()
       if member is not None:
         group.start(row, *member)
+        if reset is not None:
+          started = np.zeros(len(active), bool)
+          started[row] = True
+          reset(started)
       else:
         active[row] = False
     if stop.is_set():

@@ -21,12 +21,16 @@ class EpisodeSpec:
     seed: The episode's seed (a fresh `np.random.RandomState(seed)`, as a fresh
       environment `load(task, seed=seed)` would use for its first episode).
     protocol: Name of the protocol the episode belongs to ('' when none).
+    agent: Name of a user's agent that runs the episode instead of the task's built-in
+      controller (`runners.user_agent`, 'module:factory'); '' for the built-in one. Only a
+      set agent appears in the id, so episodes without one keep their ids.
   """
 
   task: str
   params: tuple
   seed: int = 0
   protocol: str = ''
+  agent: str = ''
 
   @classmethod
   def make(cls, task: str, seed: int = 0, protocol: str = '', **params) -> 'EpisodeSpec':
@@ -34,9 +38,10 @@ class EpisodeSpec:
 
   @property
   def id(self) -> str:
-    """A stable id: protocol/task/name=value,.../seed=N."""
+    """A stable id: protocol/task/name=value,.../seed=N (.../agent=NAME/seed=N with an agent)."""
     values = ','.join(f'{k}={v}' for k, v in self.params)
-    return f'{self.protocol}/{self.task}/{values}/seed={self.seed}'
+    agent = f'/agent={self.agent}' if self.agent else ''
+    return f'{self.protocol}/{self.task}/{values}{agent}/seed={self.seed}'
 
   def settings(self):
     return registry.settings_for(self.task, dict(self.params))
