@@ -59,7 +59,8 @@ def _load(args):
   params = {key: value for key, value in dict(
       net=args.net, nodes=args.nodes, controller=args.controller, orbit=args.orbit,
       time_limit_s=args.time_limit, start=args.start, spin_deg_s=args.spin,
-      alpha_deg=args.alpha, beta_deg=args.beta, preset=args.preset).items()
+      alpha_deg=args.alpha, beta_deg=args.beta, preset=args.preset,
+      guidance_mode=args.guidance_mode, reward=args.reward).items()
             if value is not None}
   env = debris_suite.load(args.task, seed=args.seed, **params)
   return env, debris_suite.make_agent(env), params
@@ -243,6 +244,12 @@ def _add_episode_arguments(parser) -> None:
   parser.add_argument('--beta', type=float, help='tumbling_capture: axis azimuth from y, deg '
                       f'(default: {tumbling.get("beta_deg")})')
   parser.add_argument('--preset', choices=('envisat_2013',), help='tumbling_capture preset')
+  parser.add_argument('--guidance-mode', choices=('on', 'off'),
+                      help="'off': no state machine; the agent does the whole job "
+                           f"(default: {common['guidance_mode']})")
+  parser.add_argument('--reward', choices=('sparse', 'shaped'),
+                      help=f"the paper's sparse reward or a shaped one (default: "
+                           f"{common['reward']})")
   parser.add_argument('--seed', type=int, default=0, help='episode seed')
 
 

@@ -67,6 +67,7 @@ class CaptureLogic:
     self._spacecraft = spacecraft
     self._criteria = task_settings.criteria
     self._machine_settings = task_settings.state_machine
+    self._guidance_on = task_settings.guidance_mode == 'on'
     self._side_length_m = side_length_m
     self._contact_addresses = np.asarray(contact_addresses)
     self._hold_time_s = self._criteria.hold_steps * spacecraft.timestep_s
@@ -175,6 +176,11 @@ class CaptureLogic:
     positions = self._spacecraft.index.positions(qpos)
     velocities = self._spacecraft.index.velocities(qvel)
     corners = self._spacecraft.corner_rows
+    if not self._guidance_on:  # guidance_mode='off': the agent does the whole job.
+      self.state.targets = positions[:, corners].copy()
+      if rows is not None:
+        self.state.keep(rows, before)
+      return self.state.targets
     off_target = (None if self._machine_settings.loss_distance_m is None
                   else self.off_target(qpos))
     self.state.targets = fsm.step(self._machine_settings, self.machine, positions[:, corners],

@@ -6,8 +6,16 @@ the paper's state machine (`debris_suite.agents.fsm`) updates the phase and the 
 targets, which the task exposes as observables for the low-level agent (PID, SMC, or any
 learning agent) to track. The action is the four thrust vectors, 12 numbers in newtons.
 
-Reward: 1 on the step capture is confirmed, 0 otherwise; the episode then ends with
-discount 0. The time limit (600 s by default) is the environment's.
+Reward (`reward`): 'sparse' (the paper's, the default): 1 on the step capture is confirmed,
+0 otherwise. 'shaped' (an option for learning agents): 1 on that step, otherwise
+`SHAPED_CONTACT_REWARD` while the net touches the target minus `SHAPED_DISTANCE_PER_M` times
+the distance, m, from the nearest net node to the target's surface. Either way the episode
+then ends with discount 0; the time limit (600 s by default) is the environment's.
+
+Guidance (`guidance_mode`): 'on' (the default) runs the state machine as above. 'off' does not
+run it: the phase stays 0 (orienting), `corner_targets` are the corners themselves (updated
+each control step), there are no retries, and the agent does the whole job from the
+observations; the capture test and the metrics are the same.
 """
 
 from __future__ import annotations
@@ -27,6 +35,12 @@ from debris_suite.suite.capture_logic import CaptureLogic
 from debris_suite.suite.metrics import EpisodeMetrics
 from debris_suite.suite.scene import Scene
 
+GUIDANCE_MODES = ('on', 'off')
+REWARDS = ('sparse', 'shaped')
+SHAPED_CONTACT_REWARD = 1e-2  # Per control step while the net touches the target.
+SHAPED_DISTANCE_PER_M = 1e-3  # Per control step per metre, net to target surface.
+
+
 @dataclasses.dataclass(frozen=True)
 class TaskSettings:
   """Settings of a capture task beyond the scene.
@@ -43,6 +57,9 @@ class TaskSettings:
     pid_gains: Gains of the PID tracker (`controller='pid'`).
     smc_gains: Gains of the SMC tracker (`controller='smc'`). A controller registered
       without a `<name>_gains` field here runs with its gains class's defaults.
+    guidance_mode: 'on': the paper's state machine runs inside the task and publishes
+      corner targets; 'off': it does not (see the module docstring).
+    reward: 'sparse' (the paper's) or 'shaped' (see the module docstring).
   """
 
   start: object = starts.StaticStart()
@@ -53,6 +70,8 @@ class TaskSettings:
   state_machine: fsm.StateMachineSettings = fsm.StateMachineSettings()
   pid_gains: tracking.PidGains = tracking.PidGains()
   smc_gains: tracking.SmcGains = tracking.SmcGains()
+  guidance_mode: str = 'on'
+  reward: str = 'sparse'
 
   @property
   def gains(self):
@@ -66,6 +85,8 @@ class TaskSettings:
     validation.require_choice('controller', self.controller, tuple(tracking.CONTROLLERS))
     validation.require_positive('control_timestep_s', self.control_timestep_s)
     validation.require_positive('time_limit_s', self.time_limit_s)
+    validation.require_choice('guidance_mode', self.guidance_mode, GUIDANCE_MODES)
+    validation.require_choice('reward', self.reward, REWARDS)
 
 
 def physics_steps_per_control_step(control_timestep_s: float, physics_timestep_s: float) -> int:
@@ -169,7 +190,13 @@ class CaptureTask(composer.Task):
     return bool(self._logic.captured[0])
 
   def get_reward(self, physics):
-    return 1.0 if self._captured else 0.0
+    if self._captured:
+      return 1.0
+    if self._settings.reward == 'sparse':
+      return 0.0
+    distance_m = float(self._logic.net_distance(physics.data.qpos[None])[0])
+    return (SHAPED_CONTACT_REWARD * float(self._logic.in_contact[0])
+            - SHAPED_DISTANCE_PER_M * distance_m)
 
   def should_terminate_episode(self, physics):
     return self._captured

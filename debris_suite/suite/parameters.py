@@ -47,7 +47,7 @@ from debris_suite.suite.scene import SceneSettings
 
 _COMMON = {'net', 'nodes', 'controller', 'orbit', 'time_limit_s', 'control_timestep_s',
            'physics_timestep_s', 'start_distance_m', 'start_distance_mode', 'guidance',
-           'replicate', 'replicate_shift_m'}
+           'replicate', 'replicate_shift_m', 'guidance_mode', 'reward'}
 _SCENE = SceneSettings()
 # The scene's settings groups: any of their fields is a dotted parameter ('net.side_length_m',
 # 'physics.iterations', 'satellite.propellant_kg', ...), resolved by dataclasses.replace.
@@ -87,6 +87,7 @@ DEFAULTS = {
         'start_distance_m': _STATIC.distance_m, 'start_distance_mode': _STATIC.distance_mode,
         'guidance': guidance_presets.DEFAULT, 'replicate': _STATIC.replicate,
         'replicate_shift_m': _STATIC.replicate_shift_m,
+        'guidance_mode': _TASK_DEFAULTS.guidance_mode, 'reward': _TASK_DEFAULTS.reward,
         **{alias: _scene_default(target) for alias, target in SCENE_ALIASES.items()}},
     # Each task's own parameters are added by `register` (its `StartKind.defaults`).
 }
@@ -147,7 +148,7 @@ _FLOATS = {'time_limit_s', 'control_timestep_s', 'physics_timestep_s', 'start_di
            'spin_deg_s', 'alpha_deg', 'beta_deg', 'replicate_shift_m'}
 _INTS = {'nodes', 'solver_iterations', 'start', 'replicate'}
 _STRINGS = {'net', 'controller', 'orbit', 'start_distance_mode', 'integrator', 'solver',
-            'cone', 'preset', 'guidance', 'start_set'}
+            'cone', 'preset', 'guidance', 'start_set', 'guidance_mode', 'reward'}
 _FLAGS = {'disable_flags', 'enable_flags'}
 
 
@@ -265,6 +266,11 @@ def _normalised_dotted(key: str, value):
   return value
 
 
+# Parameters added after results were stored: at their defaults they are left out of
+# `full_params` too, so records, exports and fingerprints of earlier runs stay identical.
+_LISTED_ONLY_WHEN_SET = ('guidance_mode', 'reward')
+
+
 def full_params(name: str, params: dict) -> dict:
   """Every parameter of task `name`, normalised, with the defaults filled in.
 
@@ -286,6 +292,9 @@ def full_params(name: str, params: dict) -> dict:
   out = {key: _normalised(key, params.get(key, defaults[key])) for key in sorted(defaults)}
   if out.get('preset') is not None and 'spin_deg_s' not in params:
     del out['spin_deg_s']
+  for key in _LISTED_ONLY_WHEN_SET:  # Newer parameters: stored records stay as they were.
+    if out[key] == defaults[key]:
+      del out[key]
   if dotted:
     _guidance_and_criteria(out['guidance'], dotted)  # Names each unknown or bad field.
     out.update({key: _normalised_dotted(key, value) for key, value in sorted(dotted.items())})
@@ -343,7 +352,8 @@ def settings_for(name: str, params: dict):
                                control_timestep_s=take('control_timestep_s'),
                                time_limit_s=take('time_limit_s'),
                                criteria=criteria, state_machine=guidance.fsm,
-                               pid_gains=guidance.pid, smc_gains=guidance.smc)
+                               pid_gains=guidance.pid, smc_gains=guidance.smc,
+                               guidance_mode=take('guidance_mode'), reward=take('reward'))
   capture_task.physics_steps_per_control_step(task_settings.control_timestep_s,
                                               scene_settings.physics.timestep_s)
   return scene_settings, task_settings
