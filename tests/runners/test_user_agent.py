@@ -38,6 +38,7 @@ def test_resolve_names_the_problem():
   assert user_agent.resolve(examples.PdPolicy).name == BATCHED
 
 
+@pytest.mark.slow
 def test_both_kinds_on_the_smoke_slice(tmp_path):
   loaded = _slice(tmp_path)
   out = tmp_path / 'results'
@@ -73,6 +74,11 @@ def test_cli_evaluate_with_an_agent_records_its_trajectory(tmp_path, capsys):
   printed = capsys.readouterr().out
   assert 'recorded the trajectory of a non-captured episode' in printed
   assert BATCHED in printed and (out / 'trajectory.npz').exists()
+  assert cli.main(['report', str(out)]) == 0  # Says what it did with trajectory.png.
+  assert f'rebuilt {out / "trajectory.png"} from' in capsys.readouterr().out
+  (out / 'trajectory.npz').unlink()
+  assert cli.main(['report', str(out)]) == 0
+  assert 'kept as it is: no trajectory.npz' in capsys.readouterr().out
   with pytest.raises(SystemExit) as exit:
     cli.main(['evaluate', str(loaded.path), '--out', str(tmp_path / 'x'), '--agent', 'nope'])
   assert exit.value.code == 2 and not (tmp_path / 'x').exists()
