@@ -260,7 +260,7 @@ class _Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaults
   """
 
   def _get_help_string(self, action):
-    if action.default in (None, False, argparse.SUPPRESS):
+    if any(action.default is skip for skip in (None, False, argparse.SUPPRESS)):
       return action.help
     return super()._get_help_string(action)
 
@@ -338,7 +338,8 @@ def main(argv=None) -> int:
   importer.set_defaults(handler=_import_command)
   for sub in commands.choices.values():  # An option without help still shows its default.
     for action in sub._actions:  # pylint: disable=protected-access
-      if action.help is None and action.default not in (None, False, argparse.SUPPRESS):
+      if action.help is None and not any(action.default is skip
+                                         for skip in (None, False, argparse.SUPPRESS)):
         action.help = '(default: %(default)s)'
   args = parser.parse_args(argv)
   try:
