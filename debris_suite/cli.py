@@ -59,33 +59,80 @@ def _load(args):
   params = {key: value for key, value in dict(
       net=args.net, nodes=args.nodes, controller=args.controller, orbit=args.orbit,
       time_limit_s=args.time_limit, start=args.start, spin_deg_s=args.spin,
-      alpha_deg=args.alpha, beta_deg=args.beta, preset=args.preset).items()
+      alpha_deg=args.alpha, beta_deg=args.beta, preset=args.preset,
+      guidance_mode=args.guidance_mode, reward=args.reward).items()
             if value is not None}
   env = debris_suite.load(args.task, seed=args.seed, **params)
   return env, debris_suite.make_agent(env), params
 
 
-def _print_result(args, params, result):
+# Printed precision per unit suffix of a metric's key: what the number means, not float noise.
+_DIGITS = (('_m2', 1), ('_kg', 3), ('_s', 2), ('_n', 2), ('_m', 3))
+_UNITS = {'_m2': 'm^2', '_kg': 'kg', '_s': 's', '_n': 'N', '_m': 'm'}
+
+
+def _rounded(key: str, value):
+  """`value` rounded to the precision its unit (the key's suffix) means, as text."""
+  for suffix, digits in _DIGITS:
+    if key.endswith(suffix):
+      if isinstance(value, (list, tuple)):
+        return '[' + ', '.join(f'{v:.{digits}f}' for v in value) + f'] {_UNITS[suffix]}'
+      if isinstance(value, float):
+        return f'{value:.{digits}f} {_UNITS[suffix]}'
+  return str(value)
+
+
+def end_reason(metrics: dict, steps: int, control_timestep_s: float,
+               time_limit_s: float) -> str:
+  """Why an episode ended, in words, for display (not stored; records are unchanged).
+
+  Args:
+    metrics: The episode's metrics (`EpisodeMetrics.to_record()`).
+    steps: Control steps taken.
+    control_timestep_s: The control step, s.
+    time_limit_s: The task's time limit, s.
+  """
+  if metrics['captured']:
+    return 'captured'
+  if steps * control_timestep_s >= time_limit_s - 0.5 * control_timestep_s:
+    return (f'time limit {time_limit_s:g} s reached without capture (phase '
+            f'{metrics["phase"]}, {metrics["retries"]} retries, first contact '
+            + ('never' if metrics['first_contact_s'] is None
+               else f'at {metrics["first_contact_s"]:.2f} s') + ')')
+  return f'stopped after {steps * control_timestep_s:.2f} s, before the time limit'
+
+
+def format_metrics(metrics: dict) -> list:
+  """One `key: value unit` line per metric, rounded to meaningful precision."""
+  return [f'{key}: {_rounded(key, value)}' for key, value in metrics.items()]
+
+
+def _print_result(args, params, result, env):
   print(f'{args.task} {params} seed {args.seed}: {result.steps} steps in {result.wall_s:.1f} s '
         f'wall ({result.steps / result.wall_s:.0f} steps/s)')
-  for key, value in result.metrics.items():
-    print(f'  {key}: {value}')
+  reason = end_reason(result.metrics, result.steps, env.control_timestep(),
+                      env.task.settings.time_limit_s)
+  for line in [f'end_reason: {reason}'] + format_metrics(result.metrics):
+    print(f'  {line}')
 
 
 def _run_command(args) -> int:
   from debris_suite.runners.episode import run_episode
   env, agent, params = _load(args)
-  _print_result(args, params, run_episode(env, agent))
+  _print_result(args, params, run_episode(env, agent), env)
   return 0
 
 
 def _render_command(args) -> int:
   from debris_suite.render import video
-  video.check_output(args.out, args.width, args.height, args.fps)  # Before any work.
+  video.check_output(args.out, args.width, args.height, args.fps,  # Before any work.
+                     frame_stride=args.frame_stride)
+  video.check_backend()
   env, agent, params = _load(args)
   result = video.render_episode(env, agent, args.out, width=args.width, height=args.height,
-                                fps=args.fps, camera=args.camera)
-  _print_result(args, params, result)
+                                fps=args.fps, camera=args.camera,
+                                frame_stride=args.frame_stride)
+  _print_result(args, params, result, env)
   print(f'wrote {args.out} and its poster frame {pathlib.Path(args.out).with_suffix(".png")}')
   return 0
 
@@ -106,15 +153,21 @@ def _evaluate_command(args) -> int:
   out = pathlib.Path(args.out or pathlib.Path('results') / loaded.name)
   if args.new_folder:
     out = sweep.next_free_folder(out)
+  agent = None
+  if args.agent is not None:
+    from debris_suite.runners import user_agent
+    agent = user_agent.resolve(args.agent)  # Before any work: a bad name is one line.
   records = sweep.evaluate(loaded, out, backend=args.backend, address=args.address,
-                           nsim=args.nsim, nthread=args.threads, chunk_size=args.chunk)
-  _record_a_trajectory(records, out)
+                           nsim=args.nsim, nthread=args.threads, chunk_size=args.chunk,
+                           agent=agent)
+  name = agent.name if agent is not None else None
+  _record_a_trajectory([r for r in records if r['params'].get('agent') == name], out, agent)
   print(report.write_report(out))
   print(f'results and figures in {out}')
   return 0
 
 
-def _record_a_trajectory(records, out, tries: int = 3) -> None:
+def _record_a_trajectory(records, out, agent=None, tries: int = 3) -> None:
   """Records one episode's trajectory for the report: a capture if any, else a finished one.
 
   An episode that diverges through the composer environment is reported on one line and the
@@ -128,7 +181,11 @@ def _record_a_trajectory(records, out, tries: int = 3) -> None:
   for record in candidates[:tries]:
     try:
       report.record_trajectory(record['task'], record['params'], record['seed'],
-                               out / 'trajectory.npz')
+                               out / 'trajectory.npz', agent=agent)
+      what = ('a captured episode' if record['metrics']['captured'] else
+              'a non-captured episode (none of this run was captured)')
+      print(f'recorded the trajectory of {what}, {record["id"]}, in {out / "trajectory.npz"} '
+            f'(figure: trajectory.png)')
       return
     except health.SimulationDivergedError as error:
       print(f'debris-suite: no trajectory from {record["id"]}: {error}', file=sys.stderr)
@@ -154,22 +211,58 @@ def _import_command(args) -> int:
 def _report_command(args) -> int:
   from debris_suite.evaluation import report
   print(report.write_report(args.folder))
+  folder = pathlib.Path(args.folder)
+  if (folder / 'trajectory.npz').exists():
+    print(f'rebuilt {folder / "trajectory.png"} from {folder / "trajectory.npz"}')
+  elif (folder / 'trajectory.png').exists():
+    print(f'{folder / "trajectory.png"} kept as it is: no trajectory.npz to rebuild it from '
+          f'(evaluate records one)')
   return 0
 
 
 def _add_episode_arguments(parser) -> None:
-  parser.add_argument('task', help='a registered task: static_capture or tumbling_capture')
-  parser.add_argument('--net', choices=MATERIALS)
-  parser.add_argument('--nodes', type=int)
-  parser.add_argument('--controller', choices=tuple(CONTROLLERS))
-  parser.add_argument('--orbit', choices=MODELS)
-  parser.add_argument('--time-limit', type=float, help='episode length, s')
-  parser.add_argument('--start', type=int, help='static_capture: start point index 0..199')
-  parser.add_argument('--spin', type=float, help='tumbling_capture: spin rate, deg/s')
-  parser.add_argument('--alpha', type=float, help='tumbling_capture: spin axis from z, deg')
-  parser.add_argument('--beta', type=float, help='tumbling_capture: axis azimuth from y, deg')
+  from debris_suite.suite import registry  # The registered names and their defaults.
+  common = registry.DEFAULTS['common']
+  tumbling = registry.DEFAULTS.get('tumbling_capture', {})
+  parser.add_argument('task', choices=registry.ALL, help='a registered task')
+  parser.add_argument('--net', choices=MATERIALS, help=f'net material (default: '
+                      f'{common["net"]})')
+  parser.add_argument('--nodes', type=int,
+                      help=f'nodes per side of the net (default: {common["nodes"]})')
+  parser.add_argument('--controller', choices=tuple(CONTROLLERS),
+                      help=f'tracking controller (default: {common["controller"]})')
+  parser.add_argument('--orbit', choices=MODELS,
+                      help=f'orbital force model (default: {common["orbit"]})')
+  parser.add_argument('--time-limit', type=float, help=f'episode length, s (default: '
+                      f'{common["time_limit_s"]:g})')
+  parser.add_argument('--start', type=int, help='static_capture: start point index 0..199 '
+                      '(default: drawn from the seed)')
+  parser.add_argument('--spin', type=float, help='tumbling_capture: spin rate, deg/s ('
+                      f'default: {tumbling.get("spin_deg_s")})')
+  parser.add_argument('--alpha', type=float, help='tumbling_capture: spin axis from z, deg '
+                      f'(default: {tumbling.get("alpha_deg")})')
+  parser.add_argument('--beta', type=float, help='tumbling_capture: axis azimuth from y, deg '
+                      f'(default: {tumbling.get("beta_deg")})')
   parser.add_argument('--preset', choices=('envisat_2013',), help='tumbling_capture preset')
-  parser.add_argument('--seed', type=int, default=0)
+  parser.add_argument('--guidance-mode', choices=('on', 'off'),
+                      help="'off': no state machine; the agent does the whole job "
+                           f"(default: {common['guidance_mode']})")
+  parser.add_argument('--reward', choices=('sparse', 'shaped'),
+                      help=f"the paper's sparse reward or a shaped one (default: "
+                           f"{common['reward']})")
+  parser.add_argument('--seed', type=int, default=0, help='episode seed')
+
+
+class _Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
+  """Keeps the description's lines and shows every option's default.
+
+  Options left to the task (default None) name the task's default in their own help.
+  """
+
+  def _get_help_string(self, action):
+    if any(action.default is skip for skip in (None, False, argparse.SUPPRESS)):
+      return action.help
+    return super()._get_help_string(action)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -180,8 +273,11 @@ class _Parser(argparse.ArgumentParser):
 
 
 def main(argv=None) -> int:
-  parser = _Parser(prog='debris-suite', description=__doc__)
-  commands = parser.add_subparsers(dest='command', required=True, parser_class=_Parser)
+  parser = _Parser(prog='debris-suite', description=__doc__, formatter_class=_Formatter)
+  commands = parser.add_subparsers(dest='command', required=True, metavar='COMMAND',
+                                   title='commands', parser_class=_Parser)
+  add = commands.add_parser
+  commands.add_parser = lambda name, **kw: add(name, formatter_class=_Formatter, **kw)
   scene = commands.add_parser('scene', help='build the capture scene and step it open loop')
   scene.add_argument('--material', choices=MATERIALS, default='shell')
   scene.add_argument('--nodes', type=int, default=10, help='nodes per side of the net')
@@ -197,9 +293,14 @@ def main(argv=None) -> int:
   render = commands.add_parser('render', help='render one episode offscreen to an MP4')
   _add_episode_arguments(render)
   render.add_argument('--out', required=True, help='video file to write (.mp4)')
-  render.add_argument('--width', type=int, default=640)
-  render.add_argument('--height', type=int, default=480)
-  render.add_argument('--fps', type=float, default=25.0)
+  render.add_argument('--width', type=int, default=640, help='frame width, pixels (even)')
+  render.add_argument('--height', type=int, default=480, help='frame height, pixels (even)')
+  render.add_argument('--fps', type=float, default=25.0,
+                      help='frames per second of video; one frame per 1 / fps simulated s')
+  render.add_argument('--frame-stride', type=int,
+                      help='render one frame every N control steps instead (a faster '
+                           'preview: the video plays N / (fps * 0.02 s) times faster than '
+                           'real time); rendering runs about 31 steps/s at 640x480 here')
   render.add_argument('--camera', default='overview',
                       help='overview, follow_net or approach')
   render.set_defaults(handler=_render_command)
@@ -214,6 +315,12 @@ def main(argv=None) -> int:
   evaluate.add_argument('--nsim', type=int, default=32, help='simulations per batch')
   evaluate.add_argument('--threads', type=int, default=0, help='threads in all (0: all CPUs), as up to 4 streams of batches')
   evaluate.add_argument('--chunk', type=int, default=16, help='episodes per Ray task')
+  evaluate.add_argument('--agent', metavar='MODULE:FACTORY',
+                        help="a user's agent instead of the built-in controllers: a dm_env "
+                             'agent factory (env -> TimeStep -> action), run in the composer '
+                             'environment, or a batched policy factory (attribute batched = '
+                             'True; observation arrays (B, ...) -> (B, 12) N), run on the batch '
+                             'runner; e.g. debris_suite.agents.examples:PdPolicy')
   evaluate.add_argument('--new-folder', action='store_true',
                         help='if --out holds results, write to the first free OUT-2, OUT-3, ...')
   evaluate.set_defaults(handler=_evaluate_command)
@@ -229,6 +336,11 @@ def main(argv=None) -> int:
   importer.add_argument('folder')
   importer.add_argument('--from', dest='source', help='JSONL file (default FOLDER/episodes.jsonl)')
   importer.set_defaults(handler=_import_command)
+  for sub in commands.choices.values():  # An option without help still shows its default.
+    for action in sub._actions:  # pylint: disable=protected-access
+      if action.help is None and not any(action.default is skip
+                                         for skip in (None, False, argparse.SUPPRESS)):
+        action.help = '(default: %(default)s)'
   args = parser.parse_args(argv)
   try:
     return args.handler(args)
@@ -237,10 +349,18 @@ def main(argv=None) -> int:
   except OSError as error:  # A path that cannot be read or written.
     where = f'{error.filename}: ' if error.filename else ''
     parser.exit(2, f'debris-suite: error: {where}{error.strerror or error}\n')
+  except _rendering_unavailable() as error:  # Unusable MUJOCO_GL: a setup problem, like bad input.
+    parser.exit(2, f'debris-suite: error: {_one_line(error)}\n')
   except health.SimulationDivergedError as error:
     parser.exit(3, f'debris-suite: {_one_line(error)}\n')
   except RuntimeError as error:  # Rendering unavailable, or the render extra missing.
     parser.exit(4, f'debris-suite: error: {_one_line(error)}\n')
+
+
+def _rendering_unavailable():
+  """`video.RenderingUnavailableError` if rendering was imported, else no class."""
+  video = sys.modules.get('debris_suite.render.video')
+  return video.RenderingUnavailableError if video else ()
 
 
 def _one_line(error) -> str:

@@ -11,9 +11,10 @@ import pathlib
 import sys
 import time
 
+from tqdm import tqdm
+
 from debris_suite import limits, validation
 from debris_suite.evaluation.results import ResultStore
-from debris_suite.progress import ProgressBar
 from debris_suite.runners import batch
 
 BACKENDS = ('local', 'ray', 'warp')
@@ -47,7 +48,7 @@ def next_free_folder(out) -> pathlib.Path:
 
 def evaluate(protocol, out, backend: str = 'local', address: str | None = None,
              nsim: int = 32, nthread: int = 0, chunk_size: int = 16,
-             progress: bool = True) -> list:
+             progress: bool = True, agent=None) -> list:
   """Runs every episode of `protocol` not yet in `out`; returns all records.
 
   Args:
@@ -61,6 +62,10 @@ def evaluate(protocol, out, backend: str = 'local', address: str | None = None,
     nthread: Batch threads for the local backend (0: all CPUs).
     chunk_size: Episodes per Ray task.
     progress: Print a progress bar on stderr.
+    agent: A user's agent instead of the built-in controllers: 'module:factory', a factory,
+      or a `runners.user_agent.UserAgent` (see there for the two kinds). Its episodes get
+      their own ids (naming the agent), so they can share a folder with the built-in
+      controllers' and `report` puts them side by side. Local backend only.
 
   Raises:
     ValueError: A bad option (named), before anything is created.
@@ -68,6 +73,11 @@ def evaluate(protocol, out, backend: str = 'local', address: str | None = None,
     results.ProtocolChangedError: `out` holds results of a different protocol.
   """
   check_options(backend, address, nsim, nthread, chunk_size)
+  if agent is not None:
+    from debris_suite.runners import user_agent
+    agent = user_agent.resolve(agent)
+    if backend != 'local':
+      raise ValueError(f'--agent runs on the local backend only, got --backend {backend}')
   if backend == 'ray':
     from debris_suite.runners import ray_backend
     ray_backend.check_available(address)
@@ -75,10 +85,17 @@ def evaluate(protocol, out, backend: str = 'local', address: str | None = None,
     from debris_suite.runners import warp
     warp.check_available()
   with ResultStore(out, protocol=protocol) as store:
-    todo = [spec for spec in protocol.episodes() if spec.id not in store.done_ids]
-    bar = ProgressBar(len(todo), label=protocol.name, stream=sys.stderr if progress else None)
-    if backend == 'local':
-      outcomes = batch.run(todo, nsim=nsim, nthread=nthread)
+    specs = protocol.episodes()
+    if agent is not None:
+      specs = user_agent.with_agent(specs, agent)
+    todo = [spec for spec in specs if spec.id not in store.done_ids]
+    bar = tqdm(total=len(todo), desc=protocol.name, unit='episode', file=sys.stderr,
+               disable=not progress)
+    if agent is not None and not agent.batched:
+      outcomes = user_agent.run_composer(todo, agent)
+    elif backend == 'local':
+      outcomes = batch.run(todo, nsim=nsim, nthread=nthread,
+                           policy=agent.factory if agent is not None else None)
     elif backend == 'warp':  # nsim: worlds per MuJoCo Warp model.
       outcomes = warp.run(todo, nworld=nsim)
     else:
@@ -89,7 +106,8 @@ def evaluate(protocol, out, backend: str = 'local', address: str | None = None,
       store.append(outcome)
       done += 1
       captures += bool(outcome.metrics['captured'])
-      bar.update(done, f'captured {captures}')
+      bar.set_postfix_str(f'captured {captures}', refresh=False)
+      bar.update(1)
     bar.close()
     if todo and progress:
       print(f'{protocol.name}: {done} episodes in {time.perf_counter() - start:.1f} s',
