@@ -34,21 +34,25 @@ VARIANTS = {
     'improved': ('improved', {'fsm.closing_timeout_steps': None, 'fsm.retreat_m': 0.0,
                               'smc.boundary': 0.01}),
     'improved_v2': ('improved', {'smc.boundary': 0.01}),
-    'improved_v3_smc': ('improved', {}),
+    'improved_v3_smc': ('improved', {'smc.boundary': 0.05}),  # Then the preset's value.
     # The SMC switching gain K and boundary sigma under `improved` (SMC only), against the
     # 1 kg target: K 0.03 m/s^2 (improved_v3_smc) captured 40/40 with 1.22 kg.
-    'improved_smc_k01': ('improved', {'smc.switching': 0.01}),
-    'improved_smc_k01_r1': ('improved', {'smc.switching': 0.01, 'replicate': 1}),
-    'improved_smc_k015': ('improved', {'smc.switching': 0.015}),
-    'improved_smc_k02': ('improved', {'smc.switching': 0.02}),
-    'improved_smc_b02': ('improved', {'smc.boundary': 0.2}),
+    # They ran while `improved` had sigma 0.05 m/s, so that value is pinned here.
+    'improved_smc_k01': ('improved', {'smc.switching': 0.01, 'smc.boundary': 0.05}),
+    'improved_smc_k01_r1': ('improved', {'smc.switching': 0.01, 'smc.boundary': 0.05,
+                                         'replicate': 1}),
+    'improved_smc_k015': ('improved', {'smc.switching': 0.015, 'smc.boundary': 0.05}),
+    'improved_smc_k02': ('improved', {'smc.switching': 0.02, 'smc.boundary': 0.05}),
+    'improved_smc_b02': ('improved', {'smc.boundary': 0.2}),  # Now the preset's own value.
     'improved_smc_k02_b01': ('improved', {'smc.switching': 0.02, 'smc.boundary': 0.1}),
     # Another start set: 40 uniformly random directions (`start_set = "random"`).
     'random_legacy': ('legacy', {'start_set': 'random'}),
-    'random_improved': ('improved', {'start_set': 'random'}),
+    'random_improved': ('improved', {'start_set': 'random', 'smc.boundary': 0.05}),
+    'random_improved_smc_b02': ('improved', {'start_set': 'random'}),  # sigma 0.2 (SMC only).
 }
 RANDOM_START_RANGE = (0, 40)
 CONTROLLERS = {'paper_v2_aw': ('pid',), 'improved_v3_smc': ('smc',),  # Screens of one controller.
+               'random_improved_smc_b02': ('smc',),
                **{name: ('smc',) for name in VARIANTS if name.startswith('improved_smc_')}}
 # Screens of earlier states of the `paper` reading, kept as measured; the code that ran them
 # is the commit named (their settings no longer exist as such).
@@ -104,6 +108,10 @@ def main():
     lines += ['## Another start set: 40 random directions, `improved` against `legacy`', '',
               compare_runs.table(compare_runs.load(ROOT / 'random_legacy'),
                                  compare_runs.load(ROOT / 'random_improved')), '']
+  if (ROOT / 'random_legacy').exists() and (ROOT / 'random_improved_smc_b02').exists():
+    lines += ['## The same 40 random directions, `improved` with SMC sigma 0.2 (SMC only)', '',
+              compare_runs.table(compare_runs.load(ROOT / 'random_legacy'),
+                                 compare_runs.load(ROOT / 'random_improved_smc_b02')), '']
   text = '\n'.join(lines)
   print(text)
   (ROOT / 'screens.md').write_text(text + '\n')
