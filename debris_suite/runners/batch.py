@@ -71,7 +71,47 @@ class EpisodeOutcome:
   reason: str = ''
 
 
-class _Group:
+class EpisodeRows:
+  """The host-side state of the episodes in a batched runner's rows, and how a row starts.
+
+  Shared by this runner's groups and the Warp backend's (`runners.warp.WarpGroup`). A
+  subclass sets `scene`, `physics` (the scratch physics episode starts are built in),
+  `spacecraft`, `body_mass`, `body_inertia` (per-row arrays) and `m0_mass`, `m0_inertia`
+  (the model's) before it calls `init_rows`.
+  """
+
+  def init_rows(self, scene_settings, task_settings, n: int) -> None:
+    """Capture logic, tracker, propellant kg, thrust N and bookkeeping for `n` rows."""
+    self.logic = CaptureLogic(self.spacecraft, task_settings, scene_settings.net.side_length_m,
+                              self.scene.contact_sensor_addresses(self.physics), n,
+                              target_boxes=self.scene.target_boxes(self.physics))
+    self.tracker = tracking.make_tracker(task_settings.controller, task_settings.gains,
+                                         scene_settings.satellite.thrust_limit_n)
+    self.propellant = self.spacecraft.initial_propellant(n)
+    self.thrust = np.zeros((n, 4, 3))
+    self.specs = [None] * n
+    self.limits = np.zeros(n)
+    self.steps = np.zeros(n, int)
+    self.starts = np.zeros((n, 3))
+
+  def start_row(self, row: int, spec: EpisodeSpec, task_settings) -> None:
+    """Builds `spec`'s start in the scratch physics and resets row `row`'s host state.
+
+    The caller copies the scratch state into its row and resets the row's logic."""
+    physics = self.physics
+    physics.reset()
+    self.starts[row] = starts.initialize(physics, self.scene, task_settings.start,
+                                         np.random.RandomState(spec.seed))
+    self.body_mass[row] = self.m0_mass
+    self.body_inertia[row] = self.m0_inertia
+    self.propellant[row] = self.spacecraft.satellite.propellant_kg
+    self.thrust[row] = 0.0
+    self.specs[row] = spec
+    self.limits[row] = registry.episode_time_limit(task_settings)
+    self.steps[row] = 0
+
+
+class _Group(EpisodeRows):
   """The batch, its scene and the per-row state for one group of compatible episodes."""
 
   def __init__(self, scene_settings, task_settings, nsim, nthread):
@@ -90,33 +130,13 @@ class _Group:
     self.sensordata = self.batch.bind('sensordata')
     self.body_mass = self.batch.expand('body_mass')
     self.body_inertia = self.batch.expand('body_inertia')
-    self.logic = CaptureLogic(self.spacecraft, task_settings, scene_settings.net.side_length_m,
-                              self.scene.contact_sensor_addresses(self.physics), nsim,
-                              target_boxes=self.scene.target_boxes(self.physics))
-    self.tracker = tracking.make_tracker(task_settings.controller, task_settings.gains,
-                                         scene_settings.satellite.thrust_limit_n)
-    self.propellant = self.spacecraft.initial_propellant(nsim)
-    self.thrust = np.zeros((nsim, 4, 3))
-    self.specs = [None] * nsim
-    self.limits = np.zeros(nsim)
-    self.steps = np.zeros(nsim, int)
-    self.starts = np.zeros((nsim, 3))
+    self.init_rows(scene_settings, task_settings, nsim)
     self.m0_mass = self.mj_model.body_mass.copy()
     self.m0_inertia = self.mj_model.body_inertia.copy()
 
   def start(self, row: int, spec: EpisodeSpec, task_settings) -> None:
-    physics = self.physics
-    physics.reset()
-    self.starts[row] = starts.initialize(physics, self.scene, task_settings.start,
-                                         np.random.RandomState(spec.seed))
-    mujoco.mj_getState(self.mj_model, physics.data.ptr, self.batch.state[row], _STATE)
-    self.body_mass[row] = self.m0_mass
-    self.body_inertia[row] = self.m0_inertia
-    self.propellant[row] = self.spacecraft.satellite.propellant_kg
-    self.thrust[row] = 0.0
-    self.specs[row] = spec
-    self.limits[row] = registry.episode_time_limit(task_settings)
-    self.steps[row] = 0
+    self.start_row(row, spec, task_settings)
+    mujoco.mj_getState(self.mj_model, self.physics.data.ptr, self.batch.state[row], _STATE)
     rows = np.zeros(len(self.specs), bool)
     rows[row] = True
     self.logic.reset(rows)

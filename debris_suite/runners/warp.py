@@ -55,13 +55,11 @@ from typing import Iterable, Iterator
 
 import numpy as np
 
-from debris_suite.agents import tracking
 from debris_suite.physics import health
 from debris_suite.physics.dynamics import SpacecraftDynamics
-from debris_suite.runners.batch import EpisodeOutcome, settings_group_key
+from debris_suite.runners.batch import EpisodeOutcome, EpisodeRows, settings_group_key
 from debris_suite.runners.spec import EpisodeSpec
-from debris_suite.suite import capture_task, registry, starts
-from debris_suite.suite.capture_logic import CaptureLogic
+from debris_suite.suite import capture_task
 from debris_suite.suite.scene import build_scene
 
 INSTALL_HINT = "the warp backend needs MuJoCo Warp: pip install '.[gpu]' (mujoco-warp, warp-lang)"
@@ -148,11 +146,12 @@ def default_device() -> str:
   return str(wp.get_preferred_device())
 
 
-class WarpGroup:
+class WarpGroup(EpisodeRows):
   """One MuJoCo Warp model with `nworld` worlds and the host-side state of their episodes.
 
-  The attribute names follow `runners.batch._Group`; `qpos`, `qvel`, `time`, `sensordata`,
-  `body_mass`, `body_inertia` and `xfrc` are float64 host arrays with a leading world axis.
+  The per-row host state and row starts are `runners.batch.EpisodeRows`'s; `qpos`, `qvel`,
+  `time`, `sensordata`, `body_mass`, `body_inertia` and `xfrc` are float64 host arrays with a
+  leading world axis.
   """
 
   def __init__(self, scene_settings, task_settings, nworld: int, device: str | None = None,
@@ -191,17 +190,7 @@ class WarpGroup:
     self.m0_inertia = model.body_inertia.copy()
     self.body_mass = np.tile(self.m0_mass, (nworld, 1))
     self.body_inertia = np.tile(self.m0_inertia, (nworld, 1, 1))
-    self.logic = CaptureLogic(self.spacecraft, task_settings, scene_settings.net.side_length_m,
-                              self.scene.contact_sensor_addresses(self.physics), nworld,
-                              target_boxes=self.scene.target_boxes(self.physics))
-    self.tracker = tracking.make_tracker(task_settings.controller, task_settings.gains,
-                                         scene_settings.satellite.thrust_limit_n)
-    self.propellant = self.spacecraft.initial_propellant(nworld)
-    self.thrust = np.zeros((nworld, 4, 3))
-    self.specs = [None] * nworld
-    self.limits = np.zeros(nworld)
-    self.steps = np.zeros(nworld, int)
-    self.starts = np.zeros((nworld, 3))
+    self.init_rows(scene_settings, task_settings, nworld)
     self.timing = collections.Counter()
     # On a GPU the step is captured once as a CUDA graph and replayed (kernel launches cost
     # more than the kernels at this size); `use_graph=False` launches kernel by kernel.
@@ -293,20 +282,9 @@ class WarpGroup:
     With `begin=False` the capture logic, tracker and state machine of the row are left for
     one `begin(rows)` over all rows started together (each call runs the batched logic over
     every world, so starting thousands of worlds one call each would cost n^2)."""
-    physics = self.physics
-    physics.reset()
-    self.starts[row] = starts.initialize(physics, self.scene, task_settings.start,
-                                         np.random.RandomState(spec.seed))
-    self.qpos[row] = physics.data.qpos
-    self.qvel[row] = physics.data.qvel
-    self.time[row] = physics.data.time
-    self.body_mass[row] = self.m0_mass
-    self.body_inertia[row] = self.m0_inertia
-    self.propellant[row] = self.spacecraft.satellite.propellant_kg
-    self.thrust[row] = 0.0
-    self.specs[row] = spec
-    self.limits[row] = registry.episode_time_limit(task_settings)
-    self.steps[row] = 0
+    self.start_row(row, spec, task_settings)
+    data = self.physics.data
+    self.qpos[row], self.qvel[row], self.time[row] = data.qpos, data.qvel, data.time
     if begin:
       rows = np.zeros(self.nworld, bool)
       rows[row] = True
