@@ -94,6 +94,16 @@ class EpisodeRows:
     self.steps = np.zeros(n, int)
     self.starts = np.zeros((n, 3))
 
+  def outcome(self, row: int, reason: str | None = None,
+              failed_at_s: float | None = None) -> EpisodeOutcome:
+    """Row `row`'s finished episode: 'done', or 'diverged' with `reason` at `failed_at_s` s."""
+    used = self.spacecraft.satellite.propellant_kg - self.propellant[row]
+    metrics = self.logic.metrics(row, used, self.starts[row]).to_record()
+    if reason is None:
+      return EpisodeOutcome(self.specs[row], 'done', metrics, int(self.steps[row]))
+    return EpisodeOutcome(self.specs[row], 'diverged', metrics, int(self.steps[row]),
+                          f'{reason} at t = {failed_at_s:.3f} s')
+
   def start_row(self, row: int, spec: EpisodeSpec, task_settings) -> None:
     """Builds `spec`'s start in the scratch physics and resets row `row`'s host state.
 
@@ -330,13 +340,7 @@ def _run_group(scene_settings, task_settings, shared, nsim, nthread, timing, sto
     logic.control(group.qpos, group.qvel, rows=active & ~diverged)
     finished = active & (diverged | logic.captured | (group.time >= group.limits))
     for row in np.flatnonzero(finished):
-      used = spacecraft.satellite.propellant_kg - group.propellant[row]
-      metrics = logic.metrics(row, used, group.starts[row]).to_record()
-      if diverged[row]:
-        yield EpisodeOutcome(group.specs[row], 'diverged', metrics, int(group.steps[row]),
-                             f'{reasons[row]} at t = {failed_at_s[row]:.3f} s')
-      else:
-        yield EpisodeOutcome(group.specs[row], 'done', metrics, int(group.steps[row]))
+      yield group.outcome(row, *((reasons[row], failed_at_s[row]) if diverged[row] else ()))
       member = shared.pop()
       if member is not None:
         group.start(row, *member)

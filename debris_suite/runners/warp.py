@@ -438,13 +438,7 @@ def episodes(group: WarpGroup, members: collections.deque, timing: dict | None =
       restart = np.zeros(group.nworld, bool)
       started = np.zeros(group.nworld, bool)
       for row in np.flatnonzero(finished):
-        used = spacecraft.satellite.propellant_kg - group.propellant[row]
-        metrics = logic.metrics(row, used, group.starts[row]).to_record()
-        if diverged[row]:
-          yield EpisodeOutcome(group.specs[row], 'diverged', metrics, int(group.steps[row]),
-                               f'{reasons[row]} at t = {failed_at_s[row]:.3f} s')
-        else:
-          yield EpisodeOutcome(group.specs[row], 'done', metrics, int(group.steps[row]))
+        yield group.outcome(row, *((reasons[row], failed_at_s[row]) if diverged[row] else ()))
         if timing is not None:
           timing['steps'] = timing.get('steps', 0) + int(group.steps[row])
         restart[row] = True
