@@ -1,8 +1,8 @@
-"""The paper's qualitative findings on the static sphere, checked on committed full runs.
+"""The paper's qualitative findings, checked on committed full runs.
 
 Run: `python bench/paper_findings.py [FOLDER ...]` -> `bench/results/paper_findings.md`
-(default folders: every committed full static_sphere run that exists: `static_sphere`
-(legacy), `static_sphere_paper`, `static_sphere_improved`).
+(default folders: every committed full run that exists: `static_sphere` (legacy),
+`static_sphere_paper`, `static_sphere_improved`, `static_sphere_10m`, `tumbling_paper`).
 
 The paper's findings ("Results", static case), one table each:
 1. SMC captures more often than PID, in every material.
@@ -11,6 +11,11 @@ The paper's findings ("Results", static case), one table each:
 3. SMC is slower than PID and meets Envisat with a larger effective area.
 4. SMC is much slower "when approaching Envisat from above and from the sides", less so from
    below (the paper attributes this to the solar array).
+
+The tumbling findings ("Results", tumbling case), for a run of `tumbling_capture` episodes:
+5. PID keeps a much higher capture rate than SMC "for all scenarios tested"; its drop with
+   the spin rate appears "only for tumbling speeds above 2 deg/s", SMC's "as early as 1 deg/s".
+6. Both struggle when the spin axis is perpendicular to the approach (alpha near 90 deg).
 
 Rates carry 95 % Wilson intervals; means of time and area carry a 95 % normal interval
 (1.96 standard errors). "Above" is a start direction more than 30 deg above Envisat's
@@ -32,7 +37,7 @@ from debris_suite.evaluation import stats  # noqa: E402
 
 RESULTS = pathlib.Path(__file__).parent / 'results'
 DEFAULT_RUNS = ('static_sphere', 'static_sphere_paper', 'static_sphere_improved',
-                'static_sphere_improved_v1')
+                'static_sphere_improved_v1', 'static_sphere_10m', 'tumbling_paper')
 NETS = ('edges', 'shell', 'elasticity')
 CONTROLLERS = ('pid', 'smc')
 BANDS = ('above', 'sides', 'below')
@@ -98,6 +103,43 @@ def findings(name: str, records: list) -> list:
   return lines + ['']
 
 
+def _axis(values) -> list:
+  return sorted({float(v) for v in values})
+
+
+def tumbling_findings(name: str, records: list) -> list:
+  """Markdown lines of the tumbling findings (5, 6) for one run's records."""
+  by = collections.defaultdict(list)
+  for record in records:
+    p = record['params']
+    by[p['controller'], float(p['spin_deg_s'])].append(record)
+    by[p['controller'], float(p['spin_deg_s']), float(p['alpha_deg'])].append(record)
+    by[p['controller'], None, float(p['alpha_deg'])].append(record)
+  spins = _axis(r['params']['spin_deg_s'] for r in records)
+  alphas = _axis(r['params']['alpha_deg'] for r in records)
+  nets = sorted({r['params']['net'] for r in records}, key=NETS.index)
+  controllers = [c for c in CONTROLLERS if by[c, spins[0]]]
+  header = lambda first, values, unit: (  # noqa: E731
+      [f'| {first} | ' + ' | '.join(f'{v:g} {unit}' for v in values) + ' |',
+       '|---' * (len(values) + 1) + '|'])
+  lines = [f'## {name} ({len(records)} episodes; nets: {", ".join(nets)})', '',
+           '5. Capture rate by spin rate (all alpha, beta and materials run):', '',
+           *header('controller', spins, 'deg/s')]
+  for controller in controllers:
+    lines.append(f'| {controller.upper()} | ' + ' | '.join(
+        _rate(by[controller, spin]) for spin in spins) + ' |')
+  lines += ['', '6. Capture rate by alpha, the spin axis from the approach direction (all '
+            'spin rates, beta and materials run; then spin rates of 1 deg/s and more):', '',
+            *header('controller, spin', alphas, 'deg')]
+  for controller in controllers:
+    lines.append(f'| {controller.upper()}, all | ' + ' | '.join(
+        _rate(by[controller, None, alpha]) for alpha in alphas) + ' |')
+    lines.append(f'| {controller.upper()}, >= 1 deg/s | ' + ' | '.join(
+        _rate([r for spin in spins if spin >= 1.0 for r in by[controller, spin, alpha]])
+        for alpha in alphas) + ' |')
+  return lines + ['']
+
+
 def main():
   parser = argparse.ArgumentParser(description=__doc__,
                                    formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -106,10 +148,13 @@ def main():
   args = parser.parse_args()
   folders = [pathlib.Path(f) for f in args.folders] or [
       RESULTS / name for name in DEFAULT_RUNS if (RESULTS / name).exists()]
-  lines = ['# The paper\'s qualitative findings on the full static sphere', '',
+  lines = ['# The paper\'s qualitative findings on full runs', '',
            'From `python bench/paper_findings.py` (see its docstring for the definitions).', '']
   for folder in folders:
-    lines += findings(folder.name, list(compare_runs.load(folder).values()))
+    records = list(compare_runs.load(folder).values())
+    tumbling = [r for r in records if r['task'] == 'tumbling_capture']
+    lines += (tumbling_findings(folder.name, tumbling) if tumbling
+              else findings(folder.name, records))
   text = '\n'.join(lines)
   pathlib.Path(args.out).write_text(text)
   print(text)
