@@ -1,19 +1,74 @@
 """The capture environment: a composer environment built from a task's parameters.
 
 `build_environment(name, seed, params)` is the one builder behind every registered factory
-(`suite.registry`); `CaptureEnvironment` names the episode in its physics errors.
+(`suite.registry`); `CaptureEnvironment` names the episode in its physics errors, compiles
+its model once and reads its observables through `DirectUpdater`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from dm_control import composer
+from dm_control.composer import observation
 from dm_control.rl import control
 
 from debris_suite.physics import health
 from debris_suite.suite.capture_task import CaptureTask
 from debris_suite.suite.parameters import episode_time_limit, settings_for
 from debris_suite.suite.scene import build_scene
+
+
+def _plain(enabled) -> bool:
+  """An enabled observable read once per control step, unbuffered, undelayed, unaggregated."""
+  return (enabled.update_interval == observation.updater.DEFAULT_UPDATE_INTERVAL and
+          enabled.delay == observation.updater.DEFAULT_DELAY and
+          enabled.buffer_size == observation.updater.DEFAULT_BUFFER_SIZE and
+          enabled.observable.aggregator is None)
+
+
+class DirectUpdater(observation.Updater):
+  """dm_control's observation updater, without its schedule when no observable needs one.
+
+  dm_control's `Updater` plans an update schedule and trims a buffer for every observable at
+  every control step, for update intervals, delays, multi-entry buffers and aggregators; a
+  capture task's 13 observables use none of them and the planning cost about as much as the
+  orbital force and thrust together. When every enabled observable is plain (interval 1, no
+  delay, a buffer of one, no aggregator), this one calls each observable once per control
+  step, after its last physics step (where dm_control's schedule calls it), and returns a copy
+  of `np.array` of the value, as dm_control's buffer does; otherwise it is dm_control's
+  `Updater`. `tests/suite/test_tasks.py` checks the two give the same observations.
+  """
+
+  def __init__(self, *args, **kwargs):
+    super().__init__(*args, **kwargs)
+    self._direct = False
+
+  def reset(self, physics, random_state):
+    super().reset(physics, random_state)
+    enabled = list(self._enabled_list)
+    self._direct = not self._is_nested and all(_plain(item) for item in enabled)
+    if self._direct:
+      self._names = list(self._enabled_structure)
+      self._callables = [item.observation_callable for item in enabled]
+      self._values = [item.buffer.read(0) for item in enabled]
+
+  def prepare_for_next_control_step(self):
+    if not self._direct:
+      super().prepare_for_next_control_step()
+
+  def update(self):
+    if not self._direct:
+      super().update()
+      return
+    self._step_counter += 1
+    if self._step_counter % self._physics_steps_per_control_step == 0:
+      self._values = [np.array(read()) for read in self._callables]
+
+  def get_observation(self):
+    if not self._direct:
+      return super().get_observation()
+    return type(self._enabled_structure)(
+        zip(self._names, [value.copy() for value in self._values]))
 
 
 class CaptureEnvironment(composer.Environment):
@@ -24,12 +79,26 @@ class CaptureEnvironment(composer.Environment):
   check raises `SimulationDivergedError` without knowing the episode. Both become a
   `SimulationDivergedError` (a `PhysicsError`) naming the episode (task, seed, parameters,
   episode number) and the time at which the failing physics step began.
+
+  Unless `recompile_mjcf_every_episode`, the model compiled here serves the first episode
+  too: dm_control compiles it once more at the first reset, for `initialize_episode_mjcf`
+  hooks that may change the MJCF, and the scene's only one (`Net.scope_flex_bodies`) has
+  already run in `build_scene` (about 40 ms per environment, bench/results/skips.md). The
+  observables are read through `DirectUpdater`.
   """
 
   def __init__(self, task, label: str, **kwargs):
     super().__init__(task, **kwargs)
     self._label = label
     self._episode = 0
+    if not self._recompile_mjcf_every_episode:
+      self._mjcf_never_compiled = False
+
+  def _make_observation_updater(self):
+    return DirectUpdater(self._task.observables, self._task.physics_steps_per_control_step,
+                         self._strip_singleton_obs_buffer_dim,
+                         self._delayed_observation_padding ==
+                         composer.ObservationPadding.INITIAL_VALUE)
 
   def reset(self):
     self._episode += 1

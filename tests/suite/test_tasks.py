@@ -3,6 +3,7 @@
 import mujoco
 import numpy as np
 import pytest
+from dm_control.composer import observation
 from dm_control.rl import control
 
 import debris_suite
@@ -77,6 +78,55 @@ def test_a_reused_environment_compiles_once_and_repeats_its_episodes_exactly():
   for a, b in zip(first, second):  # Masses and tanks were restored, not carried over.
     for key in a:
       np.testing.assert_array_equal(a[key], b[key])
+
+
+def _stock_dm_control(env):
+  """`env` as dm_control builds it: compiled again at its first reset, dm_control's updater."""
+  def make_updater():
+    return observation.Updater(env.task.observables, env.task.physics_steps_per_control_step,
+                               True, False)
+  env._make_observation_updater = make_updater  # pylint: disable=protected-access
+  env._mjcf_never_compiled = True  # pylint: disable=protected-access
+  return env
+
+
+@pytest.mark.parametrize('params', [dict(controller='smc', start=2),
+                                    dict(controller='pid', start=5, control_timestep_s=0.04,
+                                         physics_timestep_s=0.02)])
+def test_direct_observations_and_one_compile_match_dm_controls_own_loop(params):
+  envs = [debris_suite.load('static_capture', seed=3, time_limit_s=2.0, **params),
+          _stock_dm_control(debris_suite.load('static_capture', seed=3, time_limit_s=2.0,
+                                              **params))]
+  first_model = envs[0].physics.model.ptr
+  runs = []
+  for env in envs:
+    agent = debris_suite.make_agent(env)
+    timestep = env.reset()
+    observations = [timestep.observation]
+    while not timestep.last():
+      timestep = env.step(agent(timestep))
+      observations.append(timestep.observation)
+    runs.append((observations, env.task.metrics()))
+  assert envs[0].physics.model.ptr is first_model  # Not compiled again at the first reset.
+  assert envs[0]._observation_updater._direct  # pylint: disable=protected-access
+  (ours, our_metrics), (stock, stock_metrics) = runs
+  assert our_metrics == stock_metrics and len(ours) == len(stock) > 1
+  for a, b in zip(ours, stock):
+    assert list(a) == list(b)
+    for key in a:
+      assert a[key].dtype == b[key].dtype and a[key].tobytes() == b[key].tobytes(), key
+
+
+def test_a_buffered_observable_falls_back_to_dm_controls_updater():
+  env = debris_suite.load('static_capture', seed=3, time_limit_s=1.0)
+  env.task.task_observables['corner_positions'].buffer_size = 3
+  env._mjcf_never_compiled = True  # pylint: disable=protected-access  (new updater at reset)
+  timestep = env.reset()
+  assert not env._observation_updater._direct  # pylint: disable=protected-access
+  timestep = env.step(np.zeros(12))
+  assert timestep.observation['corner_positions'].shape == (3, 4, 3)
+  np.testing.assert_array_equal(timestep.observation['corner_positions'][-1],
+                                env.task.corner_positions(env.physics))
 
 
 def test_divergence_in_the_environment_loop_names_episode_time_and_cause():
