@@ -1,14 +1,33 @@
-"""Small vector geometry shared by the controller and the capture metrics."""
+"""Small vector geometry shared by the controller and the capture metrics.
+
+Both runners call these on arrays over a batch axis, the composer task with a batch of one,
+where numpy's general wrappers (`np.cross`, `np.linalg.norm`, `np.roll`) cost more than their
+arithmetic; `cross` and `norm` here do the same floating-point operations in the same order
+(so the same bits) with fewer calls.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
+_CROSS_FIRST = np.array([1, 2, 0])  # a x b = a[1 2 0] * b[2 0 1] - a[2 0 1] * b[1 2 0].
+_CROSS_SECOND = np.array([2, 0, 1])
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+  """a x b along the last axis, (..., 3): `np.cross`'s products and differences."""
+  return a[..., _CROSS_FIRST] * b[..., _CROSS_SECOND] - a[..., _CROSS_SECOND] * b[..., _CROSS_FIRST]
+
+
+def norm(vectors: np.ndarray, keepdims: bool = False) -> np.ndarray:
+  """Euclidean norm along the last axis: `np.linalg.norm(vectors, axis=-1)`'s arithmetic."""
+  return np.sqrt(np.add.reduce(vectors * vectors, axis=-1, keepdims=keepdims))
+
 
 def unit(vectors: np.ndarray) -> np.ndarray:
   """Vectors scaled to unit length along the last axis (zero vectors stay zero)."""
-  norm = np.linalg.norm(vectors, axis=-1, keepdims=True)
-  return vectors / np.where(norm > 0, norm, 1.0)
+  length = norm(vectors, keepdims=True)
+  return vectors / np.where(length > 0, length, 1.0)
 
 
 def projected_area(corners_m: np.ndarray, direction: np.ndarray) -> np.ndarray:
@@ -21,8 +40,9 @@ def projected_area(corners_m: np.ndarray, direction: np.ndarray) -> np.ndarray:
   Returns:
     (...,) m^2 (the vector-area formula, 1/2 |sum p_i x p_i+1 . d|).
   """
-  cross = np.cross(corners_m, np.roll(corners_m, -1, axis=-2)).sum(axis=-2)
-  return 0.5 * np.abs(np.sum(cross * direction, axis=-1))
+  following = np.arange(1, corners_m.shape[-2] + 1) % corners_m.shape[-2]  # np.roll(-1).
+  vector_area = np.add.reduce(cross(corners_m, corners_m[..., following, :]), axis=-2)
+  return 0.5 * np.abs(np.add.reduce(vector_area * direction, axis=-1))
 
 
 def quaternion_to_matrix(quaternion: np.ndarray) -> np.ndarray:
@@ -51,10 +71,10 @@ def distance_to_boxes(points_m: np.ndarray, centres_m: np.ndarray, half_sizes_m:
   relative = points_m[..., None, :] - centres_m  # (..., P, G, 3)
   local = (relative[..., :, None] * rotations).sum(axis=-2)  # R^T (p - c).
   outside = np.maximum(np.abs(local) - half_sizes_m, 0.0)
-  return np.linalg.norm(outside, axis=-1).min(axis=-1)
+  return norm(outside).min(axis=-1)
 
 
 def max_pairwise_distance(points_m: np.ndarray) -> np.ndarray:
   """Largest distance between any two of K points, (..., K, 3) -> (...,) m."""
   difference = points_m[..., :, None, :] - points_m[..., None, :, :]
-  return np.linalg.norm(difference, axis=-1).max(axis=(-1, -2))
+  return norm(difference).max(axis=(-1, -2))

@@ -133,37 +133,64 @@ class MachineState(batch_state.BatchState):
   backing_off: np.ndarray = batch_state.field(False)
 
 
-def plane_normal(corners_m: np.ndarray) -> np.ndarray:
-  """Normal of the corners' best-fit plane (smallest principal component), (B, 3)."""
-  centred = corners_m - corners_m.mean(axis=-2, keepdims=True)
+_EYE = np.eye(3)
+_SKEW_UPPER = [1, 2, 5]  # (0, 1), (0, 2), (1, 2) of a flattened 3 x 3 matrix.
+_SKEW_OF_AXIS = [2, 1, 0]  # ... hold -k_z, k_y, -k_x.
+_SKEW_SIGNS = np.array([-1.0, 1.0, -1.0])
+
+
+def _mean_of_corners(corners_m: np.ndarray, keepdims: bool = False) -> np.ndarray:
+  """`corners_m.mean(axis=-2)`: the same sum and division, without `mean`'s wrapper."""
+  return np.add.reduce(corners_m, axis=-2, keepdims=keepdims) / corners_m.shape[-2]
+
+
+def plane_normal(corners_m: np.ndarray, centroid_m: np.ndarray | None = None) -> np.ndarray:
+  """Normal of the corners' best-fit plane (smallest principal component), (B, 3).
+
+  Args:
+    corners_m: (B, K, 3) m.
+    centroid_m: Their mean, (B, 3) m, if already known.
+  """
+  if centroid_m is None:
+    centroid_m = _mean_of_corners(corners_m)
+  centred = corners_m - centroid_m[:, None]
   # Broadcast products summed over the corners, not einsum: einsum's summation order (and so
   # the last bit) depends on the batch size, and both runners must agree to the bit.
-  covariance = (centred[:, :, :, None] * centred[:, :, None, :]).sum(axis=1)
+  covariance = np.add.reduce(centred[:, :, :, None] * centred[:, :, None, :], axis=1)
   _, vectors = np.linalg.eigh(covariance)
   return vectors[..., :, 0]
 
 
 def _rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
   """Rotation matrices taking unit vectors a to b, (B, 3, 3) (Rodrigues)."""
-  axis = np.cross(a, b)
-  sine = np.linalg.norm(axis, axis=-1)
-  cosine = np.sum(a * b, axis=-1)
+  axis = geometry.cross(a, b)
+  sine = geometry.norm(axis)
+  cosine = np.add.reduce(a * b, axis=-1)
   k = axis / np.maximum(sine, 1e-12)[:, None]
-  skew = np.zeros(a.shape[:-1] + (3, 3))
-  skew[..., 0, 1], skew[..., 0, 2], skew[..., 1, 2] = -k[..., 2], k[..., 1], -k[..., 0]
+  skew = np.zeros(a.shape[:-1] + (9,))
+  skew[:, _SKEW_UPPER] = k[:, _SKEW_OF_AXIS] * _SKEW_SIGNS
+  skew = skew.reshape(a.shape[:-1] + (3, 3))
   skew = skew - np.swapaxes(skew, -1, -2)
   angle = np.arctan2(sine, cosine)[:, None, None]
-  skew2 = (skew[:, :, :, None] * skew[:, None, :, :]).sum(axis=2)  # skew @ skew, bit-stable.
-  return np.eye(3) + np.sin(angle) * skew + (1 - np.cos(angle)) * skew2
+  skew2 = np.add.reduce(skew[:, :, :, None] * skew[:, None, :, :], axis=2)  # skew @ skew.
+  return _EYE + np.sin(angle) * skew + (1 - np.cos(angle)) * skew2
 
 
-def alignment(corners_m: np.ndarray, target_m: np.ndarray):
-  """(theta rad (B,), target-facing normal (B, 3), unit net -> target vector (B, 3))."""
-  centroid = corners_m.mean(axis=-2)
+def alignment(corners_m: np.ndarray, target_m: np.ndarray, centroid_m: np.ndarray | None = None):
+  """(theta rad (B,), target-facing normal (B, 3), unit net -> target vector (B, 3)).
+
+  Args:
+    corners_m: (B, 4, 3) m.
+    target_m: (B, 3) m.
+    centroid_m: The corners' mean, (B, 3) m, if already known.
+  """
+  centroid = _mean_of_corners(corners_m) if centroid_m is None else centroid_m
   towards = geometry.unit(target_m - centroid)
-  normal = plane_normal(corners_m)
-  normal = np.where(np.sum(normal * towards, -1, keepdims=True) < 0, -normal, normal)
-  theta = np.arccos(np.clip(np.sum(normal * towards, -1), -1.0, 1.0))
+  normal = plane_normal(corners_m, centroid)
+  normal = np.where(np.add.reduce(normal * towards, axis=-1, keepdims=True) < 0, -normal,
+                    normal)
+  cosine = np.add.reduce(normal * towards, axis=-1)
+  theta = np.arccos(np.minimum(np.maximum(cosine, -1.0), 1.0))  # np.clip's arithmetic.
   return theta, normal, towards
 
 
@@ -202,12 +229,12 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
     raise ValueError('off_target is needed when fsm.loss_distance_m is set')
   if settings.envelop_speed_m_s is not None and corner_velocities_m_s is None:
     raise ValueError('corner_velocities_m_s is needed when fsm.envelop_speed_m_s is set')
-  centroid = corners_m.mean(axis=-2)
-  theta, normal, towards = alignment(corners_m, target_m)
+  centroid = _mean_of_corners(corners_m)
+  theta, normal, towards = alignment(corners_m, target_m, centroid)
   # Orienting targets: rotate the corners onto theta = 0, stretched to the full radius.
   rotation = _rotation_between(normal, towards)
   offsets = (rotation[:, None, :, :] * (corners_m - centroid[:, None])[:, :, None, :]).sum(-1)
-  offsets -= np.sum(offsets * towards[:, None], -1, keepdims=True) * towards[:, None]
+  offsets -= np.add.reduce(offsets * towards[:, None], axis=-1, keepdims=True) * towards[:, None]
   radius = stretched_side_m / np.sqrt(2.0)
   spokes = radius * geometry.unit(offsets)
   area_ok = geometry.projected_area(corners_m, towards) >= settings.min_area_fraction * \
@@ -253,7 +280,7 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
     now = capturing & ~state.enveloped & in_contact & (
         geometry.max_pairwise_distance(corners_m) <= settings.envelop_spread_m)
     if settings.envelop_speed_m_s is not None:
-      now &= np.linalg.norm(corner_velocities_m_s, axis=-1).max(axis=-1) <= \
+      now &= geometry.norm(corner_velocities_m_s).max(axis=-1) <= \
           settings.envelop_speed_m_s
     held = corners_m - target_m[:, None]
     if settings.envelop_squeeze_m:
@@ -267,8 +294,9 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
     state.enveloped = (state.enveloped | now) & capturing & ~released
   approach = centroid[:, None] + spokes + (target_m - centroid)[:, None]
   meeting_point = _closing_point(settings, state, centroid, target_m)
-  closing = np.broadcast_to(meeting_point[:, None], corners_m.shape)
-  closing = np.where(state.enveloped[:, None, None], target_m[:, None] + state.hold_offsets_m,
-                     closing)
+  closing = meeting_point[:, None]  # Broadcast over the corners by the np.where below.
+  if settings.envelop_spread_m is not None:  # Otherwise nothing is ever enveloped.
+    closing = np.where(state.enveloped[:, None, None], target_m[:, None] + state.hold_offsets_m,
+                       closing)
   return np.where(capturing[:, None, None], closing,
                   np.where((phase == APPROACHING)[:, None, None], approach, oriented))
