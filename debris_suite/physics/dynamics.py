@@ -24,17 +24,26 @@ from debris_suite.physics.point_masses import PointMassIndex
 
 def external_forces(index: PointMassIndex, orbit_settings: orbit.OrbitSettings,
                     qpos: np.ndarray, qvel: np.ndarray, body_mass: np.ndarray,
-                    time_s) -> np.ndarray:
-  """Orbital force m a(x, v, t) on every point mass, (B, P, 3) N, from (B, nq), (B, nv)."""
+                    time_s, reference: orbit.ReferenceTable | None = None) -> np.ndarray:
+  """Orbital force m a(x, v, t) on every point mass, (B, P, 3) N, from (B, nq), (B, nv).
+
+  `reference`, a table of the reference orbit at the step's times (B,) s, spares solving
+  Kepler's equation at every step; the force is the same with or without it.
+  """
   if orbit_settings.model == 'none':
     return np.zeros(qpos.shape[:-1] + (len(index.body_ids), 3))
+  known = None if reference is None or orbit_settings.model == 'cw' else reference.at(time_s)
   acceleration = orbit.acceleration(orbit_settings, index.positions(qpos),
-                                    index.velocities(qvel), time_s)
+                                    index.velocities(qvel), time_s, known)
   return index.masses(body_mass)[..., None] * acceleration
 
 
 class SpacecraftModel:
   """Batched thrust, orbital force and propellant arithmetic of one scene layout.
+
+  Attributes:
+    reference: The reference orbit at the times the runs visit (`orbit.ReferenceTable`),
+      shared by every row and episode of this layout.
 
   Args:
     index: The scene's point masses.
@@ -55,6 +64,7 @@ class SpacecraftModel:
     self.orbit = orbit_settings
     self.timestep_s = timestep_s
     self.inertia_per_kg = satellite.inertia_per_kg()
+    self.reference = orbit.ReferenceTable(orbit_settings, timestep_s)
 
   def initial_propellant(self, batch: int) -> np.ndarray:
     return np.full((batch, 4), float(self.satellite.propellant_kg))
@@ -70,7 +80,8 @@ class SpacecraftModel:
 
   def forces(self, qpos, qvel, body_mass, time_s, thrust_n):
     """(total force, orbital force) on every point mass, both (B, P, 3) N."""
-    orbital = external_forces(self.index, self.orbit, qpos, qvel, body_mass, time_s)
+    orbital = external_forces(self.index, self.orbit, qpos, qvel, body_mass, time_s,
+                              self.reference)
     total = orbital.copy()
     total[:, self.corner_rows] += thrust_n
     return total, orbital

@@ -121,6 +121,55 @@ def reference_state(settings: OrbitSettings, time_s) -> ReferenceState:
   return ReferenceState(radius, fdot, fddot)
 
 
+class ReferenceTable:
+  """`reference_state` at the times a fixed-step simulation visits, computed in blocks.
+
+  A run of fixed steps visits t, t + dt, (t + dt) + dt, ... (MuJoCo adds the step to its
+  clock), the same times for every episode that starts at the same time; Kepler's equation
+  (`KEPLER_ITERATIONS` Newton steps) costs more than the rest of the orbital force on a batch
+  of one. At a time it has not seen, the table computes it and the next `block - 1` grid times
+  in one `reference_state` call; the arithmetic is elementwise, so every value has the bits a
+  call at that time alone gives, and a time off the grid is simply computed when it comes.
+
+  Args:
+    settings: The reference orbit.
+    timestep_s: The simulation's step, s.
+    block: Grid times computed per call.
+    capacity: Times kept; the table starts again when it is full.
+  """
+
+  def __init__(self, settings: OrbitSettings, timestep_s: float, block: int = 256,
+               capacity: int = 1 << 17):
+    self._settings = settings
+    self._timestep_s = float(timestep_s)
+    self._block = block
+    self._capacity = capacity
+    self._states = {}
+
+  def _compute_from(self, time_s: float) -> None:
+    times = [time_s]
+    for _ in range(self._block - 1):
+      times.append(times[-1] + self._timestep_s)  # As MuJoCo advances its clock.
+    state = reference_state(self._settings, np.array(times))
+    if len(self._states) + len(times) > self._capacity:
+      self._states.clear()
+    self._states.update(zip(times, zip(state.radius_m.tolist(),
+                                       state.anomaly_rate_rad_s.tolist(),
+                                       state.anomaly_accel_rad_s2.tolist())))
+
+  def at(self, time_s: np.ndarray) -> ReferenceState:
+    """The reference orbit at times (B,) s, as `reference_state(settings, time_s)`."""
+    rows = []
+    for time in np.asarray(time_s, dtype=float).tolist():
+      state = self._states.get(time)
+      if state is None:
+        self._compute_from(time)
+        state = self._states[time]
+      rows.append(state)
+    radius, rate, accel = zip(*rows)
+    return ReferenceState(np.array(radius), np.array(rate), np.array(accel))
+
+
 def _per_row(value, ndim):
   """A per-simulation value (B,) reshaped to broadcast over the point-mass axes."""
   value = np.asarray(value)
@@ -128,7 +177,7 @@ def _per_row(value, ndim):
 
 
 def acceleration(settings: OrbitSettings, position: np.ndarray, velocity: np.ndarray,
-                 time_s: float) -> np.ndarray:
+                 time_s: float, reference: ReferenceState | None = None) -> np.ndarray:
   """Relative acceleration of point masses in the Hill frame, m/s^2.
 
   Args:
@@ -137,6 +186,7 @@ def acceleration(settings: OrbitSettings, position: np.ndarray, velocity: np.nda
     velocity: Velocities relative to the rotating Hill frame, (..., 3) m/s.
     time_s: Time since the start, s (sets the true anomaly for `ya` and `nonlinear`): a
       scalar, or one time per leading batch row (B,) of `position` (B, ..., 3).
+    reference: `reference_state(settings, time_s)` if already known (a `ReferenceTable`'s).
 
   Returns:
     Accelerations, same shape as `position`, m/s^2.
@@ -150,7 +200,7 @@ def acceleration(settings: OrbitSettings, position: np.ndarray, velocity: np.nda
   if settings.model == 'cw':
     n = settings.mean_motion_rad_s
     return np.stack([3 * n * n * x + 2 * n * vy, -2 * n * vx, -n * n * z], axis=-1)
-  ref = reference_state(settings, time_s)
+  ref = reference_state(settings, time_s) if reference is None else reference
   w = _per_row(ref.anomaly_rate_rad_s, x.ndim)
   wdot = _per_row(ref.anomaly_accel_rad_s2, x.ndim)
   r = _per_row(ref.radius_m, x.ndim)

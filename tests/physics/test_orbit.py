@@ -98,3 +98,20 @@ def test_cw_closed_form_solves_the_cw_equations():
 def test_none_model_applies_no_force():
   assert not np.any(orbit.acceleration(OrbitSettings(model='none'), np.ones((4, 3)),
                                        np.ones((4, 3)), 0.0))
+
+
+@pytest.mark.parametrize('eccentricity', [0.0, 0.05])
+def test_reference_table_gives_reference_state_bit_for_bit(eccentricity):
+  settings = OrbitSettings(eccentricity=eccentricity, true_anomaly0_rad=0.3)
+  table = orbit.ReferenceTable(settings, 0.02, block=16, capacity=40)
+  clock, times = 0.0, []
+  for _ in range(100):  # MuJoCo's clock, then some times off the grid, in batches.
+    times.append(clock)
+    clock += 0.02
+  times += [0.123, 7.0, 1e4]
+  for start in range(0, len(times), 3):
+    batch = np.array(times[start:start + 3])
+    got, want = table.at(batch), orbit.reference_state(settings, batch)
+    for field in ('radius_m', 'anomaly_rate_rad_s', 'anomaly_accel_rad_s2'):
+      assert getattr(got, field).tobytes() == getattr(want, field).tobytes()
+  assert len(table._states) <= 40  # pylint: disable=protected-access
