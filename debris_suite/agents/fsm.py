@@ -230,17 +230,6 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
   if settings.envelop_speed_m_s is not None and corner_velocities_m_s is None:
     raise ValueError('corner_velocities_m_s is needed when fsm.envelop_speed_m_s is set')
   centroid = _mean_of_corners(corners_m)
-  theta, normal, towards = alignment(corners_m, target_m, centroid)
-  # Orienting targets: rotate the corners onto theta = 0, stretched to the full radius.
-  rotation = _rotation_between(normal, towards)
-  offsets = (rotation[:, None, :, :] * (corners_m - centroid[:, None])[:, :, None, :]).sum(-1)
-  offsets -= np.add.reduce(offsets * towards[:, None], axis=-1, keepdims=True) * towards[:, None]
-  radius = stretched_side_m / np.sqrt(2.0)
-  spokes = radius * geometry.unit(offsets)
-  area_ok = geometry.projected_area(corners_m, towards) >= settings.min_area_fraction * \
-      stretched_side_m**2
-  aligned = theta < np.deg2rad(settings.max_alignment_deg)
-
   previous_phase = state.phase
   state.steps_without_contact = np.where(in_contact, 0, state.steps_without_contact + 1)
   lost = (state.phase == CAPTURING) & (state.steps_without_contact >= settings.contact_loss_steps)
@@ -262,11 +251,32 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
       anchor = np.where(lost[:, None], anchor + settings.retreat_m * geometry.unit(anchor),
                         anchor)
     state.anchor_m = np.where(latch[:, None], anchor, state.anchor_m)
-    oriented = (target_m + state.anchor_m)[:, None] + spokes
+  # The orienting and approaching targets, and the test that ends orienting, are computed
+  # only when some row needs them (rows capturing use neither; it changes no value).
+  free = phase != CAPTURING
+  if free.any():
+    theta, normal, towards = alignment(corners_m, target_m, centroid)
+    # Orienting targets: rotate the corners onto theta = 0, stretched to the full radius.
+    rotation = _rotation_between(normal, towards)
+    offsets = (rotation[:, None, :, :] * (corners_m - centroid[:, None])[:, :, None, :]).sum(-1)
+    offsets -= np.add.reduce(offsets * towards[:, None], axis=-1,
+                             keepdims=True) * towards[:, None]
+    radius = stretched_side_m / np.sqrt(2.0)
+    spokes = radius * geometry.unit(offsets)
+    if settings.anchor_orienting:
+      oriented = (target_m + state.anchor_m)[:, None] + spokes
+    else:
+      oriented = centroid[:, None] + spokes
+    orienting = (phase == ORIENTING) & ~state.backing_off
+    if orienting.any():
+      area_ok = geometry.projected_area(corners_m, towards) >= settings.min_area_fraction * \
+          stretched_side_m**2
+      aligned = theta < np.deg2rad(settings.max_alignment_deg)
+      phase = np.where(orienting & aligned & area_ok, APPROACHING, phase)
+    approach = centroid[:, None] + spokes + (target_m - centroid)[:, None]
+    free_targets = np.where((phase == APPROACHING)[:, None, None], approach, oriented)
   else:
-    oriented = centroid[:, None] + spokes
-  phase = np.where((phase == ORIENTING) & aligned & area_ok & ~state.backing_off,
-                   APPROACHING, phase)
+    free_targets = corners_m  # Never chosen below: every row is capturing.
   state.phase = phase
 
   capturing = phase == CAPTURING
@@ -292,11 +302,9 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
     # hold is released and the corners close again, until contact comes back.
     released = state.steps_without_contact >= settings.contact_loss_steps
     state.enveloped = (state.enveloped | now) & capturing & ~released
-  approach = centroid[:, None] + spokes + (target_m - centroid)[:, None]
   meeting_point = _closing_point(settings, state, centroid, target_m)
   closing = meeting_point[:, None]  # Broadcast over the corners by the np.where below.
   if settings.envelop_spread_m is not None:  # Otherwise nothing is ever enveloped.
     closing = np.where(state.enveloped[:, None, None], target_m[:, None] + state.hold_offsets_m,
                        closing)
-  return np.where(capturing[:, None, None], closing,
-                  np.where((phase == APPROACHING)[:, None, None], approach, oriented))
+  return np.where(capturing[:, None, None], closing, free_targets)

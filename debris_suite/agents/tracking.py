@@ -26,7 +26,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from debris_suite import validation
+from debris_suite import geometry, validation
 
 
 @dataclasses.dataclass(frozen=True)
@@ -160,7 +160,7 @@ class PidTracker(_Tracker):
     scale = masses_kg[..., None] if g.per_unit_mass else 1.0
     command = scale * (g.kp * error + g.ki * integral + g.kd * rate)
     if g.anti_windup:
-      within = np.linalg.norm(command, axis=-1, keepdims=True) <= self.thrust_limit_n
+      within = geometry.norm(command, keepdims=True) <= self.thrust_limit_n
       integral = np.where(within, integral, self._integral + 0.0 * error)
       command = scale * (g.kp * error + g.ki * integral + g.kd * rate)
     self._integral = integral

@@ -86,16 +86,18 @@ def step_causes(qpos: np.ndarray, qvel: np.ndarray, time_s: np.ndarray,
   """
   qpos, qvel = np.asarray(qpos), np.asarray(qvel)
   causes = np.full(qpos.shape[0], '', dtype=object)
-  finite_state = np.isfinite(qpos).all(axis=1) & np.isfinite(qvel).all(axis=1)
+  finite_state = (np.logical_and.reduce(np.isfinite(qpos), axis=1) &
+                  np.logical_and.reduce(np.isfinite(qvel), axis=1))
   clock_back = np.asarray(time_s) < np.asarray(time_before_s) + 0.5 * timestep_s
   rules = [(~finite_state, NON_FINITE_STATE)]
   if force_n is not None:
     force_n = np.asarray(force_n)
-    rules.append((~np.isfinite(force_n.reshape(force_n.shape[0], -1)).all(axis=1),
-                  NON_FINITE_FORCE))
+    rules.append((~np.logical_and.reduce(np.isfinite(force_n.reshape(force_n.shape[0], -1)),
+                                         axis=1), NON_FINITE_FORCE))
   rules.append((clock_back, CLOCK_WENT_BACK))
   for failed, cause in reversed(rules):  # The first rule's cause written last, so it wins.
-    causes[failed] = cause
+    if failed.any():
+      causes[failed] = cause
   if warnings_before is not None:
     counted = (warnings_after[:, _FATAL_INDICES, _NUMBER] >
                warnings_before[:, _FATAL_INDICES, _NUMBER])

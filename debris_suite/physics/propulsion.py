@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from debris_suite import constants
+from debris_suite import constants, geometry
 
 
 def clip_thrust(command_n: np.ndarray, thrust_limit_n, propellant_kg: np.ndarray,
@@ -30,9 +30,9 @@ def clip_thrust(command_n: np.ndarray, thrust_limit_n, propellant_kg: np.ndarray
     most propellant * Isp * g0 / dt.
   """
   command_n = np.asarray(command_n, dtype=float)
-  if not np.all(np.isfinite(command_n)):
+  if not np.isfinite(command_n).all():
     raise ValueError('thrust command must be finite (got NaN or Inf)')
-  norm = np.linalg.norm(command_n, axis=-1)
+  norm = geometry.norm(command_n)
   deliverable = np.maximum(np.asarray(propellant_kg, dtype=float), 0.0) * \
       np.asarray(specific_impulse_s) * constants.STANDARD_GRAVITY_M_S2 / timestep_s
   allowed = np.minimum(np.asarray(thrust_limit_n, dtype=float), deliverable)
@@ -42,5 +42,5 @@ def clip_thrust(command_n: np.ndarray, thrust_limit_n, propellant_kg: np.ndarray
 
 def propellant_spent(thrust_n: np.ndarray, specific_impulse_s, timestep_s: float) -> np.ndarray:
   """Propellant used by a step of constant thrust, (..., S) kg: |F| dt / (Isp g0)."""
-  return np.linalg.norm(thrust_n, axis=-1) * timestep_s / (
+  return geometry.norm(thrust_n) * timestep_s / (
       np.asarray(specific_impulse_s) * constants.STANDARD_GRAVITY_M_S2)

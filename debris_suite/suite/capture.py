@@ -60,7 +60,7 @@ def conditions_met(criteria: CaptureCriteria, in_contact: np.ndarray, corners_m:
                    net_velocity_m_s: np.ndarray, debris_velocity_m_s: np.ndarray) -> np.ndarray:
   """Whether all three capture conditions hold this step, (...,) bool."""
   close = satellite_spread(corners_m) <= criteria.max_satellite_spread_m
-  slow = np.linalg.norm(net_velocity_m_s - debris_velocity_m_s, axis=-1) <= \
+  slow = geometry.norm(net_velocity_m_s - debris_velocity_m_s) <= \
       criteria.max_relative_speed_m_s
   return np.asarray(in_contact, dtype=bool) & close & slow
 

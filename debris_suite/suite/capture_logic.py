@@ -142,7 +142,7 @@ class CaptureLogic:
     state.in_contact = self.net_contacts(sensordata) > 0
     corners = positions[:, self._spacecraft.corner_rows]
     first = state.in_contact & np.isnan(state.first_contact_s)
-    if np.any(first):
+    if first.any():
       state.first_contact_s = np.where(first, time_s, state.first_contact_s)
       area = capture.effective_area(corners, positions[:, 1:].mean(axis=1), positions[:, 0])
       state.effective_area_m2 = np.where(first, area, state.effective_area_m2)
@@ -157,8 +157,7 @@ class CaptureLogic:
     met = capture.conditions_met(self._criteria, touching, corners, net_velocity,
                                  velocities[:, 0])
     state.hold = capture.update_hold(state.hold, met)
-    state.peak_thrust_n = np.maximum(state.peak_thrust_n,
-                                     np.linalg.norm(thrust_n, axis=-1).max(axis=-1))
+    state.peak_thrust_n = np.maximum(state.peak_thrust_n, geometry.norm(thrust_n).max(axis=-1))
     done = ~state.captured & (state.hold >= self._criteria.hold_steps)
     state.time_to_capture_s = np.where(done, time_s - self._hold_time_s, state.time_to_capture_s)
     state.captured = state.captured | done
@@ -174,7 +173,6 @@ class CaptureLogic:
     if rows is not None:
       before, machine_before = self.state.copy(), self.machine.copy()
     positions = self._spacecraft.index.positions(qpos)
-    velocities = self._spacecraft.index.velocities(qvel)
     corners = self._spacecraft.corner_rows
     if not self._guidance_on:  # guidance_mode='off': the agent does the whole job.
       self.state.targets = positions[:, corners].copy()
@@ -183,9 +181,13 @@ class CaptureLogic:
       return self.state.targets
     off_target = (None if self._machine_settings.loss_distance_m is None
                   else self.off_target(qpos))
+    relative_velocities = None  # The machine reads them only for `envelop_speed_m_s`.
+    if self._machine_settings.envelop_speed_m_s is not None:
+      velocities = self._spacecraft.index.velocities(qvel)
+      relative_velocities = velocities[:, corners] - velocities[:, :1]
     self.state.targets = fsm.step(self._machine_settings, self.machine, positions[:, corners],
                                   positions[:, 0], self.state.in_contact, self._side_length_m,
-                                  off_target, velocities[:, corners] - velocities[:, :1])
+                                  off_target, relative_velocities)
     if rows is not None:
       self.state.keep(rows, before)
       self.machine.keep(rows, machine_before)
