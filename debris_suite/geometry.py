@@ -1,9 +1,9 @@
 """Small vector geometry shared by the controller and the capture metrics.
 
 Both runners call these on arrays over a batch axis, the composer task with a batch of one,
-where numpy's general wrappers (`np.cross`, `np.linalg.norm`, `np.roll`) cost more than their
-arithmetic; `cross` and `norm` here do the same floating-point operations in the same order
-(so the same bits) with fewer calls.
+where numpy's general wrappers (`np.cross`, `np.linalg.norm`, `np.roll`, fancy indexing) cost
+more than their arithmetic; `cross` and `norm` here do the same floating-point operations in
+the same order (so the same bits) with fewer calls, and `take` copies what an index would.
 """
 
 from __future__ import annotations
@@ -16,7 +16,8 @@ _CROSS_SECOND = np.array([2, 0, 1])
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
   """a x b along the last axis, (..., 3): `np.cross`'s products and differences."""
-  return a[..., _CROSS_FIRST] * b[..., _CROSS_SECOND] - a[..., _CROSS_SECOND] * b[..., _CROSS_FIRST]
+  return (a.take(_CROSS_FIRST, axis=-1) * b.take(_CROSS_SECOND, axis=-1) -
+          a.take(_CROSS_SECOND, axis=-1) * b.take(_CROSS_FIRST, axis=-1))
 
 
 def norm(vectors: np.ndarray, keepdims: bool = False) -> np.ndarray:
@@ -41,7 +42,7 @@ def projected_area(corners_m: np.ndarray, direction: np.ndarray) -> np.ndarray:
     (...,) m^2 (the vector-area formula, 1/2 |sum p_i x p_i+1 . d|).
   """
   following = np.arange(1, corners_m.shape[-2] + 1) % corners_m.shape[-2]  # np.roll(-1).
-  vector_area = np.add.reduce(cross(corners_m, corners_m[..., following, :]), axis=-2)
+  vector_area = np.add.reduce(cross(corners_m, corners_m.take(following, axis=-2)), axis=-2)
   return 0.5 * np.abs(np.add.reduce(vector_area * direction, axis=-1))
 
 

@@ -134,8 +134,8 @@ class MachineState(batch_state.BatchState):
 
 
 _EYE = np.eye(3)
-_SKEW_UPPER = [1, 2, 5]  # (0, 1), (0, 2), (1, 2) of a flattened 3 x 3 matrix.
-_SKEW_OF_AXIS = [2, 1, 0]  # ... hold -k_z, k_y, -k_x.
+_SKEW_UPPER = np.array([1, 2, 5])  # (0, 1), (0, 2), (1, 2) of a flattened 3 x 3 matrix ...
+_SKEW_OF_AXIS = np.array([2, 1, 0])  # ... hold -k_z, k_y, -k_x.
 _SKEW_SIGNS = np.array([-1.0, 1.0, -1.0])
 
 
@@ -168,7 +168,7 @@ def _rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
   cosine = np.add.reduce(a * b, axis=-1)
   k = axis / np.maximum(sine, 1e-12)[:, None]
   skew = np.zeros(a.shape[:-1] + (9,))
-  skew[:, _SKEW_UPPER] = k[:, _SKEW_OF_AXIS] * _SKEW_SIGNS
+  skew[:, _SKEW_UPPER] = k.take(_SKEW_OF_AXIS, axis=-1) * _SKEW_SIGNS
   skew = skew.reshape(a.shape[:-1] + (3, 3))
   skew = skew - np.swapaxes(skew, -1, -2)
   angle = np.arctan2(sine, cosine)[:, None, None]

@@ -50,7 +50,12 @@ def warning_records(data: mujoco.MjData) -> np.ndarray:
 
   The layout of `mujoco.batch.Batch.warning`, so both runners hand `step_causes` the same.
   """
-  return np.stack([data.warning.lastinfo, data.warning.number], axis=-1)[None]
+  warning = data.warning
+  lastinfo, number = warning.lastinfo, warning.number
+  records = np.empty((1, len(number), 2), dtype=np.result_type(lastinfo, number))
+  records[0, :, _LAST_INFO] = lastinfo
+  records[0, :, _NUMBER] = number
+  return records
 
 
 def step_causes(qpos: np.ndarray, qvel: np.ndarray, time_s: np.ndarray,

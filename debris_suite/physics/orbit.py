@@ -206,9 +206,11 @@ def acceleration(settings: OrbitSettings, position: np.ndarray, velocity: np.nda
   r = _per_row(ref.radius_m, x.ndim)
   mu_r3 = settings.mu_m3_s2 / r**3
   if settings.model == 'ya':
-    return np.stack([(w * w + 2 * mu_r3) * x + wdot * y + 2 * w * vy,
-                     (w * w - mu_r3) * y - wdot * x - 2 * w * vx,
-                     -mu_r3 * z], axis=-1)
+    result = np.empty(x.shape + (3,))  # np.stack's result, written in place.
+    result[..., 0] = (w * w + 2 * mu_r3) * x + wdot * y + 2 * w * vy
+    result[..., 1] = (w * w - mu_r3) * y - wdot * x - 2 * w * vx
+    result[..., 2] = -mu_r3 * z
+    return result
   # Nonlinear: the difference of the two gravity terms, written in terms of (1 + q)^-1.5.
   dx = x / r
   rho2 = (x * x + y * y + z * z) / (r * r)

@@ -92,12 +92,13 @@ class PointMassIndex:
 
   def masses(self, body_mass: np.ndarray) -> np.ndarray:
     """Mass of each point mass, (..., P) kg, from `body_mass` (..., nbody)."""
-    return np.add.reduceat(body_mass[..., self.member_body_ids], self.member_starts, axis=-1)
+    return np.add.reduceat(body_mass.take(self.member_body_ids, axis=-1), self.member_starts,
+                           axis=-1)
 
   def positions(self, qpos: np.ndarray) -> np.ndarray:
     """Centre-of-mass positions, (..., P, 3) m, from `qpos` (..., nq)."""
-    return qpos[..., self.qpos_addresses] + self.position_offsets_m
+    return qpos.take(self.qpos_addresses, axis=-1) + self.position_offsets_m
 
   def velocities(self, qvel: np.ndarray) -> np.ndarray:
     """Centre-of-mass velocities, (..., P, 3) m/s, from `qvel` (..., nv)."""
-    return qvel[..., self.qvel_addresses]
+    return qvel.take(self.qvel_addresses, axis=-1)

@@ -103,11 +103,11 @@ class CaptureLogic:
 
   def net_contacts(self, sensordata: np.ndarray) -> np.ndarray:
     """Net-Envisat contacts per episode, (B,): Envisat's contacts minus the satellites'."""
-    found = sensordata[:, self._contact_addresses]
+    found = sensordata.take(self._contact_addresses, axis=1)
     return found[:, 0] - found[:, 1:].sum(axis=1)
 
   def corners(self, qpos: np.ndarray) -> np.ndarray:
-    return self._spacecraft.index.positions(qpos)[:, self._spacecraft.corner_rows]
+    return self._spacecraft.index.positions(qpos).take(self._spacecraft.corner_rows, axis=1)
 
   def net_distance(self, qpos: np.ndarray) -> np.ndarray:
     """Distance from the nearest net node's centre to the target's surface, (B,) m."""
@@ -140,7 +140,7 @@ class CaptureLogic:
     velocities = index.velocities(qvel)
     masses = index.masses(body_mass)
     state.in_contact = self.net_contacts(sensordata) > 0
-    corners = positions[:, self._spacecraft.corner_rows]
+    corners = positions.take(self._spacecraft.corner_rows, axis=1)
     first = state.in_contact & np.isnan(state.first_contact_s)
     if first.any():
       state.first_contact_s = np.where(first, time_s, state.first_contact_s)
@@ -175,7 +175,7 @@ class CaptureLogic:
     positions = self._spacecraft.index.positions(qpos)
     corners = self._spacecraft.corner_rows
     if not self._guidance_on:  # guidance_mode='off': the agent does the whole job.
-      self.state.targets = positions[:, corners].copy()
+      self.state.targets = positions.take(corners, axis=1)
       if rows is not None:
         self.state.keep(rows, before)
       return self.state.targets
@@ -184,8 +184,9 @@ class CaptureLogic:
     relative_velocities = None  # The machine reads them only for `envelop_speed_m_s`.
     if self._machine_settings.envelop_speed_m_s is not None:
       velocities = self._spacecraft.index.velocities(qvel)
-      relative_velocities = velocities[:, corners] - velocities[:, :1]
-    self.state.targets = fsm.step(self._machine_settings, self.machine, positions[:, corners],
+      relative_velocities = velocities.take(corners, axis=1) - velocities[:, :1]
+    self.state.targets = fsm.step(self._machine_settings, self.machine,
+                                  positions.take(corners, axis=1),
                                   positions[:, 0], self.state.in_contact, self._side_length_m,
                                   off_target, relative_velocities)
     if rows is not None:
