@@ -15,6 +15,9 @@ compiled `mjcf.Physics`: call `before_step(physics, command)` before `mj_step` a
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
+import mujoco
 import numpy as np
 from dm_control.rl import control
 
@@ -144,6 +147,34 @@ class SpacecraftModel:
     body_inertia[:, self.satellite_body_ids] = masses[..., None] * self.inertia_per_kg
 
 
+class PhysicsArrays(NamedTuple):
+  """One compiled physics' arrays as batches of one: views, bound once, written through.
+
+  Attributes:
+    data: The `mujoco.MjData` (its `time` and `warning` are read at each use).
+    qpos: (1, nq).
+    qvel: (1, nv).
+    xfrc_applied: (1, nbody, 6) N, N m.
+    sensordata: (1, nsensordata).
+    body_mass: (1, nbody) kg.
+    body_inertia: (1, nbody, 3) kg m^2.
+  """
+
+  data: mujoco.MjData
+  qpos: np.ndarray
+  qvel: np.ndarray
+  xfrc_applied: np.ndarray
+  sensordata: np.ndarray
+  body_mass: np.ndarray
+  body_inertia: np.ndarray
+
+  @classmethod
+  def of(cls, physics) -> 'PhysicsArrays':
+    data, model = physics.data.ptr, physics.model.ptr
+    return cls(data, data.qpos[None], data.qvel[None], data.xfrc_applied[None],
+               data.sensordata[None], model.body_mass[None], model.body_inertia[None])
+
+
 class SpacecraftDynamics:
   """Applies orbital forces and thrust to one compiled scene and spends propellant.
 
@@ -165,7 +196,18 @@ class SpacecraftDynamics:
         index, np.searchsorted(index.body_ids, corner_ids), scene.settings.satellite,
         scene.settings.orbit, scene.settings.physics.timestep_s,
         physics.bind([s.body for s in scene.satellites]).element_id.copy())
+    self._physics, self._arrays = None, None
     self.reset(physics)
+
+  def arrays(self, physics) -> PhysicsArrays:
+    """`physics`' arrays as batches of one, bound at the first call for this physics.
+
+    Reading `physics.data.qpos` through dm_control's wrappers makes new views at every
+    access, about twenty a step; these are made once per physics object.
+    """
+    if physics is not self._physics:
+      self._physics, self._arrays = physics, PhysicsArrays.of(physics)
+    return self._arrays
 
   @property
   def index(self) -> PointMassIndex:
@@ -187,8 +229,9 @@ class SpacecraftDynamics:
     self._thrust = np.zeros((1, 4, 3))
     self._orbital = np.zeros((1, len(self.index.body_ids), 3))
     self._total = self._orbital
-    self._time_before = np.array([physics.data.time])
-    self._warnings_before = health.warning_records(physics.data.ptr)
+    arrays = self.arrays(physics)
+    self._time_before = np.array([arrays.data.time])
+    self._warnings_before = health.warning_records(arrays.data)
     self._write_masses(physics)
 
   @property
@@ -218,12 +261,12 @@ class SpacecraftDynamics:
     command_n = np.asarray(command_n, dtype=float)
     if command_n.shape != (4, 3):
       raise ValueError(f'thrust command must have shape (4, 3), got {command_n.shape}')
-    data, model = physics.data, physics.model
-    self._time_before = np.array([data.time])
-    self._warnings_before = health.warning_records(data.ptr)
+    arrays = self.arrays(physics)
+    self._time_before = np.array([arrays.data.time])
+    self._warnings_before = health.warning_records(arrays.data)
     self._thrust, self._orbital, self._total = self.spacecraft.apply_forces(
-        command_n[None], self._propellant, data.qpos[None], data.qvel[None],
-        model.body_mass[None], self._time_before, data.xfrc_applied[None])
+        command_n[None], self._propellant, arrays.qpos, arrays.qvel, arrays.body_mass,
+        self._time_before, arrays.xfrc_applied)
 
   def after_step(self, physics) -> None:
     """Spends propellant, updates the satellites' masses and checks the step's health.
@@ -231,16 +274,16 @@ class SpacecraftDynamics:
     Raises:
       SimulationDivergedError: `health.step_causes` found the step untrustworthy.
     """
-    data = physics.data
+    arrays = self.arrays(physics)
     self._propellant = self.spacecraft.spend_propellant(
-        self._propellant, self._thrust, physics.model.body_mass[None],
-        physics.model.body_inertia[None])
+        self._propellant, self._thrust, arrays.body_mass, arrays.body_inertia)
+    time_s = arrays.data.time
     cause = health.step_causes(
-        data.qpos[None], data.qvel[None], np.array([data.time]), self._time_before,
+        arrays.qpos, arrays.qvel, np.array([time_s]), self._time_before,
         self.spacecraft.timestep_s, self._total, self._warnings_before,
-        health.warning_records(data.ptr))[0]
+        health.warning_records(arrays.data))[0]
     if cause:
-      raise health.SimulationDivergedError(float(data.time), cause)
+      raise health.SimulationDivergedError(float(time_s), cause)
 
   def step(self, physics, command_n) -> None:
     """One physics step under a thrust command: before_step, MuJoCo's step, after_step.
@@ -259,5 +302,5 @@ class SpacecraftDynamics:
     self.after_step(physics)
 
   def _write_masses(self, physics) -> None:
-    self.spacecraft.write_masses(self._propellant, physics.model.body_mass[None],
-                                 physics.model.body_inertia[None])
+    arrays = self.arrays(physics)
+    self.spacecraft.write_masses(self._propellant, arrays.body_mass, arrays.body_inertia)

@@ -176,14 +176,15 @@ class CaptureTask(composer.Task):
 
   def after_substep(self, physics, random_state):
     self._dynamics.after_step(physics)
-    data = physics.data
-    self.healthy_time_s = float(data.time)  # The last time the state passed the checks.
-    self._logic.after_physics(data.qpos[None], data.qvel[None], physics.model.body_mass[None],
-                              data.sensordata[None], np.array([data.time]),
-                              self._dynamics.thrust_n[None])
+    arrays = self._dynamics.arrays(physics)
+    time_s = arrays.data.time
+    self.healthy_time_s = float(time_s)  # The last time the state passed the checks.
+    self._logic.after_physics(arrays.qpos, arrays.qvel, arrays.body_mass, arrays.sensordata,
+                              np.array([time_s]), self._dynamics.thrust_n[None])
 
   def after_step(self, physics, random_state):
-    self._logic.control(physics.data.qpos[None], physics.data.qvel[None])
+    arrays = self._dynamics.arrays(physics)
+    self._logic.control(arrays.qpos, arrays.qvel)
 
   @property
   def _captured(self) -> bool:
