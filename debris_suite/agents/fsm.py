@@ -176,6 +176,21 @@ def _rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
   return _EYE + np.sin(angle) * skew + (1 - np.cos(angle)) * skew2
 
 
+def _facing(corners_m: np.ndarray, target_m: np.ndarray, centroid_m: np.ndarray):
+  """(target-facing normal (B, 3), unit net -> target vector (B, 3)) of `alignment`."""
+  towards = geometry.unit(target_m - centroid_m)
+  normal = plane_normal(corners_m, centroid_m)
+  normal = np.where(np.add.reduce(normal * towards, axis=-1, keepdims=True) < 0, -normal,
+                    normal)
+  return normal, towards
+
+
+def _angle(normal: np.ndarray, towards: np.ndarray) -> np.ndarray:
+  """theta, rad (B,), between unit vectors (B, 3)."""
+  cosine = np.add.reduce(normal * towards, axis=-1)
+  return np.arccos(np.minimum(np.maximum(cosine, -1.0), 1.0))  # np.clip's arithmetic.
+
+
 def alignment(corners_m: np.ndarray, target_m: np.ndarray, centroid_m: np.ndarray | None = None):
   """(theta rad (B,), target-facing normal (B, 3), unit net -> target vector (B, 3)).
 
@@ -185,13 +200,8 @@ def alignment(corners_m: np.ndarray, target_m: np.ndarray, centroid_m: np.ndarra
     centroid_m: The corners' mean, (B, 3) m, if already known.
   """
   centroid = _mean_of_corners(corners_m) if centroid_m is None else centroid_m
-  towards = geometry.unit(target_m - centroid)
-  normal = plane_normal(corners_m, centroid)
-  normal = np.where(np.add.reduce(normal * towards, axis=-1, keepdims=True) < 0, -normal,
-                    normal)
-  cosine = np.add.reduce(normal * towards, axis=-1)
-  theta = np.arccos(np.minimum(np.maximum(cosine, -1.0), 1.0))  # np.clip's arithmetic.
-  return theta, normal, towards
+  normal, towards = _facing(corners_m, target_m, centroid)
+  return _angle(normal, towards), normal, towards
 
 
 def _closing_point(settings, state, centroid, target_m):
@@ -255,7 +265,7 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
   # only when some row needs them (rows capturing use neither; it changes no value).
   free = phase != CAPTURING
   if free.any():
-    theta, normal, towards = alignment(corners_m, target_m, centroid)
+    normal, towards = _facing(corners_m, target_m, centroid)
     # Orienting targets: rotate the corners onto theta = 0, stretched to the full radius.
     rotation = _rotation_between(normal, towards)
     offsets = (rotation[:, None, :, :] * (corners_m - centroid[:, None])[:, :, None, :]).sum(-1)
@@ -271,7 +281,7 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
     if orienting.any():
       area_ok = geometry.projected_area(corners_m, towards) >= settings.min_area_fraction * \
           stretched_side_m**2
-      aligned = theta < np.deg2rad(settings.max_alignment_deg)
+      aligned = _angle(normal, towards) < np.deg2rad(settings.max_alignment_deg)
       phase = np.where(orienting & aligned & area_ok, APPROACHING, phase)
     approach = centroid[:, None] + spokes + (target_m - centroid)[:, None]
     free_targets = np.where((phase == APPROACHING)[:, None, None], approach, oriented)

@@ -104,9 +104,9 @@ def step_causes(qpos: np.ndarray, qvel: np.ndarray, time_s: np.ndarray,
     if failed.any():
       causes[failed] = cause
   if warnings_before is not None:
-    counted = (warnings_after[:, _FATAL_INDICES, _NUMBER] >
-               warnings_before[:, _FATAL_INDICES, _NUMBER])
-    for sim in np.flatnonzero(counted.any(axis=1)):
+    counted = (warnings_after[:, :, _NUMBER].take(_FATAL_INDICES, axis=1) >
+               warnings_before[:, :, _NUMBER].take(_FATAL_INDICES, axis=1))
+    for sim in np.flatnonzero(counted.any(axis=1)) if counted.any() else ():
       k = int(np.flatnonzero(counted[sim])[0])
       warning = FATAL_WARNINGS[k]
       causes[sim] = (f'MuJoCo warning {warning.name} (count '

@@ -208,7 +208,8 @@ class CaptureTask(composer.Task):
   # State the observables and metrics read.
 
   def corner_positions(self, physics) -> np.ndarray:
-    return self._dynamics.index.positions(physics.data.qpos)[self._dynamics.corner_rows]
+    return self._dynamics.index.positions(physics.data.qpos).take(self._dynamics.corner_rows,
+                                                                  axis=0)
 
   def envisat_position(self, physics) -> np.ndarray:
     return self._dynamics.index.positions(physics.data.qpos)[0]
@@ -235,7 +236,7 @@ class CaptureTask(composer.Task):
 
     generic = {
         'corner_positions': lambda p: self.corner_positions(p),
-        'corner_velocities': lambda p: index().velocities(p.data.qvel)[rows()],
+        'corner_velocities': lambda p: index().velocities(p.data.qvel).take(rows(), axis=0),
         'corner_targets': lambda p: self._logic.targets[0].copy(),
         'node_positions': lambda p: index().positions(p.data.qpos)[1:],
         'envisat_position': lambda p: self.envisat_position(p),
@@ -243,7 +244,7 @@ class CaptureTask(composer.Task):
             lambda p: p.data.qpos[self._envisat_qpos + 3:self._envisat_qpos + 7].copy(),
         'envisat_angular_velocity':
             lambda p: p.data.qvel[self._envisat_dof + 3:self._envisat_dof + 6].copy(),
-        'orbital_force': lambda p: self._dynamics.orbital_force_n[rows()].copy(),
+        'orbital_force': lambda p: self._dynamics.orbital_force_n.take(rows(), axis=0),
         'thrust': lambda p: self._dynamics.thrust_n.copy(),
         'satellite_masses': lambda p: self._dynamics.satellite_masses_kg.copy(),
         'propellant': lambda p: self._dynamics.propellant_kg.copy(),
