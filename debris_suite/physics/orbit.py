@@ -130,20 +130,24 @@ class ReferenceTable:
   of one. At a time it has not seen, the table computes it and the next `block - 1` grid times
   in one `reference_state` call; the arithmetic is elementwise, so every value has the bits a
   call at that time alone gives, and a time off the grid is simply computed when it comes.
+  Looking times up is a Python loop over the rows, so more than `max_rows` rows (a large
+  batch, where the vectorised solution costs little per row) are computed directly.
 
   Args:
     settings: The reference orbit.
     timestep_s: The simulation's step, s.
     block: Grid times computed per call.
     capacity: Times kept; the table starts again when it is full.
+    max_rows: Most rows looked up in the table rather than computed.
   """
 
   def __init__(self, settings: OrbitSettings, timestep_s: float, block: int = 256,
-               capacity: int = 1 << 17):
+               capacity: int = 1 << 17, max_rows: int = 128):
     self._settings = settings
     self._timestep_s = float(timestep_s)
     self._block = block
     self._capacity = capacity
+    self._max_rows = max_rows
     self._states = {}
 
   def _compute_from(self, time_s: float) -> None:
@@ -159,8 +163,11 @@ class ReferenceTable:
 
   def at(self, time_s: np.ndarray) -> ReferenceState:
     """The reference orbit at times (B,) s, as `reference_state(settings, time_s)`."""
+    time_s = np.asarray(time_s, dtype=float)
+    if len(time_s) > self._max_rows:
+      return reference_state(self._settings, time_s)
     rows = []
-    for time in np.asarray(time_s, dtype=float).tolist():
+    for time in time_s.tolist():
       state = self._states.get(time)
       if state is None:
         self._compute_from(time)

@@ -115,3 +115,6 @@ def test_reference_table_gives_reference_state_bit_for_bit(eccentricity):
     for field in ('radius_m', 'anomaly_rate_rad_s', 'anomaly_accel_rad_s2'):
       assert getattr(got, field).tobytes() == getattr(want, field).tobytes()
   assert len(table._states) <= 40  # pylint: disable=protected-access
+  many = np.array(times)  # More rows than max_rows: computed directly, the same bits.
+  assert (orbit.ReferenceTable(settings, 0.02, max_rows=8).at(many).radius_m.tobytes() ==
+          orbit.reference_state(settings, many).radius_m.tobytes())
