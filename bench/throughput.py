@@ -4,7 +4,8 @@ Run: `python bench/throughput.py [--episodes 16] [--seconds 30]`. Writes
 `bench/results/throughput.md`. All on the default scene (10 x 10 shell net, self-contact,
 20 ms, SMC), static_capture from start points 0.. with the same episodes for every runner:
 
-* composer: `debris_suite.load` + `run_episode`, one episode at a time;
+* composer: `debris_suite.load` + `run_episode`, one episode at a time, on the first quarter
+  of the episodes (at least two), each episode's environment built inside the timing;
 * batch, 1 thread: `runners.batch.run` with all episodes in one batch;
 * batch, 2 threads in one batch: one `Batch` whose pool has 2 threads (`streams=1`): the
   numpy between steps runs while both cores wait;
