@@ -45,8 +45,9 @@ class DirectUpdater(observation.Updater):
 
   def reset(self, physics, random_state):
     super().reset(physics, random_state)
-    enabled = list(self._enabled_list)
-    self._direct = not self._is_nested and all(_plain(item) for item in enabled)
+    enabled = list(getattr(self, '_enabled_list', None) or ())
+    self._direct = (bool(enabled) and not getattr(self, '_is_nested', True) and
+                    all(_plain(item) for item in enabled))
     if self._direct:
       self._names = list(self._enabled_structure)
       self._callables = [item.observation_callable for item in enabled]
@@ -88,17 +89,19 @@ class CaptureEnvironment(composer.Environment):
   """
 
   def __init__(self, task, label: str, **kwargs):
+    # Read by `_make_observation_updater`, which dm_control calls while it constructs.
+    self._updater_options = (
+        kwargs.get('strip_singleton_obs_buffer_dim', False),
+        kwargs.get('delayed_observation_padding') == composer.ObservationPadding.INITIAL_VALUE)
     super().__init__(task, **kwargs)
     self._label = label
     self._episode = 0
-    if not self._recompile_mjcf_every_episode:
-      self._mjcf_never_compiled = False
+    if not kwargs.get('recompile_mjcf_every_episode', True):
+      self._mjcf_never_compiled = False  # dm_control's flag: the first reset compiles no more.
 
   def _make_observation_updater(self):
     return DirectUpdater(self._task.observables, self._task.physics_steps_per_control_step,
-                         self._strip_singleton_obs_buffer_dim,
-                         self._delayed_observation_padding ==
-                         composer.ObservationPadding.INITIAL_VALUE)
+                         *self._updater_options)
 
   def reset(self):
     self._episode += 1
