@@ -121,6 +121,62 @@ def reference_state(settings: OrbitSettings, time_s) -> ReferenceState:
   return ReferenceState(radius, fdot, fddot)
 
 
+class ReferenceTable:
+  """`reference_state` at the times a fixed-step simulation visits, computed in blocks.
+
+  A run of fixed steps visits t, t + dt, (t + dt) + dt, ... (MuJoCo adds the step to its
+  clock), the same times for every episode that starts at the same time; Kepler's equation
+  (`KEPLER_ITERATIONS` Newton steps) costs more than the rest of the orbital force on a batch
+  of one. At a time it has not seen, the table computes it and the next `block - 1` grid times
+  in one `reference_state` call; the arithmetic is elementwise, so every value has the bits a
+  call at that time alone gives, and a time off the grid is simply computed when it comes.
+  Looking times up is a Python loop over the rows, so more than `max_rows` rows (a large
+  batch, where the vectorised solution costs little per row) are computed directly.
+
+  Args:
+    settings: The reference orbit.
+    timestep_s: The simulation's step, s.
+    block: Grid times computed per call.
+    capacity: Times kept; the table starts again when it is full.
+    max_rows: Most rows looked up in the table rather than computed.
+  """
+
+  def __init__(self, settings: OrbitSettings, timestep_s: float, block: int = 256,
+               capacity: int = 1 << 17, max_rows: int = 128):
+    self._settings = settings
+    self._timestep_s = float(timestep_s)
+    self._block = block
+    self._capacity = capacity
+    self._max_rows = max_rows
+    self._states = {}
+
+  def _compute_from(self, time_s: float) -> None:
+    times = [time_s]
+    for _ in range(self._block - 1):
+      times.append(times[-1] + self._timestep_s)  # As MuJoCo advances its clock.
+    state = reference_state(self._settings, np.array(times))
+    if len(self._states) + len(times) > self._capacity:
+      self._states.clear()
+    self._states.update(zip(times, zip(state.radius_m.tolist(),
+                                       state.anomaly_rate_rad_s.tolist(),
+                                       state.anomaly_accel_rad_s2.tolist())))
+
+  def at(self, time_s: np.ndarray) -> ReferenceState:
+    """The reference orbit at times (B,) s, as `reference_state(settings, time_s)`."""
+    time_s = np.asarray(time_s, dtype=float)
+    if len(time_s) > self._max_rows:
+      return reference_state(self._settings, time_s)
+    rows = []
+    for time in time_s.tolist():
+      state = self._states.get(time)
+      if state is None:
+        self._compute_from(time)
+        state = self._states[time]
+      rows.append(state)
+    radius, rate, accel = zip(*rows)
+    return ReferenceState(np.array(radius), np.array(rate), np.array(accel))
+
+
 def _per_row(value, ndim):
   """A per-simulation value (B,) reshaped to broadcast over the point-mass axes."""
   value = np.asarray(value)
@@ -128,7 +184,7 @@ def _per_row(value, ndim):
 
 
 def acceleration(settings: OrbitSettings, position: np.ndarray, velocity: np.ndarray,
-                 time_s: float) -> np.ndarray:
+                 time_s: float, reference: ReferenceState | None = None) -> np.ndarray:
   """Relative acceleration of point masses in the Hill frame, m/s^2.
 
   Args:
@@ -137,6 +193,7 @@ def acceleration(settings: OrbitSettings, position: np.ndarray, velocity: np.nda
     velocity: Velocities relative to the rotating Hill frame, (..., 3) m/s.
     time_s: Time since the start, s (sets the true anomaly for `ya` and `nonlinear`): a
       scalar, or one time per leading batch row (B,) of `position` (B, ..., 3).
+    reference: `reference_state(settings, time_s)` if already known (a `ReferenceTable`'s).
 
   Returns:
     Accelerations, same shape as `position`, m/s^2.
@@ -150,15 +207,17 @@ def acceleration(settings: OrbitSettings, position: np.ndarray, velocity: np.nda
   if settings.model == 'cw':
     n = settings.mean_motion_rad_s
     return np.stack([3 * n * n * x + 2 * n * vy, -2 * n * vx, -n * n * z], axis=-1)
-  ref = reference_state(settings, time_s)
+  ref = reference_state(settings, time_s) if reference is None else reference
   w = _per_row(ref.anomaly_rate_rad_s, x.ndim)
   wdot = _per_row(ref.anomaly_accel_rad_s2, x.ndim)
   r = _per_row(ref.radius_m, x.ndim)
   mu_r3 = settings.mu_m3_s2 / r**3
   if settings.model == 'ya':
-    return np.stack([(w * w + 2 * mu_r3) * x + wdot * y + 2 * w * vy,
-                     (w * w - mu_r3) * y - wdot * x - 2 * w * vx,
-                     -mu_r3 * z], axis=-1)
+    result = np.empty(x.shape + (3,))  # np.stack's result, written in place.
+    result[..., 0] = (w * w + 2 * mu_r3) * x + wdot * y + 2 * w * vy
+    result[..., 1] = (w * w - mu_r3) * y - wdot * x - 2 * w * vx
+    result[..., 2] = -mu_r3 * z
+    return result
   # Nonlinear: the difference of the two gravity terms, written in terms of (1 + q)^-1.5.
   dx = x / r
   rho2 = (x * x + y * y + z * z) / (r * r)
