@@ -62,6 +62,8 @@ def _mean(values) -> str:
 
 
 def _rate(records) -> str:
+  if not records:
+    return '-'  # Not run.
   return stats.format_rate(sum(bool(r['metrics']['captured']) for r in records), len(records))
 
 
