@@ -31,6 +31,8 @@ VARIANTS = {
     'paper_v2_aw': ('paper', {}),
     'paper_v2_literal': ('paper', {'pid.per_unit_mass': False, 'smc.per_unit_mass': False}),
     'paper_v2_centroid': ('paper', {'fsm.capture_target': 'centroid'}),
+    # The barycentre reading: the net's nodes alone instead of the net with its satellites.
+    'paper_barycentre_net': ('paper', {'capture.barycentre': 'net'}),
     'improved': ('improved', {'fsm.closing_timeout_steps': None, 'fsm.retreat_m': 0.0,
                               'smc.boundary': 0.01}),
     'improved_v2': ('improved', {'smc.boundary': 0.01}),
