@@ -1,0 +1,38 @@
+"""The findings tables that `bench/paper_findings.py` writes from a run's records."""
+
+import pathlib
+import sys
+
+sys.path.insert(0, str(pathlib.Path(__file__).parents[2] / 'bench'))
+import paper_findings  # noqa: E402  (bench script)
+
+
+def _record(controller, spin, alpha, captured):
+  return {'task': 'tumbling_capture',
+          'params': {'controller': controller, 'net': 'shell', 'spin_deg_s': spin,
+                     'alpha_deg': alpha, 'beta_deg': 0.0},
+          'metrics': {'captured': captured}}
+
+
+def test_tumbling_rates_by_spin_and_alpha():
+  records = [_record('pid', 0.0, 0.0, True), _record('pid', 0.0, 90.0, True),
+             _record('pid', 2.0, 0.0, True), _record('pid', 2.0, 90.0, False),
+             _record('smc', 0.0, 0.0, True), _record('smc', 0.0, 90.0, False),
+             _record('smc', 2.0, 0.0, False), _record('smc', 2.0, 90.0, False)]
+  lines = paper_findings.tumbling_findings('run', records)
+  rows = {line.split(' | ')[0]: line for line in lines if line.startswith('| ')}
+  assert rows['| PID'].count('100.0 %') == 1 and '50.0 %' in rows['| PID']
+  assert rows['| SMC'].startswith('| SMC | 50.0 %') and rows['| SMC'].endswith('0.0 % [0.0, 65.8] |')
+  # Alpha 90 deg at spin >= 1 deg/s: PID 0 of 1, SMC 0 of 1; alpha 0: PID 1 of 1.
+  assert rows['| PID, >= 1 deg/s'].startswith('| PID, >= 1 deg/s | 100.0 %')
+  assert rows['| SMC, all'].startswith('| SMC, all | 50.0 %')
+
+
+def test_a_cell_not_run_is_a_dash_not_a_nan():
+  lines = paper_findings.findings('run', [
+      {'task': 'static_capture', 'params': {'controller': 'smc', 'net': 'elasticity'},
+       'metrics': {'captured': True, 'start_position_m': [0.0, 0.0, 5.0],
+                   'time_to_capture_s': 100.0, 'effective_area_m2': 120.0}}])
+  text = '\n'.join(lines)
+  assert 'nan' not in text
+  assert '| PID | - | - | - | - |' in text
