@@ -73,6 +73,10 @@ def main():
   parser.add_argument('--count', type=int, default=4)
   parser.add_argument('--out', help='markdown file (default: print only)')
   args = parser.parse_args()
+  if args.count < 1:
+    parser.error(f'--count must be at least 1, got {args.count}')
+  if not pathlib.Path(args.folder).exists():
+    parser.error(f'folder: no results folder or episodes.jsonl at {args.folder}')
   failed = sorted((r for r in compare_runs.load(args.folder).values()
                    if r['params']['controller'] == args.controller
                    and not r['metrics']['captured']), key=lambda r: r['params']['start'])
