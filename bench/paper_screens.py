@@ -33,6 +33,9 @@ VARIANTS = {
     'paper_v2_centroid': ('paper', {'fsm.capture_target': 'centroid'}),
     # The barycentre reading: the net's nodes alone instead of the net with its satellites.
     'paper_barycentre_net': ('paper', {'capture.barycentre': 'net'}),
+    # The net's side (the paper gives none; ours is 12 m) against the 8 m rule: a 12 m net
+    # centred on the bus cannot bring its corners within 8 m (`bench/spread_geometry.py`).
+    'paper_side_14': ('paper', {'net.side_length_m': 14.0}),
     'improved': ('improved', {'fsm.closing_timeout_steps': None, 'fsm.retreat_m': 0.0,
                               'smc.boundary': 0.01}),
     'improved_v2': ('improved', {'smc.boundary': 0.01}),
