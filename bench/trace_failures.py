@@ -1,12 +1,17 @@
 """Which capture condition a run's failed episodes miss: a trace of their capture phase.
 
-Run: `python bench/trace_failures.py FOLDER --controller smc [--count 4] [--out F.md]`.
-Picks `count` failed episodes of the controller, evenly by start index (not by how they
-failed), reruns each in the composer environment (bit-identical to the stored run) and,
-over the last 300 s of its capture phase, gives the share of steps each of the paper's
-capture conditions held (contact, the four satellites within 8 m of each other, barycentre
-speeds within 0.1 m/s), the satellites' spread, the relative speed, the longest hold and the
-mean thrust per satellite.
+Run: `python bench/trace_failures.py FOLDER --controller smc [--count 4] [--captured]
+[--out F.md]`. Picks `count` failed episodes of the controller (with `--captured`: captured
+ones, for comparison), evenly by start index (not by how they ended), reruns each in the
+composer environment (bit-identical to the stored run) and, over the last 300 s of its
+capture phase, gives the share of steps each of the paper's capture conditions held
+(contact, the four satellites within 8 m of each other, barycentre speeds within 0.1 m/s),
+the satellites' spread, the relative speed, the longest hold and the mean thrust per
+satellite. At the episode's last step it also gives where the net's centre (the nodes' mean)
+lies in Envisat's body frame: along the bus axis (x, m from the bus's middle; the bus is
+10 m long) and over which faces ('broadside' over a long face, 'end' beyond an end face),
+against `bench/spread_geometry.py`'s bound: a 12 m net centred broadside cannot bring its
+corners within 8 m.
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ import argparse
 import pathlib
 import sys
 
+import mujoco
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
@@ -26,6 +32,17 @@ from debris_suite.suite import capture  # noqa: E402
 
 CAPTURING = 2  # fsm phase index.
 WINDOW_S = 300.0
+
+
+def _net_centre_on_bus(observation) -> tuple[float, str]:
+  """The net centre's body-frame x (m) and whether it lies over a long face or an end."""
+  rotation = np.zeros(9)
+  mujoco.mju_quat2Mat(rotation, observation['envisat_orientation'])
+  centre = observation['node_positions'].mean(axis=0) - observation['envisat_position']
+  body = rotation.reshape(3, 3).T @ centre
+  half_length, half_width = 5.0, 1.3  # The bus box of assets/envisat/envisat.json.
+  end = abs(body[0]) / half_length > max(abs(body[1]), abs(body[2])) / half_width
+  return float(body[0]), 'end' if end else 'broadside'
 
 
 def trace(record) -> dict:
@@ -51,6 +68,7 @@ def trace(record) -> dict:
                     float(capture.satellite_spread(corners)[0]), relative,
                     int(logic.state.hold[0]),
                     float(np.linalg.norm(task.dynamics.thrust_n, axis=-1).mean())))
+  along_m, over = _net_centre_on_bus(timestep.observation)
   a = np.array(samples, dtype=float)
   phase = a[a[:, 1] == CAPTURING]
   last = phase[phase[:, 0] > phase[-1, 0] - WINDOW_S] if len(phase) else a[-1:]
@@ -61,7 +79,7 @@ def trace(record) -> dict:
               close=(last[:, 3] <= criteria.max_satellite_spread_m).mean(),
               slow=(last[:, 4] <= criteria.max_relative_speed_m_s).mean(),
               spread=(last[:, 3].min(), last[:, 3].mean()), speed=last[:, 4].mean(),
-              hold=int(a[:, 5].max()), thrust=last[:, 6].mean(),
+              hold=int(a[:, 5].max()), thrust=last[:, 6].mean(), along=along_m, over=over,
               captured=bool(task._logic.captured[0]))  # pylint: disable=protected-access
 
 
@@ -71,33 +89,40 @@ def main():
   parser.add_argument('folder')
   parser.add_argument('--controller', default='smc', choices=('pid', 'smc'))
   parser.add_argument('--count', type=int, default=4)
+  parser.add_argument('--captured', action='store_true',
+                      help='trace captured episodes instead of failed ones')
   parser.add_argument('--out', help='markdown file (default: print only)')
   args = parser.parse_args()
   if args.count < 1:
     parser.error(f'--count must be at least 1, got {args.count}')
   if not pathlib.Path(args.folder).exists():
     parser.error(f'folder: no results folder or episodes.jsonl at {args.folder}')
+  kind = 'captured' if args.captured else 'failed'
   failed = sorted((r for r in compare_runs.load(args.folder).values()
                    if r['params']['controller'] == args.controller
-                   and not r['metrics']['captured']), key=lambda r: r['params']['start'])
+                   and r['metrics']['captured'] == args.captured),
+                  key=lambda r: r['params']['start'])
   if not failed:
-    raise SystemExit(f'no failed {args.controller} episodes in {args.folder}')
+    raise SystemExit(f'no {kind} {args.controller} episodes in {args.folder}')
   picked = failed[::max(1, len(failed) // args.count)][:args.count]
-  lines = [f'# Failed {args.controller.upper()} episodes of {pathlib.Path(args.folder).name}, '
-           f'traced ({len(picked)} of {len(failed)})', '',
+  lines = [f'# {kind.capitalize()} {args.controller.upper()} episodes of '
+           f'{pathlib.Path(args.folder).name}, traced ({len(picked)} of {len(failed)})', '',
            f'`python bench/trace_failures.py {args.folder} --controller {args.controller} '
-           f'--count {args.count}`. Shares of steps over the last {WINDOW_S:g} s of the '
-           'capture phase.', '',
+           f'--count {args.count}{" --captured" if args.captured else ""}`. Shares of steps '
+           f'over the last {WINDOW_S:g} s of the capture phase; the net centre at the last '
+           'step, in Envisat\'s body frame.', '',
            '| start | net | from | s capturing | contact | satellites within 8 m | '
            'speeds within 0.1 m/s | spread m min / mean | relative speed m/s | longest hold '
-           '(steps) | thrust N per satellite | captured on rerun |',
-           '|---' * 12 + '|']
+           '(steps) | thrust N per satellite | net centre along the bus m | over | '
+           'captured on rerun |',
+           '|---' * 14 + '|']
   for record in picked:
     t = trace(record)
     lines.append(f'| {t["start"]} | {t["net"]} | {t["band"]} | {t["capturing_s"]:.0f} | '
                  f'{t["contact"]:.2f} | {t["close"]:.2f} | {t["slow"]:.2f} | '
                  f'{t["spread"][0]:.2f} / {t["spread"][1]:.2f} | {t["speed"]:.3f} | '
-                 f'{t["hold"]} | {t["thrust"]:.1f} | {t["captured"]} |')
+                 f'{t["hold"]} | {t["thrust"]:.1f} | {t["along"]:+.2f} | {t["over"]} | '
+                 f'{t["captured"]} |')
     print(lines[-1], flush=True)
   if args.out:
     pathlib.Path(args.out).write_text('\n'.join(lines) + '\n')

@@ -1,0 +1,28 @@
+"""Where `bench/trace_failures.py` places the net's centre on Envisat's bus."""
+
+import pathlib
+import sys
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(pathlib.Path(__file__).parents[2] / 'bench'))
+import trace_failures  # noqa: E402  (bench script)
+
+
+def _observation(centre, quaternion):
+  nodes = np.asarray(centre, dtype=float) + np.array([[1.0, 0, 0], [-1.0, 0, 0]])
+  return {'node_positions': nodes + [10.0, 20.0, 30.0],
+          'envisat_position': np.array([10.0, 20.0, 30.0]),
+          'envisat_orientation': np.asarray(quaternion, dtype=float)}
+
+
+def test_net_centre_in_the_body_frame():
+  identity = [1.0, 0.0, 0.0, 0.0]
+  assert trace_failures._net_centre_on_bus(_observation([2.0, 0.0, 3.0], identity)) == \
+      pytest.approx((2.0, 'broadside'))
+  assert trace_failures._net_centre_on_bus(_observation([6.0, 0.0, 1.0], identity))[1] == 'end'
+  # Envisat turned 90 deg about z: world +y is body +x, so a net at world y = 4 sits at x = 4.
+  turned = [np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)]
+  along, over = trace_failures._net_centre_on_bus(_observation([0.0, 4.0, 3.0], turned))
+  assert along == pytest.approx(4.0) and over == 'broadside'
