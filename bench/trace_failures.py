@@ -1,8 +1,10 @@
 """Which capture condition a run's failed episodes miss: a trace of their capture phase.
 
 Run: `python bench/trace_failures.py FOLDER --controller smc [--count 4] [--captured]
-[--out F.md]`. Picks `count` failed episodes of the controller (with `--captured`: captured
-ones, for comparison), evenly by start index (not by how they ended), reruns each in the
+[--where alpha_deg=0 ...] [--out F.md]`. Picks `count` failed episodes of the controller
+(with `--captured`: captured ones, for comparison; with `--where`: only those whose
+parameters match), evenly in the order of their parameters (the start index, or spin,
+alpha and beta for tumbling; not by how they ended), reruns each in the
 composer environment (bit-identical to the stored run) and, over the last 300 s of its
 capture phase, gives the share of steps each of the paper's capture conditions held
 (contact, the four satellites within 8 m of each other, barycentre speeds within 0.1 m/s),
@@ -32,6 +34,45 @@ from debris_suite.suite import capture  # noqa: E402
 
 CAPTURING = 2  # fsm phase index.
 WINDOW_S = 300.0
+
+
+ORDER = ('start', 'spin_deg_s', 'alpha_deg', 'beta_deg')
+
+
+def label(params) -> str:
+  """The start index, or 'spin/alpha/beta' (deg/s, deg, deg) for a tumbling episode."""
+  if 'start' in params:
+    return str(params['start'])
+  return '/'.join(f'{params[key]:g}' for key in ORDER[1:] if key in params)
+
+
+def order(record) -> tuple:
+  return tuple(record['params'].get(key, 0) for key in ORDER)
+
+
+def matches(params, where: dict) -> bool:
+  """Whether every KEY=VALUE of `where` holds (numbers compared as numbers)."""
+  for key, value in where.items():
+    if key not in params:
+      return False
+    have = params[key]
+    try:
+      if float(have) != float(value):
+        return False
+    except (TypeError, ValueError):
+      if str(have) != value:
+        return False
+  return True
+
+
+def parse_where(items, parser) -> dict:
+  where = {}
+  for item in items:
+    key, sep, value = item.partition('=')
+    if not sep or not key or not value:
+      parser.error(f'--where takes KEY=VALUE, got {item!r}')
+    where[key] = value
+  return where
 
 
 def _net_centre_on_bus(observation) -> tuple[float, str]:
@@ -72,7 +113,7 @@ def trace(record) -> dict:
   a = np.array(samples, dtype=float)
   phase = a[a[:, 1] == CAPTURING]
   last = phase[phase[:, 0] > phase[-1, 0] - WINDOW_S] if len(phase) else a[-1:]
-  return dict(start=record['params']['start'], net=record['params']['net'],
+  return dict(start=label(record['params']), net=record['params']['net'],
               band=paper_findings.band(record['metrics']['start_position_m']),
               capturing_s=len(phase) * task.control_timestep,
               contact=last[:, 2].mean(),
@@ -80,6 +121,7 @@ def trace(record) -> dict:
               slow=(last[:, 4] <= criteria.max_relative_speed_m_s).mean(),
               spread=(last[:, 3].min(), last[:, 3].mean()), speed=last[:, 4].mean(),
               hold=int(a[:, 5].max()), thrust=last[:, 6].mean(), along=along_m, over=over,
+              retries=record['metrics']['retries'], phase=record['metrics']['phase'],
               captured=bool(task._logic.captured[0]))  # pylint: disable=protected-access
 
 
@@ -91,34 +133,47 @@ def main():
   parser.add_argument('--count', type=int, default=4)
   parser.add_argument('--captured', action='store_true',
                       help='trace captured episodes instead of failed ones')
+  parser.add_argument('--where', nargs='+', default=[], metavar='KEY=VALUE',
+                      help='only episodes with these parameters, e.g. alpha_deg=0 net=shell')
   parser.add_argument('--out', help='markdown file (default: print only)')
   args = parser.parse_args()
   if args.count < 1:
     parser.error(f'--count must be at least 1, got {args.count}')
   if not pathlib.Path(args.folder).exists():
     parser.error(f'folder: no results folder or episodes.jsonl at {args.folder}')
+  where = parse_where(args.where, parser)
   kind = 'captured' if args.captured else 'failed'
-  failed = sorted((r for r in compare_runs.load(args.folder).values()
+  records = compare_runs.load(args.folder)
+  known = set().union(*(r['params'] for r in records.values()))
+  for key in where:
+    if key not in known:
+      parser.error(f'--where: no parameter {key!r} in {args.folder} '
+                   f'(it has {", ".join(sorted(known))})')
+  failed = sorted((r for r in records.values()
                    if r['params']['controller'] == args.controller
-                   and r['metrics']['captured'] == args.captured),
-                  key=lambda r: r['params']['start'])
+                   and r['metrics']['captured'] == args.captured
+                   and matches(r['params'], where)), key=order)
   if not failed:
-    raise SystemExit(f'no {kind} {args.controller} episodes in {args.folder}')
+    raise SystemExit(f'no {kind} {args.controller} episodes in {args.folder}'
+                     + (f' with {" ".join(args.where)}' if where else ''))
   picked = failed[::max(1, len(failed) // args.count)][:args.count]
   lines = [f'# {kind.capitalize()} {args.controller.upper()} episodes of '
            f'{pathlib.Path(args.folder).name}, traced ({len(picked)} of {len(failed)})', '',
            f'`python bench/trace_failures.py {args.folder} --controller {args.controller} '
-           f'--count {args.count}{" --captured" if args.captured else ""}`. Shares of steps '
+           f'--count {args.count}{" --captured" if args.captured else ""}'
+           f'{" --where " + " ".join(args.where) if where else ""}`. Shares of steps '
            f'over the last {WINDOW_S:g} s of the capture phase; the net centre at the last '
            'step, in Envisat\'s body frame.', '',
-           '| start | net | from | s capturing | contact | satellites within 8 m | '
+           f'| {"start" if "start" in picked[0]["params"] else "spin / alpha / beta"} | net | '
+           'from | retries | phase at the end | s capturing | contact | satellites within 8 m | '
            'speeds within 0.1 m/s | spread m min / mean | relative speed m/s | longest hold '
            '(steps) | thrust N per satellite | net centre along the bus m | over | '
            'captured on rerun |',
-           '|---' * 14 + '|']
+           '|---' * 16 + '|']
   for record in picked:
     t = trace(record)
-    lines.append(f'| {t["start"]} | {t["net"]} | {t["band"]} | {t["capturing_s"]:.0f} | '
+    lines.append(f'| {t["start"]} | {t["net"]} | {t["band"]} | {t["retries"]} | '
+                 f'{t["phase"]} | {t["capturing_s"]:.0f} | '
                  f'{t["contact"]:.2f} | {t["close"]:.2f} | {t["slow"]:.2f} | '
                  f'{t["spread"][0]:.2f} / {t["spread"][1]:.2f} | {t["speed"]:.3f} | '
                  f'{t["hold"]} | {t["thrust"]:.1f} | {t["along"]:+.2f} | {t["over"]} | '

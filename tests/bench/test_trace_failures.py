@@ -26,3 +26,14 @@ def test_net_centre_in_the_body_frame():
   turned = [np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)]
   along, over = trace_failures._net_centre_on_bus(_observation([0.0, 4.0, 3.0], turned))
   assert along == pytest.approx(4.0) and over == 'broadside'
+
+
+def test_labels_order_and_filters_for_either_task():
+  static = {'start': 12, 'net': 'shell'}
+  tumbling = {'spin_deg_s': 1.5, 'alpha_deg': 0.0, 'beta_deg': 45.0, 'net': 'shell'}
+  assert trace_failures.label(static) == '12'
+  assert trace_failures.label(tumbling) == '1.5/0/45'
+  assert trace_failures.order({'params': tumbling}) == (0, 1.5, 0.0, 45.0)
+  assert trace_failures.matches(tumbling, {'alpha_deg': '0', 'net': 'shell'})
+  assert not trace_failures.matches(tumbling, {'alpha_deg': '15'})
+  assert not trace_failures.matches(static, {'alpha_deg': '0'})
