@@ -109,8 +109,27 @@ def _axis(values) -> list:
   return sorted({float(v) for v in values})
 
 
+def distinct(records: list) -> list:
+  """The records less copies: with the spin axis vertical (alpha 0 or 180 deg) beta turns
+  nothing, so every beta runs one and the same episode; the lowest beta's is kept."""
+  kept, seen = [], set()
+  for record in sorted(records, key=lambda r: float(r['params'].get('beta_deg', 0.0))):
+    p = record['params']
+    vertical = float(p['alpha_deg']) in (0.0, 180.0)
+    key = tuple(sorted((k, str(v)) for k, v in p.items() if not (vertical and k == 'beta_deg')))
+    if key not in seen:
+      seen.add(key)
+      kept.append(record)
+  return kept
+
+
 def tumbling_findings(name: str, records: list) -> list:
-  """Markdown lines of the tumbling findings (5, 6) for one run's records."""
+  """Markdown lines of the tumbling findings (5, 6) for one run's records.
+
+  At alpha 0 the four betas are one episode: it is counted once (`distinct`).
+  """
+  run = len(records)
+  records = distinct(records)
   by = collections.defaultdict(list)
   for record in records:
     p = record['params']
@@ -124,7 +143,8 @@ def tumbling_findings(name: str, records: list) -> list:
   header = lambda first, values, unit: (  # noqa: E731
       [f'| {first} | ' + ' | '.join(f'{v:g} {unit}' for v in values) + ' |',
        '|---' * (len(values) + 1) + '|'])
-  lines = [f'## {name} ({len(records)} episodes; nets: {", ".join(nets)})', '',
+  lines = [f'## {name} ({run} episodes, {len(records)} distinct: at alpha 0 every beta runs '
+           f'the same episode, counted once; nets: {", ".join(nets)})', '',
            '5. Capture rate by spin rate (all alpha, beta and materials run):', '',
            *header('controller', spins, 'deg/s')]
   for controller in controllers:
