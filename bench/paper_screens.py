@@ -56,6 +56,9 @@ VARIANTS = {
     'random_improved_smc_b02': ('improved', {'start_set': 'random'}),  # sigma 0.2 (SMC only).
 }
 RANDOM_START_RANGE = (0, 40)
+# Readings screened once `paper` was settled: judged against the full `paper` run's same starts.
+PAPER_BASE = pathlib.Path(__file__).parent / 'results' / 'static_sphere_paper'
+AGAINST_PAPER = ('paper_barycentre_net', 'paper_side_14')
 CONTROLLERS = {'paper_v2_aw': ('pid',), 'improved_v3_smc': ('smc',),  # Screens of one controller.
                'random_improved_smc_b02': ('smc',),
                **{name: ('smc',) for name in VARIANTS if name.startswith('improved_smc_')}}
@@ -105,6 +108,11 @@ def main():
       continue
     lines += [f'## {name}: {titles[name]}', '',
               compare_runs.table(base, compare_runs.load(folder), replicate), '']
+  for name in AGAINST_PAPER:
+    if (ROOT / name).exists() and PAPER_BASE.exists():
+      lines += [f'## {name} against the full `paper` run (same 40 starts): {titles[name]}', '',
+                compare_runs.table(compare_runs.load(PAPER_BASE), compare_runs.load(ROOT / name)),
+                '']
   if (ROOT / 'improved_smc_k01').exists() and (ROOT / 'improved_smc_k01_r1').exists():
     lines += ['## The chaos band under `improved`, K 0.01: the same starts moved by 1 um', '',
               compare_runs.table(compare_runs.load(ROOT / 'improved_smc_k01'),
