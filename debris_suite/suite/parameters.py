@@ -29,7 +29,8 @@ Parameters (all optional):
                 capture criteria (`suite.capture.CaptureCriteria`)
   static_capture only:    start (index 0..199) or start_direction (3 numbers);
                           start_set ('lattice' | 'random': which 200 directions `start` picks)
-  tumbling_capture only:  spin_deg_s, alpha_deg, beta_deg, preset ('envisat_2013')
+  tumbling_capture only:  spin_deg_s, alpha_deg, beta_deg, preset ('envisat_2013'),
+                          spin_axis ('major' | 'long': which of Envisat's axes spins)
 """
 
 from __future__ import annotations
@@ -133,7 +134,8 @@ def _tumbling_start(take, given, distance):
     raise ValueError('preset sets spin_deg_s; give one of them')
   spin = starts.ENVISAT_2013_SPIN_DEG_S if preset else take('spin_deg_s')
   return starts.TumblingStart(spin_deg_s=spin, alpha_deg=take('alpha_deg'),
-                              beta_deg=take('beta_deg'), **distance)
+                              beta_deg=take('beta_deg'), spin_axis=take('spin_axis'),
+                              **distance)
 
 
 STATIC_START = StartKind(
@@ -141,14 +143,15 @@ STATIC_START = StartKind(
      'start_set': _STATIC.start_set}, _static_start)
 TUMBLING_START = StartKind(
     {'spin_deg_s': _TUMBLING.spin_deg_s, 'alpha_deg': _TUMBLING.alpha_deg,
-     'beta_deg': _TUMBLING.beta_deg, 'preset': None}, _tumbling_start)
+     'beta_deg': _TUMBLING.beta_deg, 'spin_axis': _TUMBLING.spin_axis, 'preset': None},
+    _tumbling_start)
 # Parameters whose values are numbers in seconds, metres, degrees, ...: 5 and 5.0 are one value.
 _FLOATS = {'time_limit_s', 'control_timestep_s', 'physics_timestep_s', 'start_distance_m',
            'solver_tolerance', 'node_radius_m', 'contact_margin_m', 'young_pa', 'damping',
            'spin_deg_s', 'alpha_deg', 'beta_deg', 'replicate_shift_m'}
 _INTS = {'nodes', 'solver_iterations', 'start', 'replicate'}
 _STRINGS = {'net', 'controller', 'orbit', 'start_distance_mode', 'integrator', 'solver',
-            'cone', 'preset', 'guidance', 'start_set', 'guidance_mode', 'reward'}
+            'cone', 'preset', 'guidance', 'start_set', 'guidance_mode', 'reward', 'spin_axis'}
 _FLAGS = {'disable_flags', 'enable_flags'}
 
 

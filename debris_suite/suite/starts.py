@@ -21,6 +21,9 @@ from debris_suite import geometry, validation
 START_POINTS = 200
 DISTANCE_MODES = ('surface', 'centre')
 START_SETS = ('lattice', 'random')
+# Envisat's body axis that spins in a tumbling start: the major axis of inertia (z) or the
+# bus's long axis (x, the minor one); see `TumblingStart.spin_axis`.
+SPIN_AXES = {'major': np.array([0.0, 0.0, 1.0]), 'long': np.array([1.0, 0.0, 0.0])}
 # A replicate k > 0 of an episode moves its start by this much (m) along a direction drawn
 # from k: capture outcomes are chaotic, and replicates measure the spread a change must beat.
 REPLICATE_SHIFT_M = 1e-6
@@ -129,6 +132,10 @@ class TumblingStart:
     spin_deg_s: Spin rate, deg/s (Envisat 2013: about 2.67).
     alpha_deg: Angle of the spin axis from the vertical z axis, deg.
     beta_deg: Angle of the spin axis's xy projection from the y axis, deg.
+    spin_axis: Which of Envisat's body axes spins, set at alpha and beta: 'major' (body z,
+      the largest moment of inertia: the paper's "Envisat rotates around its major axis of
+      inertia") or 'long' (body x, the bus's long axis: the smallest moment of inertia;
+      a reading screened against the paper's alpha results, README "Tumbling").
     distance_m: Stand-off above Envisat, m (paper: 5).
     distance_mode: As for `StaticStart`.
     replicate, replicate_shift_m: As for `StaticStart`.
@@ -137,6 +144,7 @@ class TumblingStart:
   spin_deg_s: float = 1.0
   alpha_deg: float = 0.0
   beta_deg: float = 0.0
+  spin_axis: str = 'major'
   distance_m: float = 5.0
   distance_mode: str = 'surface'
   replicate: int = 0
@@ -147,6 +155,7 @@ class TumblingStart:
     if not 0.0 <= self.alpha_deg <= 180.0:
       raise ValueError(f'alpha_deg must lie in [0, 180], got {self.alpha_deg!r}')
     validation.require_vector('beta_deg', [self.beta_deg], 1)
+    validation.require_choice('spin_axis', self.spin_axis, SPIN_AXES)
     validation.require_positive('start_distance_m', self.distance_m)
     validation.require_choice('start_distance_mode', self.distance_mode, DISTANCE_MODES)
     _check_replicate(self)
@@ -155,24 +164,26 @@ class TumblingStart:
     del random_state
     return np.array([0.0, 0.0, 1.0])
 
-  def spin_axis(self) -> np.ndarray:
+  def spin_axis_vector(self) -> np.ndarray:
     """The spin axis in the Hill frame, (3,)."""
     alpha, beta = np.deg2rad(self.alpha_deg), np.deg2rad(self.beta_deg)
     return np.array([np.sin(alpha) * np.sin(beta), np.sin(alpha) * np.cos(beta), np.cos(alpha)])
 
   def envisat_quaternion(self) -> np.ndarray:
-    """Attitude that puts Envisat's major axis (body z) on the spin axis."""
-    axis = self.spin_axis()
-    rotation_axis = np.cross([0.0, 0.0, 1.0], axis)
+    """Attitude that puts Envisat's spinning body axis (`spin_axis`) on the spin axis."""
+    body, axis = SPIN_AXES[self.spin_axis], self.spin_axis_vector()
+    rotation_axis = np.cross(body, axis)
     sine = np.linalg.norm(rotation_axis)
-    if sine < 1e-12:
-      return np.array([1.0, 0.0, 0.0, 0.0]) if axis[2] > 0 else np.array([0.0, 1.0, 0.0, 0.0])
-    angle = np.arctan2(sine, axis[2])
+    cosine = np.dot(body, axis)
+    if sine < 1e-12:  # Along the body axis, or against it: half a turn about another axis.
+      return np.array([1.0, 0.0, 0.0, 0.0]) if cosine > 0 else \
+          np.concatenate([[0.0], np.eye(3)[np.argmin(np.abs(body))]])
+    angle = np.arctan2(sine, cosine)
     return np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * rotation_axis / sine])
 
   def envisat_body_rate(self) -> np.ndarray:
-    """Angular velocity in Envisat's body frame (about its z axis), rad/s."""
-    return np.array([0.0, 0.0, np.deg2rad(self.spin_deg_s)])
+    """Angular velocity in Envisat's body frame (about the spinning body axis), rad/s."""
+    return np.deg2rad(self.spin_deg_s) * SPIN_AXES[self.spin_axis]
 
 
 def surface_distance(physics, envisat_body_id: int, direction: np.ndarray) -> float:

@@ -221,6 +221,41 @@ def test_tumbling_start_spins_envisat_about_its_major_axis():
   assert timestep.observation['corner_positions'][:, 2].min() > 5.0  # The net starts above.
 
 
+def test_tumbling_start_can_spin_envisat_about_its_long_axis():
+  env = debris_suite.load('tumbling_capture', spin_deg_s=2.0, alpha_deg=60.0, beta_deg=30.0,
+                          spin_axis='long', seed=0)
+  timestep = env.reset()
+  np.testing.assert_allclose(timestep.observation['envisat_angular_velocity'],
+                             [np.deg2rad(2.0), 0, 0])
+  w, x, y, z = timestep.observation['envisat_orientation']
+  body_x = np.array([1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)])
+  alpha, beta = np.deg2rad(60.0), np.deg2rad(30.0)
+  np.testing.assert_allclose(body_x, [np.sin(alpha) * np.sin(beta),
+                                      np.sin(alpha) * np.cos(beta), np.cos(alpha)], atol=1e-12)
+  with pytest.raises(ValueError, match='spin_axis'):
+    debris_suite.load('tumbling_capture', spin_axis='minor')
+
+
+@pytest.mark.parametrize('alpha_deg', [0.0, 15.0, 90.0, 180.0])
+@pytest.mark.parametrize('spin_axis', ['major', 'long'])
+def test_tumbling_attitude_puts_the_spinning_axis_on_the_spin_axis(alpha_deg, spin_axis):
+  start = starts.TumblingStart(alpha_deg=alpha_deg, beta_deg=45.0, spin_axis=spin_axis)
+  matrix = np.zeros(9)
+  mujoco.mju_quat2Mat(matrix, start.envisat_quaternion())
+  np.testing.assert_allclose(matrix.reshape(3, 3) @ starts.SPIN_AXES[spin_axis],
+                             start.spin_axis_vector(), atol=1e-12)
+  if spin_axis == 'major':  # The committed tumbling results' attitude, to the bit.
+    axis = start.spin_axis_vector()
+    sine = np.linalg.norm(np.cross([0.0, 0.0, 1.0], axis))
+    if sine > 1e-12:
+      angle = np.arctan2(sine, axis[2])
+      expected = np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) *
+                                 np.cross([0.0, 0.0, 1.0], axis) / sine])
+    else:
+      expected = [1.0, 0, 0, 0] if axis[2] > 0 else [0.0, 1.0, 0, 0]
+    assert start.envisat_quaternion().tolist() == list(expected)
+
+
 @pytest.mark.slow
 def test_phase_sequence_orient_approach_capture():
   """From beside Envisat the net must turn first: orienting -> approaching -> capturing."""
