@@ -111,11 +111,12 @@ def _axis(values) -> list:
 
 def distinct(records: list) -> list:
   """The records less copies: with the spin axis vertical (alpha 0 or 180 deg) beta turns
-  nothing, so every beta runs one and the same episode; the lowest beta's is kept."""
+  nothing, so every beta runs one and the same episode; the lowest beta's is kept. Records
+  without alpha (static ones) are all kept."""
   kept, seen = [], set()
   for record in sorted(records, key=lambda r: float(r['params'].get('beta_deg', 0.0))):
     p = record['params']
-    vertical = float(p['alpha_deg']) in (0.0, 180.0)
+    vertical = 'alpha_deg' in p and float(p['alpha_deg']) in (0.0, 180.0)
     key = tuple(sorted((k, str(v)) for k, v in p.items() if not (vertical and k == 'beta_deg')))
     if key not in seen:
       seen.add(key)

@@ -149,10 +149,11 @@ def main():
     if key not in known:
       parser.error(f'--where: no parameter {key!r} in {args.folder} '
                    f'(it has {", ".join(sorted(known))})')
-  failed = sorted((r for r in records.values()
-                   if r['params']['controller'] == args.controller
-                   and r['metrics']['captured'] == args.captured
-                   and matches(r['params'], where)), key=order)
+  # Copies (every beta at alpha 0 is one episode) are traced once.
+  failed = sorted(paper_findings.distinct([
+      r for r in records.values() if r['params']['controller'] == args.controller
+      and r['metrics']['captured'] == args.captured and matches(r['params'], where)]),
+      key=order)
   if not failed:
     raise SystemExit(f'no {kind} {args.controller} episodes in {args.folder}'
                      + (f' with {" ".join(args.where)}' if where else ''))

@@ -45,5 +45,7 @@ def test_alpha_zero_counts_one_episode_for_all_betas():
   tilted = [dict(r, params={**r['params'], 'alpha_deg': 45.0}) for r in records]
   assert len(paper_findings.distinct(records)) == 1
   assert len(paper_findings.distinct(records + tilted)) == 5
+  static = [{'params': {'start': k, 'controller': 'pid'}} for k in range(3)]
+  assert paper_findings.distinct(static) == static
   lines = paper_findings.tumbling_findings('run', records + tilted)
   assert lines[0].startswith('## run (8 episodes, 5 distinct')
