@@ -37,7 +37,11 @@ from debris_suite.evaluation import stats  # noqa: E402
 
 RESULTS = pathlib.Path(__file__).parent / 'results'
 DEFAULT_RUNS = ('static_sphere', 'static_sphere_paper', 'static_sphere_improved',
-                'static_sphere_improved_v1', 'static_sphere_10m', 'tumbling_paper')
+                'static_sphere_improved_v1', 'static_sphere_10m', 'static_sphere_random_sample',
+                'tumbling_paper', 'tumbling_paper_long_axis')
+# A run shown again on the nets of another (its same cells): the major-axis tumbling run on
+# the long-axis run's shell net.
+SAME_CELLS = (('tumbling_paper', 'tumbling_paper_long_axis'),)
 NETS = ('edges', 'shell', 'elasticity')
 CONTROLLERS = ('pid', 'smc')
 BANDS = ('above', 'sides', 'below')
@@ -173,11 +177,17 @@ def main():
       RESULTS / name for name in DEFAULT_RUNS if (RESULTS / name).exists()]
   lines = ['# The paper\'s qualitative findings on full runs', '',
            'From `python bench/paper_findings.py` (see its docstring for the definitions).', '']
+  loaded = {}
   for folder in folders:
-    records = list(compare_runs.load(folder).values())
+    records = loaded[folder.name] = list(compare_runs.load(folder).values())
     tumbling = [r for r in records if r['task'] == 'tumbling_capture']
     lines += (tumbling_findings(folder.name, tumbling) if tumbling
               else findings(folder.name, records))
+  for run, other in SAME_CELLS:
+    if run in loaded and other in loaded:
+      nets = {r['params']['net'] for r in loaded[other]}
+      lines += tumbling_findings(f'{run} on the nets of {other}',
+                                 [r for r in loaded[run] if r['params']['net'] in nets])
   text = '\n'.join(lines)
   pathlib.Path(args.out).write_text(text)
   print(text)
