@@ -28,6 +28,7 @@ import numpy as np
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 import compare_runs  # noqa: E402  (bench helper)
 import paper_findings  # noqa: E402  (bench helper)
+import spread_geometry  # noqa: E402  (bench helper)
 
 import debris_suite  # noqa: E402
 from debris_suite.suite import capture  # noqa: E402
@@ -81,7 +82,8 @@ def _net_centre_on_bus(observation) -> tuple[float, str]:
   mujoco.mju_quat2Mat(rotation, observation['envisat_orientation'])
   centre = observation['node_positions'].mean(axis=0) - observation['envisat_position']
   body = rotation.reshape(3, 3).T @ centre
-  half_length, half_width = 5.0, 1.3  # The bus box of assets/envisat/envisat.json.
+  half_length, height = spread_geometry.bus_box()  # The asset's bus box (square section).
+  half_width = height / 2
   end = abs(body[0]) / half_length > max(abs(body[1]), abs(body[2])) / half_width
   return float(body[0]), 'end' if end else 'broadside'
 
