@@ -34,6 +34,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).parent))
 import compare_runs  # noqa: E402  (bench helper)
 
 from debris_suite.evaluation import stats  # noqa: E402
+from debris_suite.evaluation.report import distinct  # noqa: E402
 
 RESULTS = pathlib.Path(__file__).parent / 'results'
 DEFAULT_RUNS = ('static_sphere', 'static_sphere_paper', 'static_sphere_improved',
@@ -111,21 +112,6 @@ def findings(name: str, records: list) -> list:
 
 def _axis(values) -> list:
   return sorted({float(v) for v in values})
-
-
-def distinct(records: list) -> list:
-  """The records less copies: with the spin axis vertical (alpha 0 or 180 deg) beta turns
-  nothing, so every beta runs one and the same episode; the lowest beta's is kept. Records
-  without alpha (static ones) are all kept."""
-  kept, seen = [], set()
-  for record in sorted(records, key=lambda r: float(r['params'].get('beta_deg', 0.0))):
-    p = record['params']
-    vertical = 'alpha_deg' in p and float(p['alpha_deg']) in (0.0, 180.0)
-    key = tuple(sorted((k, str(v)) for k, v in p.items() if not (vertical and k == 'beta_deg')))
-    if key not in seen:
-      seen.add(key)
-      kept.append(record)
-  return kept
 
 
 def tumbling_findings(name: str, records: list) -> list:

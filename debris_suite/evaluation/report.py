@@ -7,7 +7,8 @@ paper's figures for the static sphere) and writes PNG figures with matplotlib:
 * `sphere.png`: start points coloured by time to capture, marker size by effective area,
   failures in red, one panel per configuration (static protocols);
 * `spin_rate.png`, `alpha.png`: success rate against spin rate and against alpha, per
-  configuration (tumbling protocols);
+  configuration (tumbling protocols), each distinct episode counted once (`distinct`: at
+  alpha 0 every beta is the same episode), as is a second table under the first;
 * `trajectory.png`: corner trajectories (3-D and projections), z against time, satellite
   mass and thrust against time, from `trajectory.npz` (written by `record_trajectory`).
 """
@@ -79,6 +80,22 @@ def agents_table(records) -> str:
 
 def _metrics(record) -> EpisodeMetrics:
   return EpisodeMetrics.from_record(record['metrics'])
+
+
+def distinct(records: list) -> list:
+  """The records less copies: with the spin axis vertical (alpha 0 or 180 deg) beta turns
+  nothing, so every beta runs one and the same episode (the committed tumbling runs: every
+  alpha-0 group of four is identical); the lowest beta's is kept. Records without alpha
+  (static ones) are all kept."""
+  kept, seen = [], set()
+  for record in sorted(records, key=lambda r: float(r['params'].get('beta_deg', 0.0))):
+    p = record['params']
+    vertical = 'alpha_deg' in p and float(p['alpha_deg']) in (0.0, 180.0)
+    key = tuple(sorted((k, str(v)) for k, v in p.items() if not (vertical and k == 'beta_deg')))
+    if key not in seen:
+      seen.add(key)
+      kept.append(record)
+  return kept
 
 
 def summary(records) -> list:
@@ -320,13 +337,19 @@ def write_report(folder, out=None) -> str:
   protocol = records[0].get('protocol', '')
   text = (f'{protocol or task}: {len(records)} episodes\n\n' +
           format_summary(summary(records), compare_with_paper=protocol == 'static_sphere'))
+  unique = distinct(records)
+  if len(unique) < len(records):
+    text += (f'\n\nEach distinct episode counted once ({len(records) - len(unique)} copies '
+             'left out: at alpha 0 or 180 deg the spin axis is vertical and every beta runs '
+             'the same episode; the figures use this count):\n\n' +
+             format_summary(summary(unique), compare_with_paper=False))
   if any(r['params'].get('agent') for r in records):
     text += '\n\nAgents side by side (all episodes of each):\n\n' + agents_table(records)
   if task == 'static_capture':
     sphere_figure(records, folder / 'sphere.png')
   else:
-    rate_figure(records, 'spin_deg_s', 'spin rate (deg/s)', folder / 'spin_rate.png')
-    rate_figure(records, 'alpha_deg', 'alpha (deg)', folder / 'alpha.png')
+    rate_figure(unique, 'spin_deg_s', 'spin rate (deg/s)', folder / 'spin_rate.png')
+    rate_figure(unique, 'alpha_deg', 'alpha (deg)', folder / 'alpha.png')
   if (folder / 'trajectory.npz').exists():
     trajectory_figure(folder / 'trajectory.npz', folder / 'trajectory.png')
   (folder / 'summary.md').write_text(text + '\n')

@@ -38,14 +38,10 @@ def test_a_cell_not_run_is_a_dash_not_a_nan():
   assert '| PID | - | - | - | - |' in text
 
 
-def test_alpha_zero_counts_one_episode_for_all_betas():
+def test_the_findings_count_alpha_zero_copies_once():
   records = [_record('pid', 2.0, 0.0, False) for _ in range(4)]
   for record, beta in zip(records, (0.0, 45.0, 90.0, 135.0)):
     record['params']['beta_deg'] = beta
   tilted = [dict(r, params={**r['params'], 'alpha_deg': 45.0}) for r in records]
-  assert len(paper_findings.distinct(records)) == 1
-  assert len(paper_findings.distinct(records + tilted)) == 5
-  static = [{'params': {'start': k, 'controller': 'pid'}} for k in range(3)]
-  assert paper_findings.distinct(static) == static
   lines = paper_findings.tumbling_findings('run', records + tilted)
   assert lines[0].startswith('## run (8 episodes, 5 distinct')

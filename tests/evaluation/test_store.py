@@ -233,6 +233,30 @@ def test_the_tumbling_report_without_spin_or_alpha_in_the_grid(tmp_path):
   assert (tmp_path / 'spin_rate.png').exists() and (tmp_path / 'alpha.png').exists()
 
 
+def test_alpha_zero_counts_one_episode_for_all_betas():
+  records = _fake_records('tumbling_capture', [
+      dict(controller='pid', spin_deg_s=2.0, alpha_deg=alpha, beta_deg=beta)
+      for alpha in (0.0, 45.0) for beta in (0.0, 45.0, 90.0, 135.0)])
+  assert len(report.distinct(records[:4])) == 1
+  assert len(report.distinct(records)) == 5
+  static = [{'params': {'start': k, 'controller': 'pid'}} for k in range(3)]
+  assert report.distinct(static) == static
+
+
+def test_the_tumbling_report_counts_alpha_zero_copies_once_in_a_second_table(tmp_path):
+  # At alpha 0 the four betas are one episode (all failed here); at 45 deg four differ.
+  records = _fake_records('tumbling_capture', [
+      dict(controller='pid', spin_deg_s=2.0, alpha_deg=alpha, beta_deg=beta)
+      for alpha in (0.0, 45.0) for beta in (0.0, 45.0, 90.0, 135.0)])
+  for record in records[:4]:
+    record['metrics'] = dict(record['metrics'], captured=False)
+  (tmp_path / results.FILE_NAME).write_text(''.join(json.dumps(r) + '\n' for r in records))
+  text = report.write_report(tmp_path)
+  first, second = text.split('Each distinct episode counted once')
+  assert '| pid | shell | 8 | 25.0 %' in first  # 2 of 8: the grid as the paper counts it.
+  assert '3 copies left out' in second and '| pid | shell | 5 | 40.0 %' in second
+
+
 def test_evaluate_reports_when_the_trajectory_episode_diverges(tmp_path, monkeypatch, capsys):
   from debris_suite.physics import health
   path = faults.write_protocol(tmp_path, episodes=4)
