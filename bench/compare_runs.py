@@ -3,7 +3,8 @@
 Run: `python bench/compare_runs.py OTHER --base BASE [--replicate BASE_REPLICATE] [--out F.md]`,
 each a results folder or an `episodes.jsonl`. Episodes are paired by what makes them the same
 episode (controller, net, start, start set, spin, alpha, beta, distance); what differs (the
-guidance, its overrides, a replicate shift, solver settings) is the treatment. Per
+guidance, its overrides, a replicate shift, solver settings, the spin axis: `tumbling_paper`
+against `tumbling_paper_long_axis` pairs their cells) is the treatment. Per
 configuration it prints each run's capture rate with its 95 % Wilson interval, how many
 outcomes flip, and the verdict of `debris_suite.evaluation.stats.compare`: the runs differ
 only if the intervals do not overlap and, when a replicate of the base is given (the same

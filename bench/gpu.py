@@ -75,6 +75,14 @@ class Budget:
   def left(self) -> float:
     return self.seconds * (1.0 - self.keep) - (time.perf_counter() - self.start)
 
+  def skipped(self, lines, cells, empty) -> bool:
+    """Once the budget is spent: appends a table row of `cells`, 'skipped: budget spent' and
+    `empty` blank cells, and returns True; otherwise False."""
+    if self.left() >= 0:
+      return False
+    lines.append('| ' + ' | '.join(map(str, cells)) + ' | skipped: budget spent |' + ' |' * empty)
+    return True
+
 
 def _spec(material, start, controller='pid', seconds=600.0, distance_m=5.0):
   return batch.EpisodeSpec.make('static_capture', protocol='static_sphere', net=material,
@@ -150,8 +158,7 @@ def throughput(args, budget, lines, path):
   for material in MATERIALS:
     starts = _Starts(material, 200)
     for nworld in args.worlds:
-      if budget.left() < 0:
-        lines.append(f'| {material} | {nworld} | skipped: budget spent | | | | | |')
+      if budget.skipped(lines, (material, nworld), 5):
         continue
       try:
         group = warp.WarpGroup(starts.scene_settings, starts.task_settings, nworld,
@@ -256,8 +263,7 @@ def where_time_goes(args, budget, lines, path):
             'of the step, nested as MuJoCo Warp calls them.', '',
             '| material | part | free ms | contact ms |', '|---|---|---|---|']
   for material in MATERIALS:
-    if budget.left() < 0:
-      lines.append(f'| {material} | skipped: budget spent | | |')
+    if budget.skipped(lines, (material,), 2):
       continue
     try:
       traces = []
@@ -336,8 +342,7 @@ def static_sphere(args, budget, lines, path):
   for material in MATERIALS:
     for controller in ('pid', 'smc'):
       total_steps, longest = committed[(material, controller)]
-      if budget.left() < 0:
-        lines.append(f'| {material} | {controller} | skipped: budget spent | | | | |')
+      if budget.skipped(lines, (material, controller), 4):
         complete = False
         continue
       every = max(1, 200 // args.cpu_starts)
@@ -428,8 +433,7 @@ def step_logic_piece(args, budget, lines, path):
   starts = _Starts('shell', 200)
   rng = np.random.RandomState(0)
   for nworld in args.piece_worlds:
-    if budget.left() < 0:
-      lines.append(f'| {nworld} | skipped: budget spent | | | | |')
+    if budget.skipped(lines, (nworld,), 4):
       continue
     try:
       group = warp.WarpGroup(starts.scene_settings, starts.task_settings, nworld,
@@ -475,8 +479,7 @@ def host_floor(args, budget, lines, path):
   starts = _Starts('shell', 200)
   keys = ('host_s', 'transfer_s', 'device_logic_s', 'wall_s')
   for nworld in args.floor_worlds:
-    if budget.left() < 0:
-      lines.append(f'| {nworld} | skipped: budget spent | | | | | |')
+    if budget.skipped(lines, (nworld,), 5):
       continue
     try:
       group = warp.WarpGroup(starts.scene_settings, starts.task_settings, nworld,
