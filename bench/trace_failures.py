@@ -96,7 +96,7 @@ def trace(record) -> dict:
   criteria, samples = task.settings.criteria, []
   while not timestep.last():
     timestep = env.step(agent(timestep))
-    physics, logic = env.physics, task._logic  # pylint: disable=protected-access
+    physics, logic = env.physics, task.logic
     index = task.dynamics.spacecraft.index
     qpos, qvel = physics.data.qpos[None], physics.data.qvel[None]
     positions, velocities = index.positions(qpos), index.velocities(qvel)
@@ -124,7 +124,7 @@ def trace(record) -> dict:
               spread=(last[:, 3].min(), last[:, 3].mean()), speed=last[:, 4].mean(),
               hold=int(a[:, 5].max()), thrust=last[:, 6].mean(), along=along_m, over=over,
               retries=record['metrics']['retries'], phase=record['metrics']['phase'],
-              captured=bool(task._logic.captured[0]))  # pylint: disable=protected-access
+              captured=bool(task.logic.captured[0]))
 
 
 def main():

@@ -130,6 +130,13 @@ class CaptureTask(composer.Task):
     return self._dynamics
 
   @property
+  def logic(self) -> CaptureLogic:
+    """The capture rules of this episode (a batch of one): the state machine's state
+    (`logic.machine`), the capture test's (`logic.state`), `net_distance`; for tools that
+    trace an episode. Read it; the task writes it."""
+    return self._logic
+
+  @property
   def settings(self) -> TaskSettings:
     return self._settings
 

@@ -66,7 +66,7 @@ def test_shaped_reward_is_documented_and_sparse_stays_default():
   while not timestep.last():
     timestep = env.step(agent(timestep))
     task = env.task
-    distance = float(task._logic.net_distance(env.physics.data.qpos[None])[0])
+    distance = float(task.logic.net_distance(env.physics.data.qpos[None])[0])
     contact = float(timestep.observation['net_in_contact'][0])
     expected = (capture_task.SHAPED_CONTACT_REWARD * contact
                 - capture_task.SHAPED_DISTANCE_PER_M * distance)

@@ -186,7 +186,7 @@ def test_net_distance_to_the_target_surface_follows_its_boxes_and_attitude():
   env = debris_suite.load('static_capture', seed=0, start_direction=(0.0, 0.0, 1.0),
                           start_distance_m=2.0, time_limit_s=1.0, guidance='paper')
   env.reset()
-  logic, physics = env.task._logic, env.physics
+  logic, physics = env.task.logic, env.physics
   qpos = physics.data.qpos[None].copy()
   # 2 m above the bus's top face; the solar array lies lower and farther.
   np.testing.assert_allclose(logic.net_distance(qpos), [2.0], atol=1e-9)
