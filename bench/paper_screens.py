@@ -36,6 +36,10 @@ VARIANTS = {
     # The net's side (the paper gives none; ours is 12 m) against the 8 m rule: a 12 m net
     # centred on the bus cannot bring its corners within 8 m (`bench/spread_geometry.py`).
     'paper_side_14': ('paper', {'net.side_length_m': 14.0}),
+    # The capture phase's closing point in the paper's words: "upon contact, the satellites'
+    # centroid is determined by their mean position, and they are propelled toward such a
+    # centroid" (latched at contact), against Envisat's centre of mass (`paper`'s 'debris').
+    'paper_contact_centroid': ('paper', {'fsm.capture_target': 'contact_centroid'}),
     'improved': ('improved', {'fsm.closing_timeout_steps': None, 'fsm.retreat_m': 0.0,
                               'smc.boundary': 0.01}),
     'improved_v2': ('improved', {'smc.boundary': 0.01}),
@@ -58,7 +62,7 @@ VARIANTS = {
 RANDOM_START_RANGE = (0, 40)
 # Readings screened once `paper` was settled: judged against the full `paper` run's same starts.
 PAPER_BASE = pathlib.Path(__file__).parent / 'results' / 'static_sphere_paper'
-AGAINST_PAPER = ('paper_barycentre_net', 'paper_side_14')
+AGAINST_PAPER = ('paper_barycentre_net', 'paper_side_14', 'paper_contact_centroid')
 CONTROLLERS = {'paper_v2_aw': ('pid',), 'improved_v3_smc': ('smc',),  # Screens of one controller.
                'random_improved_smc_b02': ('smc',),
                **{name: ('smc',) for name in VARIANTS if name.startswith('improved_smc_')}}
