@@ -40,6 +40,8 @@ VARIANTS = {
     # centroid is determined by their mean position, and they are propelled toward such a
     # centroid" (latched at contact), against Envisat's centre of mass (`paper`'s 'debris').
     'paper_contact_centroid': ('paper', {'fsm.capture_target': 'contact_centroid'}),
+    # The sliding-mode law as the paper prints it (`smc.printed_law`), SMC only.
+    'paper_smc_printed': ('paper', {'smc.printed_law': True}),
     'improved': ('improved', {'fsm.closing_timeout_steps': None, 'fsm.retreat_m': 0.0,
                               'smc.boundary': 0.01}),
     'improved_v2': ('improved', {'smc.boundary': 0.01}),
@@ -62,9 +64,10 @@ VARIANTS = {
 RANDOM_START_RANGE = (0, 40)
 # Readings screened once `paper` was settled: judged against the full `paper` run's same starts.
 PAPER_BASE = pathlib.Path(__file__).parent / 'results' / 'static_sphere_paper'
-AGAINST_PAPER = ('paper_barycentre_net', 'paper_side_14', 'paper_contact_centroid')
+AGAINST_PAPER = ('paper_barycentre_net', 'paper_side_14', 'paper_contact_centroid',
+                 'paper_smc_printed')
 CONTROLLERS = {'paper_v2_aw': ('pid',), 'improved_v3_smc': ('smc',),  # Screens of one controller.
-               'random_improved_smc_b02': ('smc',),
+               'random_improved_smc_b02': ('smc',), 'paper_smc_printed': ('smc',),
                **{name: ('smc',) for name in VARIANTS if name.startswith('improved_smc_')}}
 # Screens of earlier states of the `paper` reading, kept as measured; the code that ran them
 # is the commit named (their settings no longer exist as such).

@@ -77,6 +77,12 @@ class SmcGains:
       targets are functions of the corners' own positions (their centroid, their rotation),
       so differencing them twice feeds the corners' own acceleration back into the thrust, a
       positive feedback that held all four thrusters at 20 N after contact in our runs.
+    printed_law: The law as the paper prints it (its Eq. for F_con), F = m q'' - m q''_tar -
+      m lambda de - K' tanh((de + lambda e) / sigma) with the paper's e = q_tar - q, q'' the
+      corners' acceleration (finite differences of their positions over the control step) and
+      K' = m K (K when `per_unit_mass` is False), in place of the derivation above. A reading
+      measured against ours (README, readings table); its linear and switching terms push
+      away from the target, and m q'' feeds the last step's thrust back into this one's.
   """
 
   slope: float = 1e-2
@@ -84,6 +90,7 @@ class SmcGains:
   boundary: float = 1e-2
   per_unit_mass: bool = True
   target_feedforward: bool = False
+  printed_law: bool = False
 
   def __post_init__(self):
     validation.require_non_negative('smc.slope', self.slope)
@@ -91,6 +98,7 @@ class SmcGains:
     validation.require_positive('smc.boundary', self.boundary)
     validation.require_bool('smc.per_unit_mass', self.per_unit_mass)
     validation.require_bool('smc.target_feedforward', self.target_feedforward)
+    validation.require_bool('smc.printed_law', self.printed_law)
 
 
 class _Tracker:
@@ -187,6 +195,8 @@ class SmcTracker(_Tracker):
     error = targets_m - corners_m
     rate = self._difference('error', error, timestep_s)
     g = self.gains
+    if g.printed_law:
+      return self._printed_command(corners_m, targets_m, masses_kg, error, rate, timestep_s)
     equivalent = g.slope * rate
     if g.target_feedforward:
       target_rate = self._difference('target', targets_m, timestep_s)
@@ -195,6 +205,18 @@ class SmcTracker(_Tracker):
     if g.per_unit_mass:
       return masses_kg[..., None] * (equivalent + switching)
     return masses_kg[..., None] * equivalent + switching
+
+  def _printed_command(self, corners_m, targets_m, masses_kg, error, rate, timestep_s):
+    """The paper's printed F_con (`SmcGains.printed_law`), (B, 4, 3) N."""
+    g = self.gains
+    velocity = self._difference('corner', corners_m, timestep_s)
+    acceleration = self._difference('corner_rate', velocity, timestep_s)
+    target_rate = self._difference('target', targets_m, timestep_s)
+    target_acceleration = self._difference('target_rate', target_rate, timestep_s)
+    switching = g.switching * np.tanh((rate + g.slope * error) / g.boundary)
+    mass = masses_kg[..., None]
+    command = mass * (acceleration - target_acceleration - g.slope * rate)
+    return command - (mass * switching if g.per_unit_mass else switching)
 
 
 class Controller(NamedTuple):

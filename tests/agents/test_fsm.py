@@ -92,6 +92,22 @@ def test_smc_pushes_towards_the_target():
   np.testing.assert_allclose(command, 350.0 * 3e-2 * np.tanh(0.01 * 5.0 / 0.01))
 
 
+def test_smc_as_printed_pushes_away_and_feeds_the_acceleration_back():
+  masses = np.full((1, 4), 350.0)
+  printed = SmcTracker(SmcGains(printed_law=True))
+  command = printed.command(np.zeros((1, 4, 3)), np.full((1, 4, 3), 5.0), masses, np.zeros(1),
+                            0.02)
+  # The paper's e = q_tar - q in its printed law: at rest the switching term points away.
+  np.testing.assert_allclose(command, -350.0 * 3e-2 * np.tanh(0.01 * 5.0 / 0.01))
+  # Without the slope and switching terms it is m q'': corners at constant acceleration a.
+  pure = SmcTracker(SmcGains(slope=0.0, switching=0.0, printed_law=True))
+  a, dt, targets = np.array([0.3, -0.1, 0.2]), 0.02, np.full((1, 4, 3), 9.0)
+  for k in range(3):
+    corners = np.broadcast_to(0.5 * a * (k * dt) ** 2, (1, 4, 3))
+    command = pure.command(corners, targets, masses, np.zeros(1), dt)
+  np.testing.assert_allclose(command, np.broadcast_to(350.0 * a, (1, 4, 3)), rtol=1e-9)
+
+
 def test_capture_criteria():
   criteria = capture.CaptureCriteria()
   corners = np.stack([_square([0, 0, 0], side=5.0), _square([0, 0, 0], side=6.0)])
