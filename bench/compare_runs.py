@@ -39,8 +39,9 @@ def load(path) -> dict:
   return keyed
 
 
-def _mean(values):
-  return sum(values) / len(values) if values else float('nan')
+def _mean(values, spec) -> str:
+  """The mean formatted with `spec`, or '-' when there is nothing to average (no capture)."""
+  return format(sum(values) / len(values), spec) if values else '-'
 
 
 def table(base: dict, other: dict, replicate: dict | None = None) -> str:
@@ -60,13 +61,13 @@ def table(base: dict, other: dict, replicate: dict | None = None) -> str:
             if replicate else None)
     result = stats.compare(a, b, band)
     fuel = [_mean([run[k]['metrics']['total_propellant_kg'] for k in keys
-                   if run[k]['metrics']['captured']]) for run in (base, other)]
+                   if run[k]['metrics']['captured']], '.2f') for run in (base, other)]
     time = [_mean([run[k]['metrics']['time_to_capture_s'] for k in keys
-                   if run[k]['metrics']['captured']]) for run in (base, other)]
+                   if run[k]['metrics']['captured']], '.0f') for run in (base, other)]
     lines.append(f'| {controller} | {net} | {len(keys)} | '
                  f'{stats.format_rate(result.captured_a, len(keys))} | '
                  f'{stats.format_rate(result.captured_b, len(keys))} | '
-                 f'{fuel[0]:.2f} / {fuel[1]:.2f} | {time[0]:.0f} / {time[1]:.0f} | '
+                 f'{fuel[0]} / {fuel[1]} | {time[0]} / {time[1]} | '
                  f'{result.verdict} |')
   return '\n'.join(lines)
 

@@ -15,8 +15,9 @@ SMC: s = -(de + lambda e). Imposing ds/dt = 0 gives the equivalent control
 F_eq = m (q''_tar + lambda de), the switching term is F_sw = m K tanh((de + lambda e) / sigma),
 so F = F_eq + F_sw pushes towards the target when e > 0. (The paper's printed F_eq,
 m q'' - m q''_tar - m lambda de, and the sign of its final tanh term are inconsistent with its
-own definitions; we use the derivation.) Derivatives of e and q_tar are finite differences
-over the control step.
+own definitions; we use the derivation. The printed law is `SmcGains.printed_law`: measured,
+it captures nothing, README "Paper fidelity".) Derivatives of e and q_tar are finite
+differences over the control step.
 """
 
 from __future__ import annotations

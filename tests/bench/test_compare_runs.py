@@ -1,0 +1,26 @@
+"""`bench/compare_runs.py`'s table: paired cells, the verdict, and no 'nan' for no capture."""
+
+import pathlib
+import sys
+
+sys.path.insert(0, str(pathlib.Path(__file__).parents[2] / 'bench'))
+import compare_runs  # noqa: E402  (bench script)
+
+
+def _run(outcomes):
+  return {('smc', 'shell', k, None, None, None, None, 5.0): {'metrics': {
+      'captured': captured, 'total_propellant_kg': 2.0 if captured else 19.6,
+      'time_to_capture_s': 200.0 if captured else None}} for k, captured in enumerate(outcomes)}
+
+
+def test_a_run_without_captures_shows_dashes_and_differs():
+  table = compare_runs.table(_run([True] * 30), _run([False] * 30))
+  row = table.splitlines()[-1]
+  assert row.startswith('| smc | shell | 30 | 100.0 %')
+  assert '| 2.00 / - | 200 / - |' in row and 'nan' not in row
+  assert 'differ' in row
+
+
+def test_the_same_outcomes_show_no_difference():
+  row = compare_runs.table(_run([True, False] * 10), _run([True, False] * 10)).splitlines()[-1]
+  assert 'no difference shown' in row and '(0 outcomes flip' in row
