@@ -196,25 +196,25 @@ class SmcTracker(_Tracker):
     error = targets_m - corners_m
     rate = self._difference('error', error, timestep_s)
     g = self.gains
+    switching = g.switching * np.tanh((rate + g.slope * error) / g.boundary)
     if g.printed_law:
-      return self._printed_command(corners_m, targets_m, masses_kg, error, rate, timestep_s)
+      return self._printed_command(corners_m, targets_m, masses_kg, rate, switching, timestep_s)
     equivalent = g.slope * rate
     if g.target_feedforward:
       target_rate = self._difference('target', targets_m, timestep_s)
       equivalent = equivalent + self._difference('target_rate', target_rate, timestep_s)
-    switching = g.switching * np.tanh((rate + g.slope * error) / g.boundary)
     if g.per_unit_mass:
       return masses_kg[..., None] * (equivalent + switching)
     return masses_kg[..., None] * equivalent + switching
 
-  def _printed_command(self, corners_m, targets_m, masses_kg, error, rate, timestep_s):
-    """The paper's printed F_con (`SmcGains.printed_law`), (B, 4, 3) N."""
+  def _printed_command(self, corners_m, targets_m, masses_kg, rate, switching, timestep_s):
+    """The paper's printed F_con (`SmcGains.printed_law`), (B, 4, 3) N, from the error rate
+    and the switching term K tanh(.) per unit mass that `command` computed."""
     g = self.gains
     velocity = self._difference('corner', corners_m, timestep_s)
     acceleration = self._difference('corner_rate', velocity, timestep_s)
     target_rate = self._difference('target', targets_m, timestep_s)
     target_acceleration = self._difference('target_rate', target_rate, timestep_s)
-    switching = g.switching * np.tanh((rate + g.slope * error) / g.boundary)
     mass = masses_kg[..., None]
     command = mass * (acceleration - target_acceleration - g.slope * rate)
     return command - (mass * switching if g.per_unit_mass else switching)
