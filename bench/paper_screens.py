@@ -40,6 +40,9 @@ VARIANTS = {
     # centroid is determined by their mean position, and they are propelled toward such a
     # centroid" (latched at contact), against Envisat's centre of mass (`paper`'s 'debris').
     'paper_contact_centroid': ('paper', {'fsm.capture_target': 'contact_centroid'}),
+    # "the four satellites within 8 m of each other" measured between neighbours along the
+    # net's edge (the corner quadrilateral's sides) instead of every pair (its diagonals too).
+    'paper_spread_adjacent': ('paper', {'capture.spread': 'adjacent'}),
     # The sliding-mode law as the paper prints it (`smc.printed_law`), SMC only.
     'paper_smc_printed': ('paper', {'smc.printed_law': True}),
     'improved': ('improved', {'fsm.closing_timeout_steps': None, 'fsm.retreat_m': 0.0,
@@ -65,7 +68,7 @@ RANDOM_START_RANGE = (0, 40)
 # Readings screened once `paper` was settled: judged against the full `paper` run's same starts.
 PAPER_BASE = pathlib.Path(__file__).parent / 'results' / 'static_sphere_paper'
 AGAINST_PAPER = ('paper_barycentre_net', 'paper_side_14', 'paper_contact_centroid',
-                 'paper_smc_printed')
+                 'paper_smc_printed', 'paper_spread_adjacent')
 CONTROLLERS = {'paper_v2_aw': ('pid',), 'improved_v3_smc': ('smc',),  # Screens of one controller.
                'random_improved_smc_b02': ('smc',), 'paper_smc_printed': ('smc',),
                **{name: ('smc',) for name in VARIANTS if name.startswith('improved_smc_')}}

@@ -31,7 +31,7 @@ import paper_findings  # noqa: E402  (bench helper)
 import spread_geometry  # noqa: E402  (bench helper)
 
 import debris_suite  # noqa: E402
-from debris_suite.suite import capture  # noqa: E402
+from debris_suite import geometry  # noqa: E402
 
 CAPTURING = 2  # fsm phase index.
 WINDOW_S = 300.0
@@ -108,7 +108,7 @@ def trace(record) -> dict:
         criteria.contact_distance_m is not None
         and float(logic.net_distance(qpos)[0]) <= criteria.contact_distance_m)
     samples.append((physics.data.time, task.phase, touching,
-                    float(capture.satellite_spread(corners)[0]), relative,
+                    float(geometry.spread(corners, criteria.spread)[0]), relative,
                     int(logic.state.hold[0]),
                     float(np.linalg.norm(task.dynamics.thrust_n, axis=-1).mean())))
   along_m, over = _net_centre_on_bus(timestep.observation)

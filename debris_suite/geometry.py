@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from debris_suite import validation
+
 _CROSS_FIRST = np.array([1, 2, 0])  # a x b = a[1 2 0] * b[2 0 1] - a[2 0 1] * b[1 2 0].
 _CROSS_SECOND = np.array([2, 0, 1])
 
@@ -31,6 +33,12 @@ def unit(vectors: np.ndarray) -> np.ndarray:
   return vectors / np.where(length > 0, length, 1.0)
 
 
+def _following(points_m: np.ndarray) -> np.ndarray:
+  """Each of K points in order around a loop replaced by the next one (np.roll(-1) on K)."""
+  count = points_m.shape[-2]
+  return points_m.take(np.arange(1, count + 1) % count, axis=-2)
+
+
 def projected_area(corners_m: np.ndarray, direction: np.ndarray) -> np.ndarray:
   """Area of a polygon projected on the plane normal to a unit `direction`.
 
@@ -41,8 +49,7 @@ def projected_area(corners_m: np.ndarray, direction: np.ndarray) -> np.ndarray:
   Returns:
     (...,) m^2 (the vector-area formula, 1/2 |sum p_i x p_i+1 . d|).
   """
-  following = np.arange(1, corners_m.shape[-2] + 1) % corners_m.shape[-2]  # np.roll(-1).
-  vector_area = np.add.reduce(cross(corners_m, corners_m.take(following, axis=-2)), axis=-2)
+  vector_area = np.add.reduce(cross(corners_m, _following(corners_m)), axis=-2)
   return 0.5 * np.abs(np.add.reduce(vector_area * direction, axis=-1))
 
 
@@ -79,3 +86,27 @@ def max_pairwise_distance(points_m: np.ndarray) -> np.ndarray:
   """Largest distance between any two of K points, (..., K, 3) -> (...,) m."""
   difference = points_m[..., :, None, :] - points_m[..., None, :, :]
   return norm(difference).max(axis=(-1, -2))
+
+
+def max_side_length(points_m: np.ndarray) -> np.ndarray:
+  """Longest side of the closed polygon through K points in order, (..., K, 3) -> (...,) m."""
+  return norm(points_m - _following(points_m)).max(axis=-1)
+
+
+SPREAD_MEASURES = ('pairwise', 'adjacent')
+
+
+def spread(points_m: np.ndarray, measure: str = 'pairwise') -> np.ndarray:
+  """How far apart K points in order around a loop lie, (..., K, 3) -> (...,) m.
+
+  Args:
+    points_m: (..., K, 3) m, in order around the loop (a net's corners).
+    measure: 'pairwise': the largest distance between any two (the diagonals included);
+      'adjacent': the longest side, between neighbours along the loop.
+  """
+  if measure == 'pairwise':
+    return max_pairwise_distance(points_m)
+  if measure == 'adjacent':
+    return max_side_length(points_m)
+  validation.require_choice('measure', measure, SPREAD_MEASURES)
+  raise AssertionError('unreachable')

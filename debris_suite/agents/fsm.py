@@ -216,7 +216,7 @@ def _closing_point(settings, state, centroid, target_m):
 def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndarray,
          target_m: np.ndarray, in_contact: np.ndarray, stretched_side_m: float,
          off_target: np.ndarray | None = None,
-         corner_velocities_m_s: np.ndarray | None = None):
+         corner_velocities_m_s: np.ndarray | None = None, spread_measure: str = 'pairwise'):
   """Advances the machine one control step and returns the corner targets.
 
   Args:
@@ -230,6 +230,8 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
       needed when that setting is on.
     corner_velocities_m_s: Corner velocities relative to the target, (B, 4, 3) m/s; needed
       when `settings.envelop_speed_m_s` is set.
+    spread_measure: How `settings.envelop_spread_m` is measured, as the capture test
+      measures the satellites' spread (`geometry.SPREAD_MEASURES`, `capture.spread`).
 
   Returns:
     Corner targets, (B, 4, 3) m.
@@ -298,7 +300,7 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
     state.closing_point_m = np.where(began[:, None], latched, state.closing_point_m)
   if settings.envelop_spread_m is not None:
     now = capturing & ~state.enveloped & in_contact & (
-        geometry.max_pairwise_distance(corners_m) <= settings.envelop_spread_m)
+        geometry.spread(corners_m, spread_measure) <= settings.envelop_spread_m)
     if settings.envelop_speed_m_s is not None:
       now &= geometry.norm(corner_velocities_m_s).max(axis=-1) <= \
           settings.envelop_speed_m_s

@@ -22,13 +22,17 @@ class CaptureCriteria:
   """Thresholds of the capture test.
 
   Attributes:
-    max_satellite_spread_m: Largest allowed distance between any two satellites, m.
+    max_satellite_spread_m: Largest allowed spread of the satellites, m, measured by `spread`.
     max_relative_speed_m_s: Largest allowed |v_net - v_debris|, m/s.
     hold_steps: Consecutive steps the conditions must hold.
     barycentre: Whose barycentre velocity is compared with the debris's: 'system' (the net's
       nodes with the satellites they carry, mass-weighted: 1400 of its 1410 kg are the
       satellites) or 'net' (the net's nodes alone, each of equal mass). The paper says "the
       barycenter velocities of the net and Envisat".
+    spread: How the paper's "the four satellites within 8 m of each other" is measured:
+      'pairwise' (every pair, the diagonals included) or 'adjacent' (each satellite and its
+      neighbours along the net's edge, the sides of the corner quadrilateral). The state
+      machine's envelop rule (`fsm.envelop_spread_m`) measures the spread the same way.
     contact_distance_m: None: contact is MuJoCo's (a node's sphere touching the target).
       A distance (m): the net also counts as in contact while a node's centre lies within it
       of the target's surface. A net resting on the target, pressed by no thrust, touches it
@@ -41,6 +45,7 @@ class CaptureCriteria:
   max_relative_speed_m_s: float = 0.1
   hold_steps: int = 200
   barycentre: str = 'system'
+  spread: str = 'pairwise'
   contact_distance_m: float | None = None
 
   def __post_init__(self):
@@ -48,18 +53,14 @@ class CaptureCriteria:
     validation.require_positive('capture.max_relative_speed_m_s', self.max_relative_speed_m_s)
     validation.require_int_at_least('capture.hold_steps', self.hold_steps, 1)
     validation.require_choice('capture.barycentre', self.barycentre, BARYCENTRES)
+    validation.require_choice('capture.spread', self.spread, geometry.SPREAD_MEASURES)
     validation.require_positive_or_none('capture.contact_distance_m', self.contact_distance_m)
-
-
-def satellite_spread(corners_m: np.ndarray) -> np.ndarray:
-  """Largest pairwise distance between the four satellites, (...,) m."""
-  return geometry.max_pairwise_distance(corners_m)
 
 
 def conditions_met(criteria: CaptureCriteria, in_contact: np.ndarray, corners_m: np.ndarray,
                    net_velocity_m_s: np.ndarray, debris_velocity_m_s: np.ndarray) -> np.ndarray:
   """Whether all three capture conditions hold this step, (...,) bool."""
-  close = satellite_spread(corners_m) <= criteria.max_satellite_spread_m
+  close = geometry.spread(corners_m, criteria.spread) <= criteria.max_satellite_spread_m
   slow = geometry.norm(net_velocity_m_s - debris_velocity_m_s) <= \
       criteria.max_relative_speed_m_s
   return np.asarray(in_contact, dtype=bool) & close & slow
