@@ -41,3 +41,20 @@ def test_projected_area_and_alignment_keep_their_formulas(batch):
   assert (fsm.alignment(corners, target, centroid)[0].tobytes() == theta.tobytes())
   assert fsm.plane_normal(corners).tobytes() == fsm.plane_normal(corners, centroid).tobytes()
   assert np.all(np.abs(np.sum(normal * towards, -1) - np.cos(theta)) < 1e-12)
+
+
+def test_spread_is_over_every_pair_or_between_neighbours_along_the_loop():
+  # A 3 x 4 m rectangle in order around the loop, and a batch of two with a stretched side.
+  rectangle = np.array([[0, 0, 0], [3, 0, 0], [3, 4, 0], [0, 4, 0]], dtype=float)
+  stretched = rectangle.copy()
+  stretched[1, 0] = 6.0  # Sides 6, 4.47, 3, 4; diagonals 7.21 and 4.47.
+  points = np.stack([rectangle, stretched])
+  np.testing.assert_allclose(geometry.spread(points, 'pairwise'), [5.0, np.hypot(6, 4)])
+  np.testing.assert_allclose(geometry.spread(points, 'adjacent'), [4.0, 6.0])
+  np.testing.assert_array_equal(geometry.spread(points), geometry.max_pairwise_distance(points))
+  # The order matters for 'adjacent' only: visiting the corners crosswise takes diagonals.
+  crosswise = rectangle[[0, 2, 1, 3]]
+  assert geometry.spread(crosswise, 'adjacent') == pytest.approx(5.0)
+  assert geometry.spread(crosswise, 'pairwise') == pytest.approx(5.0)
+  with pytest.raises(ValueError, match="measure must be one of 'pairwise', 'adjacent'"):
+    geometry.spread(points, 'diagonal')

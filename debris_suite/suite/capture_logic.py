@@ -188,7 +188,8 @@ class CaptureLogic:
     self.state.targets = fsm.step(self._machine_settings, self.machine,
                                   positions.take(corners, axis=1),
                                   positions[:, 0], self.state.in_contact, self._side_length_m,
-                                  off_target, relative_velocities, self._criteria.spread)
+                                  off_target, relative_velocities,
+                                  spread_measure=self._criteria.spread)
     if rows is not None:
       self.state.keep(rows, before)
       self.machine.keep(rows, machine_before)

@@ -121,6 +121,16 @@ def test_capture_criteria():
   assert not fast[0]
 
 
+def test_capture_spread_between_neighbours_passes_a_square_whose_diagonal_is_too_long():
+  corners = np.stack([_square([0, 0, 0], side=6.0), _square([0, 0, 0], side=8.5)])
+  adjacent = capture.CaptureCriteria(spread='adjacent')
+  met = capture.conditions_met(adjacent, np.array([True, True]), corners, np.zeros((2, 3)),
+                               np.zeros((2, 3)))
+  np.testing.assert_array_equal(met, [True, False])  # Sides 6 m and 8.5 m against 8 m.
+  with pytest.raises(ValueError, match='capture.spread'):
+    capture.CaptureCriteria(spread='sides')
+
+
 def test_effective_area_is_the_projection_on_the_approach_plane():
   corners = _square([0, 0, 5], 0)
   assert capture.effective_area(corners, np.array([0, 0, 5.0]), np.zeros(3)) == \

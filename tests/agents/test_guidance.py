@@ -46,6 +46,17 @@ def test_corner_targets_freeze_once_the_net_envelops_the_target_so_thrust_falls_
   np.testing.assert_allclose(targets, closed + [0.0, 0.5, 0.0])
 
 
+def test_the_envelop_rule_measures_the_spread_as_the_capture_test_does():
+  settings = fsm.StateMachineSettings(envelop_spread_m=7.5)
+  target = np.zeros((1, 3))
+  corners = _square([0, 0, -1], side=7.0)[None]  # Sides 7 m, diagonals 9.9 m.
+  for measure, enveloped in (('pairwise', False), ('adjacent', True)):
+    state = _capturing(settings, corners, target)
+    fsm.step(settings, state, corners, target, np.array([True]), SIDE,
+             spread_measure=measure)
+    assert state.enveloped[0] == enveloped, measure
+
+
 def test_without_the_envelop_rule_the_corners_keep_pressing_on_the_target():
   settings = fsm.StateMachineSettings()
   closed = _square([0, 0, -1], side=5.0)[None]

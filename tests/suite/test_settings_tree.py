@@ -50,3 +50,21 @@ def test_protocols_take_dotted_fields(tmp_path):
   assert [spec.id for spec in specs] == [
       f'dotted/static_capture/net=edges,net.side_length_m=10.0,start={k}/seed=0'
       for k in (0, 1)]
+
+
+def test_the_capture_spread_reaches_the_capture_test_and_the_state_machine(monkeypatch):
+  from debris_suite.agents import fsm
+  measures = []
+  step = fsm.step
+
+  def recording(*args, spread_measure='pairwise', **kwargs):
+    measures.append(spread_measure)
+    return step(*args, spread_measure=spread_measure, **kwargs)
+
+  monkeypatch.setattr(fsm, 'step', recording)
+  env = debris_suite.load('static_capture', guidance='paper', time_limit_s=0.1,
+                          **{'capture.spread': 'adjacent'})
+  assert env.task.settings.criteria.spread == 'adjacent'
+  env.reset()
+  env.step(debris_suite.make_agent(env)(env.reset()))
+  assert measures and set(measures) == {'adjacent'}
