@@ -32,6 +32,7 @@ import spread_geometry  # noqa: E402  (bench helper)
 
 import debris_suite  # noqa: E402
 from debris_suite import geometry  # noqa: E402
+from debris_suite.suite import capture  # noqa: E402
 
 CAPTURING = 2  # fsm phase index.
 WINDOW_S = 300.0
@@ -102,7 +103,7 @@ def trace(record) -> dict:
     positions, velocities = index.positions(qpos), index.velocities(qvel)
     masses = index.masses(physics.model.body_mass[None])
     corners = positions[:, task.dynamics.spacecraft.corner_rows]
-    net_velocity = (masses[:, 1:, None] * velocities[:, 1:]).sum(1) / masses[:, 1:].sum(1)
+    net_velocity = capture.barycentre_velocity(criteria.barycentre, velocities, masses)
     relative = float(np.linalg.norm(net_velocity - velocities[:, 0], axis=-1)[0])
     touching = bool(logic.in_contact[0]) or (
         criteria.contact_distance_m is not None

@@ -57,6 +57,22 @@ class CaptureCriteria:
     validation.require_positive_or_none('capture.contact_distance_m', self.contact_distance_m)
 
 
+def barycentre_velocity(barycentre: str, velocities_m_s: np.ndarray,
+                        masses_kg: np.ndarray) -> np.ndarray:
+  """The net's barycentre velocity, (B, 3) m/s, as `CaptureCriteria.barycentre` reads it.
+
+  Args:
+    barycentre: 'system' (the nodes with their satellites, mass-weighted) or 'net' (the
+      nodes alone, each of equal mass).
+    velocities_m_s: (B, 1 + P, 3) m/s, row 0 the target, then the net's P nodes.
+    masses_kg: (B, 1 + P) kg, in the same order.
+  """
+  if barycentre == 'system':
+    return (masses_kg[:, 1:, None] * velocities_m_s[:, 1:]).sum(axis=1) / \
+        masses_kg[:, 1:].sum(axis=1, keepdims=True)
+  return velocities_m_s[:, 1:].mean(axis=1)
+
+
 def conditions_met(criteria: CaptureCriteria, in_contact: np.ndarray, corners_m: np.ndarray,
                    net_velocity_m_s: np.ndarray, debris_velocity_m_s: np.ndarray) -> np.ndarray:
   """Whether all three capture conditions hold this step, (...,) bool."""

@@ -146,11 +146,7 @@ class CaptureLogic:
       state.first_contact_s = np.where(first, time_s, state.first_contact_s)
       area = capture.effective_area(corners, positions[:, 1:].mean(axis=1), positions[:, 0])
       state.effective_area_m2 = np.where(first, area, state.effective_area_m2)
-    if self._criteria.barycentre == 'system':
-      net_velocity = (masses[:, 1:, None] * velocities[:, 1:]).sum(axis=1) / \
-          masses[:, 1:].sum(axis=1, keepdims=True)
-    else:
-      net_velocity = velocities[:, 1:].mean(axis=1)
+    net_velocity = capture.barycentre_velocity(self._criteria.barycentre, velocities, masses)
     touching = state.in_contact
     if self._criteria.contact_distance_m is not None:
       touching = touching | (self.net_distance(qpos) <= self._criteria.contact_distance_m)

@@ -121,6 +121,15 @@ def test_capture_criteria():
   assert not fast[0]
 
 
+def test_barycentre_velocity_of_the_system_is_mass_weighted_and_of_the_net_a_plain_mean():
+  velocities = np.array([[[9.0, 9, 9], [1, 0, 0], [0, 0, 0], [0, 3, 0]]])  # Target, 3 bodies.
+  masses = np.array([[7821.0, 350, 1, 1]])
+  np.testing.assert_allclose(capture.barycentre_velocity('system', velocities, masses),
+                             [[350 / 352, 3 / 352, 0]])
+  np.testing.assert_allclose(capture.barycentre_velocity('net', velocities, masses),
+                             [[1 / 3, 1, 0]])
+
+
 def test_capture_spread_between_neighbours_passes_a_square_whose_diagonal_is_too_long():
   corners = np.stack([_square([0, 0, 0], side=6.0), _square([0, 0, 0], side=8.5)])
   adjacent = capture.CaptureCriteria(spread='adjacent')
