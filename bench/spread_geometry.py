@@ -29,6 +29,8 @@ import pathlib
 import _output
 import numpy as np
 
+from debris_suite import geometry
+
 ASSET = pathlib.Path(__file__).parents[1] / 'debris_suite' / 'assets' / 'envisat' / 'envisat.json'
 RULE_M = 8.0
 
@@ -54,30 +56,34 @@ def axial_position(laid_m, half_length_m: float, end_height_m: float):
   return np.sign(laid) * position
 
 
-def opposite_corner_gap(side_m: float, yaw_deg, offset_m, half_length_m: float,
-                        end_height_m: float):
-  """The taut-wrap bound on the satellites' spread, m: the larger axial gap of the two pairs.
+def spread_bound(side_m: float, yaw_deg, offset_m, half_length_m: float,
+                 end_height_m: float, measure: str = 'pairwise'):
+  """The taut-wrap bound on the satellites' spread, m: the corners' gaps along the bus axis.
 
   Args:
     side_m: The net's side when stretched, m.
     yaw_deg: The net's turn about the bus face's normal, 0 = edges along the bus axis, deg.
     offset_m: The net centre's offset from the bus's middle along its axis, m.
     half_length_m, end_height_m: From `bus_box`.
+    measure: As the capture test measures the spread (`geometry.SPREAD_MEASURES`):
+      'pairwise', the largest gap of any two corners (that of one of the two opposite
+      pairs), or 'adjacent', the largest of neighbours along the net's edge.
   """
-  half_diagonal = side_m / np.sqrt(2.0)
-  angle = np.deg2rad(np.asarray(yaw_deg, dtype=float) + 45.0)
-  gaps = []
-  for along in (half_diagonal * np.abs(np.cos(angle)), half_diagonal * np.abs(np.sin(angle))):
-    gaps.append(np.abs(axial_position(offset_m + along, half_length_m, end_height_m) -
-                       axial_position(offset_m - along, half_length_m, end_height_m)))
-  return np.maximum(*gaps)
+  yaw = np.asarray(yaw_deg, dtype=float)[..., None]
+  angles = np.deg2rad(yaw + 45.0 + 90.0 * np.arange(4))  # The corners, in order round the net.
+  along = side_m / np.sqrt(2.0) * np.cos(angles)  # Each corner's place along the bus axis.
+  axial = axial_position(np.asarray(offset_m, dtype=float)[..., None] + along, half_length_m,
+                         end_height_m)
+  points = np.stack([axial, np.zeros_like(axial), np.zeros_like(axial)], axis=-1)
+  return geometry.spread(points, measure)
 
 
 def smallest_offset(side_m: float, yaw_deg: float, half_length_m: float,
                     end_height_m: float, rule_m: float = RULE_M) -> float:
   """The smallest |offset| (m, to 1 cm) at which the bound is within the rule; inf if none."""
   for offset in np.arange(0.0, half_length_m, 0.01):
-    if opposite_corner_gap(side_m, yaw_deg, offset, half_length_m, end_height_m) <= rule_m:
+    # 1e-9 m: the rule met exactly (aligned nets) must not hang on the last bit of cos().
+    if spread_bound(side_m, yaw_deg, offset, half_length_m, end_height_m) <= rule_m + 1e-9:
       return float(offset)
   return float('inf')
 
@@ -88,21 +94,27 @@ def table(sides) -> str:
            f'satellites within {RULE_M:g} m of each other. The bound on the spread of a net '
            'laid taut over the bus broadside without shearing in its plane; "turns that pass": '
            'the share of the net\'s turns about the face normal (0-90 deg, every 0.5 deg) at '
-           'which a centred net\'s bound is within the rule (`python bench/spread_geometry.py`).',
+           'which a centred net\'s bound is within the rule (`python bench/spread_geometry.py`). '
+           'The spread over every pair (`capture.spread = "pairwise"`, `paper`), and in the last '
+           'two columns between neighbours along the net\'s edge (`"adjacent"`).',
            '',
            '| net side m | centred: least spread bound m (best turn) | centred, turned 45 deg '
            '| centred, aligned | turns that pass, centred | off-centre needed at 45 deg m '
-           '| off-centre needed, aligned m |', '|---|---|---|---|---|---|---|']
+           '| off-centre needed, aligned m | neighbours: centred, turned 45 deg m '
+           '| neighbours: turns that pass, centred |', '|---|---|---|---|---|---|---|---|---|']
   yaws = np.arange(0.0, 90.5, 0.5)
   for side in sides:
-    centred = opposite_corner_gap(side, yaws, 0.0, half_length, end_height)
+    centred = spread_bound(side, yaws, 0.0, half_length, end_height)
+    neighbours = spread_bound(side, yaws, 0.0, half_length, end_height, 'adjacent')
     cells = [f'{side:g}', f'{centred.min():.2f} ({yaws[centred.argmin()]:g} deg)',
-             f'{opposite_corner_gap(side, 45.0, 0.0, half_length, end_height):.2f}',
-             f'{opposite_corner_gap(side, 0.0, 0.0, half_length, end_height):.2f}',
+             f'{spread_bound(side, 45.0, 0.0, half_length, end_height):.2f}',
+             f'{spread_bound(side, 0.0, 0.0, half_length, end_height):.2f}',
              f'{np.mean(centred <= RULE_M):.0%}']
     for yaw in (45.0, 0.0):
       offset = smallest_offset(side, yaw, half_length, end_height)
       cells.append('none' if np.isinf(offset) else f'{offset:.2f}')
+    cells += [f'{spread_bound(side, 45.0, 0.0, half_length, end_height, "adjacent"):.2f}',
+              f'{np.mean(neighbours <= RULE_M):.0%}']
     lines.append('| ' + ' | '.join(cells) + ' |')
   return '\n'.join(lines)
 

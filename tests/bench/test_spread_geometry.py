@@ -27,23 +27,23 @@ def test_axial_position_follows_top_end_and_bottom():
 
 def test_a_centred_twelve_metre_net_cannot_meet_the_rule():
   # Turned 45 deg: opposite corners laid 6 sqrt(2) m each way, back under the bus.
-  gap = spread_geometry.opposite_corner_gap(12.0, 45.0, 0.0, HALF, END)
+  gap = spread_geometry.spread_bound(12.0, 45.0, 0.0, HALF, END)
   assert gap == pytest.approx(4 * HALF + 2 * END - 12.0 * np.sqrt(2.0))
   assert gap > spread_geometry.RULE_M
   yaws = np.arange(0.0, 90.5, 0.5)
-  assert spread_geometry.opposite_corner_gap(12.0, yaws, 0.0, HALF, END).min() == \
+  assert spread_geometry.spread_bound(12.0, yaws, 0.0, HALF, END).min() == \
       pytest.approx(gap)
   # Aligned with the bus, the corners stay on the end faces: the bus's length apart.
-  assert spread_geometry.opposite_corner_gap(12.0, 0.0, 0.0, HALF, END) == pytest.approx(10.0)
+  assert spread_geometry.spread_bound(12.0, 0.0, 0.0, HALF, END) == pytest.approx(10.0)
 
 
 def test_off_centre_or_larger_nets_can():
   offset = spread_geometry.smallest_offset(12.0, 45.0, HALF, END)
   assert 1.0 < offset < 1.2
-  assert spread_geometry.opposite_corner_gap(12.0, 45.0, offset, HALF, END) <= 8.0
+  assert spread_geometry.spread_bound(12.0, 45.0, offset, HALF, END) <= 8.0
   assert spread_geometry.smallest_offset(14.0, 45.0, HALF, END) == 0.0
   # Corners that pass each other under the bus are as far apart as their crossing.
-  assert spread_geometry.opposite_corner_gap(18.0, 45.0, 0.0, HALF, END) == \
+  assert spread_geometry.spread_bound(18.0, 45.0, 0.0, HALF, END) == \
       pytest.approx(abs(4 * HALF + 2 * END - 18.0 * np.sqrt(2.0)))
 
 
@@ -52,3 +52,14 @@ def test_table_has_a_row_per_side():
           if line.startswith('| 1')]
   assert [row.split(' | ')[0] for row in rows] == ['| 12', '| 14']
   assert '| 0% |' in rows[0] and '8.23' in rows[0]
+  assert rows[0].endswith('| 4.11 | 49% |')  # Between neighbours: half of the pair's gap.
+
+
+def test_between_neighbours_a_centred_net_turned_45_deg_meets_the_rule():
+  # Each corner's neighbours lie across the bus axis from it: half the opposite pair's gap.
+  pairwise = spread_geometry.spread_bound(12.0, 45.0, 0.0, HALF, END)
+  adjacent = spread_geometry.spread_bound(12.0, 45.0, 0.0, HALF, END, 'adjacent')
+  assert adjacent == pytest.approx(pairwise / 2) and adjacent < spread_geometry.RULE_M
+  # Aligned, two neighbours lie on opposite end faces: still the bus's length apart.
+  assert spread_geometry.spread_bound(12.0, 0.0, 0.0, HALF, END, 'adjacent') == \
+      pytest.approx(10.0)
