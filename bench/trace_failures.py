@@ -111,7 +111,8 @@ def trace(record) -> dict:
     samples.append((physics.data.time, task.phase, touching,
                     float(geometry.spread(corners, criteria.spread)[0]), relative,
                     int(logic.state.hold[0]),
-                    float(np.linalg.norm(task.dynamics.thrust_n, axis=-1).mean())))
+                    float(np.linalg.norm(task.dynamics.thrust_n, axis=-1).mean()),
+                    float(geometry.spread(corners, 'pairwise')[0])))
   along_m, over = _net_centre_on_bus(timestep.observation)
   a = np.array(samples, dtype=float)
   phase = a[a[:, 1] == CAPTURING]
@@ -124,6 +125,7 @@ def trace(record) -> dict:
               slow=(last[:, 4] <= criteria.max_relative_speed_m_s).mean(),
               spread=(last[:, 3].min(), last[:, 3].mean()), speed=last[:, 4].mean(),
               hold=int(a[:, 5].max()), thrust=last[:, 6].mean(), along=along_m, over=over,
+              pairwise_end=a[-1, 7],
               retries=record['metrics']['retries'], phase=record['metrics']['phase'],
               captured=bool(task.logic.captured[0]))
 
@@ -166,14 +168,15 @@ def main():
            f'`python bench/trace_failures.py {args.folder} --controller {args.controller} '
            f'--count {args.count}{" --captured" if args.captured else ""}'
            f'{" --where " + " ".join(args.where) if where else ""}`. Shares of steps '
-           f'over the last {WINDOW_S:g} s of the capture phase; the net centre at the last '
-           'step, in Envisat\'s body frame.', '',
+           f'over the last {WINDOW_S:g} s of the capture phase; the spread as the run\'s '
+           'capture test measures it (`capture.spread`); the net centre at the last step, in '
+           'Envisat\'s body frame.', '',
            f'| {"start" if "start" in picked[0]["params"] else "spin / alpha / beta"} | net | '
            'from | retries | phase at the end | s capturing | contact | satellites within 8 m | '
            'speeds within 0.1 m/s | spread m min / mean | relative speed m/s | longest hold '
            '(steps) | thrust N per satellite | net centre along the bus m | over | '
-           'captured on rerun |',
-           '|---' * 16 + '|']
+           'captured on rerun | spread over every pair at the end m |',
+           '|---' * 17 + '|']
   for record in picked:
     t = trace(record)
     lines.append(f'| {t["start"]} | {t["net"]} | {t["band"]} | {t["retries"]} | '
@@ -181,7 +184,7 @@ def main():
                  f'{t["contact"]:.2f} | {t["close"]:.2f} | {t["slow"]:.2f} | '
                  f'{t["spread"][0]:.2f} / {t["spread"][1]:.2f} | {t["speed"]:.3f} | '
                  f'{t["hold"]} | {t["thrust"]:.1f} | {t["along"]:+.2f} | {t["over"]} | '
-                 f'{t["captured"]} |')
+                 f'{t["captured"]} | {t["pairwise_end"]:.2f} |')
     print(lines[-1], flush=True)
   if args.out:
     pathlib.Path(args.out).write_text('\n'.join(lines) + '\n')

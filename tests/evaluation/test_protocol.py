@@ -15,7 +15,9 @@ TASKS = pathlib.Path(__file__).resolve().parents[2] / 'tasks'
                                          ('tumbling_paper_long_axis', 392), ('smoke', 12),
                                          ('static_sphere_paper_side_14', 200),
                                          ('static_sphere_paper_contact_centroid', 200),
-                                         ('static_sphere_paper_spread_adjacent', 1200)])
+                                         ('static_sphere_paper_spread_adjacent', 1200),
+                                         ('static_sphere_paper_spread_adjacent_r1', 600),
+                                         ('static_sphere_random_sample_spread_adjacent', 240)])
 def test_shipped_protocols_expand(name, count):
   loaded = protocol.load(TASKS / f'{name}.toml')
   episodes = loaded.episodes()
