@@ -3,6 +3,7 @@
 Run: `python bench/paper_findings.py [FOLDER ...]` -> `bench/results/paper_findings.md`
 (default folders: every committed full run of `DEFAULT_RUNS` that exists: `static_sphere`
 (legacy), `static_sphere_paper` and its 1 um replicate `static_sphere_paper_r1`,
+`static_sphere_paper_spread_adjacent` (the 8 m rule between neighbours),
 `static_sphere_improved`, `static_sphere_10m`, the random start set, the tumbling runs).
 
 The paper's findings ("Results", static case), one table each:
@@ -39,6 +40,7 @@ from debris_suite.evaluation.report import distinct  # noqa: E402
 
 RESULTS = pathlib.Path(__file__).parent / 'results'
 DEFAULT_RUNS = ('static_sphere', 'static_sphere_paper', 'static_sphere_paper_r1',
+                'static_sphere_paper_spread_adjacent',
                 'static_sphere_improved',
                 'static_sphere_improved_v1', 'static_sphere_10m', 'static_sphere_random_sample',
                 'tumbling_paper', 'tumbling_paper_long_axis')
