@@ -104,9 +104,5 @@ def spread(points_m: np.ndarray, measure: str = 'pairwise') -> np.ndarray:
     measure: 'pairwise': the largest distance between any two (the diagonals included);
       'adjacent': the longest side, between neighbours along the loop.
   """
-  if measure == 'pairwise':
-    return max_pairwise_distance(points_m)
-  if measure == 'adjacent':
-    return max_side_length(points_m)
   validation.require_choice('measure', measure, SPREAD_MEASURES)
-  raise AssertionError('unreachable')
+  return max_side_length(points_m) if measure == 'adjacent' else max_pairwise_distance(points_m)

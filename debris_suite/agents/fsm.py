@@ -49,7 +49,8 @@ class StateMachineSettings:
       it, drawing the net round it like a bag).
     closing_depth_m: How far past the target's centre the 'beyond' point lies, m.
     envelop_spread_m: Once capturing, in contact and with the satellites within this spread
-      (m, measured as the capture test measures it: `step`'s `spread_measure`), the net counts as enveloping the target: each corner's target freezes where the
+      (m, measured as the capture test measures it: `step`'s `spread_measure`), the net
+      counts as enveloping the target: each corner's target freezes where the
       corner is, relative to the target, so the closing thrust falls to zero (the paper:
       capture is confirmed "by the applied thrust reaching zero"). After
       `contact_loss_steps` without contact the hold is released and the corners close again.
