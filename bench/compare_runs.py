@@ -44,31 +44,44 @@ def _mean(values, spec) -> str:
   return format(sum(values) / len(values), spec) if values else '-'
 
 
+def _row(controller: str, net: str, keys, base: dict, other: dict, replicate) -> str:
+  """One table row over the episodes `keys` (one configuration, or a controller's nets)."""
+  a = [bool(base[k]['metrics']['captured']) for k in keys]
+  b = [bool(other[k]['metrics']['captured']) for k in keys]
+  band = (sum(bool(replicate[k]['metrics']['captured']) != x for k, x in zip(keys, a))
+          if replicate else None)
+  result = stats.compare(a, b, band)
+  gained = sum(y and not x for x, y in zip(a, b))
+  fuel = [_mean([run[k]['metrics']['total_propellant_kg'] for k in keys
+                 if run[k]['metrics']['captured']], '.2f') for run in (base, other)]
+  time = [_mean([run[k]['metrics']['time_to_capture_s'] for k in keys
+                 if run[k]['metrics']['captured']], '.0f') for run in (base, other)]
+  return (f'| {controller} | {net} | {len(keys)} | '
+          f'{stats.format_rate(result.captured_a, len(keys))} | '
+          f'{stats.format_rate(result.captured_b, len(keys))} | '
+          f'{gained} / {result.flips - gained} | '
+          f'{fuel[0]} / {fuel[1]} | {time[0]} / {time[1]} | {result.verdict} |')
+
+
 def table(base: dict, other: dict, replicate: dict | None = None) -> str:
-  """The comparison as a markdown table, one row per (controller, net)."""
+  """The comparison as a markdown table, one row per (controller, net), and per controller
+  over all its nets when it has several."""
   shared = sorted(set(base) & set(other) & (set(replicate) if replicate else set(base)),
                   key=repr)
   groups = collections.defaultdict(list)
   for key in shared:
     groups[key[:2]].append(key)
   lines = ['| controller | net | episodes | base captured | other captured | '
+           'flips: captured only in other / only in base | '
            'mean propellant kg base / other | mean time s base / other | verdict |',
-           '|---|---|---|---|---|---|---|---|']
-  for (controller, net), keys in sorted(groups.items()):
-    a = [bool(base[k]['metrics']['captured']) for k in keys]
-    b = [bool(other[k]['metrics']['captured']) for k in keys]
-    band = (sum(bool(replicate[k]['metrics']['captured']) != x for k, x in zip(keys, a))
-            if replicate else None)
-    result = stats.compare(a, b, band)
-    fuel = [_mean([run[k]['metrics']['total_propellant_kg'] for k in keys
-                   if run[k]['metrics']['captured']], '.2f') for run in (base, other)]
-    time = [_mean([run[k]['metrics']['time_to_capture_s'] for k in keys
-                   if run[k]['metrics']['captured']], '.0f') for run in (base, other)]
-    lines.append(f'| {controller} | {net} | {len(keys)} | '
-                 f'{stats.format_rate(result.captured_a, len(keys))} | '
-                 f'{stats.format_rate(result.captured_b, len(keys))} | '
-                 f'{fuel[0]} / {fuel[1]} | {time[0]} / {time[1]} | '
-                 f'{result.verdict} |')
+           '|---|---|---|---|---|---|---|---|---|']
+  for controller in sorted({c for c, _ in groups}):
+    nets = sorted(n for c, n in groups if c == controller)
+    for net in nets:
+      lines.append(_row(controller, net, groups[controller, net], base, other, replicate))
+    if len(nets) > 1:
+      pooled = [k for net in nets for k in groups[controller, net]]
+      lines.append(_row(controller, 'all', pooled, base, other, replicate))
   return '\n'.join(lines)
 
 

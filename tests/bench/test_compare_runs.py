@@ -17,10 +17,23 @@ def test_a_run_without_captures_shows_dashes_and_differs():
   table = compare_runs.table(_run([True] * 30), _run([False] * 30))
   row = table.splitlines()[-1]
   assert row.startswith('| smc | shell | 30 | 100.0 %')
-  assert '| 2.00 / - | 200 / - |' in row and 'nan' not in row
+  assert '| 0 / 30 | 2.00 / - | 200 / - |' in row and 'nan' not in row
   assert 'differ' in row
 
 
 def test_the_same_outcomes_show_no_difference():
   row = compare_runs.table(_run([True, False] * 10), _run([True, False] * 10)).splitlines()[-1]
   assert 'no difference shown' in row and '(0 outcomes flip' in row
+
+
+def test_a_controller_with_several_nets_gets_a_pooled_row_and_flips_by_direction():
+  def two_nets(first, second):
+    runs = _run(first)
+    runs.update({('smc', 'edges', *key[2:]): value for key, value in _run(second).items()})
+    return runs
+  base = two_nets([True, False, False], [True, True, False])
+  other = two_nets([True, True, True], [False, True, False])
+  rows = compare_runs.table(base, other).splitlines()[2:]
+  assert [row.split(' | ')[1] for row in rows] == ['edges', 'shell', 'all']
+  assert '| 0 / 1 |' in rows[0] and '| 2 / 0 |' in rows[1]
+  assert rows[2].startswith('| smc | all | 6 | 50.0 %') and '| 2 / 1 |' in rows[2]
