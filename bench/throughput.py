@@ -6,6 +6,9 @@ Run: `python bench/throughput.py [--episodes 16] [--seconds 30]`. Writes
 
 * composer: `debris_suite.load` + `run_episode`, one episode at a time, on the first quarter
   of the episodes (at least two), each episode's environment built inside the timing;
+* composer, reused: the same episodes through `runners.user_agent.run_composer` (what
+  `evaluate --agent` runs), where episodes that differ only in their start share one
+  environment (`CaptureEnvironment.reuse_for`), built once inside the timing;
 * batch, 1 thread: `runners.batch.run` with all episodes in one batch;
 * batch, 2 threads in one batch: one `Batch` whose pool has 2 threads (`streams=1`): the
   numpy between steps runs while both cores wait;
@@ -29,7 +32,7 @@ import _output
 import mujoco
 
 import debris_suite
-from debris_suite.runners import batch
+from debris_suite.runners import batch, user_agent
 from debris_suite.runners.episode import run_episode
 
 
@@ -43,6 +46,13 @@ def _composer(specs):
   for spec in specs:
     env = debris_suite.load(spec.task, seed=spec.seed, **dict(spec.params))
     steps += run_episode(env, debris_suite.make_agent(env)).steps
+  return steps / (time.perf_counter() - start)
+
+
+def _composer_reused(specs):
+  start = time.perf_counter()
+  agent = user_agent.resolve(debris_suite.make_agent)
+  steps = sum(o.steps for o in user_agent.run_composer(specs, agent))
   return steps / (time.perf_counter() - start)
 
 
@@ -68,6 +78,7 @@ def main():
   args = parser.parse_args()
   specs = _specs(args.episodes, args.seconds)
   composer = _composer(specs[:max(2, args.episodes // 4)])
+  reused = _composer_reused(specs[:max(2, args.episodes // 4)])
   one, bare_one = _batch(specs, 1, 1)
   pool, bare_pool = _batch(specs, 2, 1)
   two, bare_two = _batch(specs, 2, 2)
@@ -77,6 +88,8 @@ def main():
            'self-contact, 20 ms), steps per second per core.', '',
            '| runner | steps/s per core | vs bare step |', '|---|---|---|',
            f'| composer environment (1 core) | {composer:.0f} | {composer / bare_one:.2f} |',
+           f'| composer environment reused across starts (1 core) | {reused:.0f} | '
+           f'{reused / bare_one:.2f} |',
            f'| batch runner, 1 thread | {one:.0f} | {one / bare_one:.2f} |',
            f'| batch runner, 2 threads in one batch | {pool:.0f} | {pool / bare_pool:.2f} |',
            f'| batch runner, 2 streams x 1 thread (default) | {two:.0f} | {two / bare_two:.2f} |',

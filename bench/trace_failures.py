@@ -32,7 +32,6 @@ import spread_geometry  # noqa: E402  (bench helper)
 
 import debris_suite  # noqa: E402
 from debris_suite import geometry  # noqa: E402
-from debris_suite.suite import capture  # noqa: E402
 
 CAPTURING = 2  # fsm phase index.
 WINDOW_S = 300.0
@@ -94,25 +93,19 @@ def trace(record) -> dict:
   env = debris_suite.load(record['task'], seed=record['seed'], **record['params'])
   agent = debris_suite.make_agent(env)
   task, timestep = env.task, env.reset()
-  criteria, samples = task.settings.criteria, []
+  samples = []
   while not timestep.last():
     timestep = env.step(agent(timestep))
     physics, logic = env.physics, task.logic
-    index = task.dynamics.spacecraft.index
-    qpos, qvel = physics.data.qpos[None], physics.data.qvel[None]
-    positions, velocities = index.positions(qpos), index.velocities(qvel)
-    masses = index.masses(physics.model.body_mass[None])
-    corners = positions[:, task.dynamics.spacecraft.corner_rows]
-    net_velocity = capture.barycentre_velocity(criteria.barycentre, velocities, masses)
-    relative = float(np.linalg.norm(net_velocity - velocities[:, 0], axis=-1)[0])
-    touching = bool(logic.in_contact[0]) or (
-        criteria.contact_distance_m is not None
-        and float(logic.net_distance(qpos)[0]) <= criteria.contact_distance_m)
-    samples.append((physics.data.time, task.phase, touching,
-                    float(geometry.spread(corners, criteria.spread)[0]), relative,
+    qpos = physics.data.qpos[None]
+    met = logic.conditions(qpos, physics.data.qvel[None], physics.model.body_mass[None])
+    corners = task.dynamics.spacecraft.index.positions(qpos)[:, task.dynamics.corner_rows]
+    samples.append((physics.data.time, task.phase, bool(met.touching[0]),
+                    float(met.spread_m[0]), float(met.relative_speed_m_s[0]),
                     int(logic.state.hold[0]),
                     float(np.linalg.norm(task.dynamics.thrust_n, axis=-1).mean()),
-                    float(geometry.spread(corners, 'pairwise')[0])))
+                    float(geometry.spread(corners, 'pairwise')[0]),
+                    bool(met.close[0]), bool(met.slow[0])))
   along_m, over = _net_centre_on_bus(timestep.observation)
   a = np.array(samples, dtype=float)
   phase = a[a[:, 1] == CAPTURING]
@@ -121,8 +114,7 @@ def trace(record) -> dict:
               band=paper_findings.band(record['metrics']['start_position_m']),
               capturing_s=len(phase) * task.control_timestep,
               contact=last[:, 2].mean(),
-              close=(last[:, 3] <= criteria.max_satellite_spread_m).mean(),
-              slow=(last[:, 4] <= criteria.max_relative_speed_m_s).mean(),
+              close=last[:, 8].mean(), slow=last[:, 9].mean(),
               spread=(last[:, 3].min(), last[:, 3].mean()), speed=last[:, 4].mean(),
               hold=int(a[:, 5].max()), thrust=last[:, 6].mean(), along=along_m, over=over,
               pairwise_end=a[-1, 7],

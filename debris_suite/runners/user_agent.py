@@ -2,8 +2,9 @@
 
 * **A dm_env agent** (the default kind): `factory(env)` returns a callable `TimeStep ->
   action` (12 thrust numbers, N, satellite-major x, y, z), as `debris_suite.make_agent`
-  does. Each episode runs in its own composer environment (`runners.episode.run_episode`),
-  one after the other.
+  does. The episodes run one after the other in the composer environment
+  (`runners.episode.run_episode`), one environment for consecutive episodes that differ only
+  in their start.
 * **A batched policy**: a factory with the attribute `batched = True`. `factory()` returns
   a callable `observations -> thrust`, where `observations` is a dict of arrays with a
   leading batch axis B (`BATCH_OBSERVATIONS`) and `thrust` is (B, 12) or (B, 4, 3) N. It
@@ -121,14 +122,20 @@ def with_agent(specs: Iterable[EpisodeSpec], agent: UserAgent) -> list:
 
 
 def run_composer(specs: Iterable[EpisodeSpec], agent: UserAgent) -> Iterator[EpisodeOutcome]:
-  """Runs each episode in its own composer environment with `agent.factory(env)`.
+  """Runs each episode in a composer environment with `agent.factory(env)`, in order.
+
+  Consecutive episodes that differ only in their start (a protocol's cell) share one
+  environment (`CaptureEnvironment.reuse_for`: the same episodes as in environments of
+  their own, without building and compiling each); the factory is called for every episode.
 
   Yields:
     `EpisodeOutcome`s ('done', or 'diverged' with the reason), steps in physics steps as the
     batch runner counts them.
   """
+  env = None
   for spec in specs:
-    env = registry.load(spec.task, seed=spec.seed, **dict(spec.params))
+    if env is None or not env.reuse_for(spec.task, spec.seed, dict(spec.params)):
+      env = registry.load(spec.task, seed=spec.seed, **dict(spec.params))
     policy = dm_env_agent(agent, env)
     n_sub = capture_task.physics_steps_per_control_step(
         env.control_timestep(), env.task.scene.settings.physics.timestep_s)
@@ -137,5 +144,6 @@ def run_composer(specs: Iterable[EpisodeSpec], agent: UserAgent) -> Iterator[Epi
     except health.SimulationDivergedError as error:
       steps = int(round(env.physics.data.time / env.task.scene.settings.physics.timestep_s))
       yield EpisodeOutcome(spec, 'diverged', env.task.metrics(), steps, str(error))
+      env = None  # The next episode gets an environment of its own.
       continue
     yield EpisodeOutcome(spec, 'done', result.metrics, result.steps * n_sub)

@@ -8,6 +8,7 @@ debris's, all held for 200 consecutive physics steps.
 from __future__ import annotations
 
 import dataclasses
+from typing import NamedTuple
 
 import numpy as np
 
@@ -73,13 +74,51 @@ def barycentre_velocity(barycentre: str, velocities_m_s: np.ndarray,
   return velocities_m_s[:, 1:].mean(axis=1)
 
 
+class Conditions(NamedTuple):
+  """The capture test's three conditions in one step, each with what it measures, (B,).
+
+  Attributes:
+    touching: The net touches the target (contact, or within `contact_distance_m`).
+    spread_m: The satellites' spread, m, as `CaptureCriteria.spread` measures it.
+    relative_speed_m_s: |v_net - v_debris|, m/s (the barycentre `CaptureCriteria` names).
+    close: spread_m <= max_satellite_spread_m.
+    slow: relative_speed_m_s <= max_relative_speed_m_s.
+  """
+
+  touching: np.ndarray
+  spread_m: np.ndarray
+  relative_speed_m_s: np.ndarray
+  close: np.ndarray
+  slow: np.ndarray
+
+  @property
+  def met(self) -> np.ndarray:
+    """All three hold, (B,) bool."""
+    return self.touching & self.close & self.slow
+
+
+def conditions(criteria: CaptureCriteria, touching: np.ndarray, corners_m: np.ndarray,
+               net_velocity_m_s: np.ndarray, debris_velocity_m_s: np.ndarray) -> Conditions:
+  """The three capture conditions this step, each with its measure.
+
+  Args:
+    criteria: The thresholds.
+    touching: The net touches the target, (B,) bool.
+    corners_m: (B, 4, 3) m, in order around the net.
+    net_velocity_m_s: The net's barycentre velocity (`barycentre_velocity`), (B, 3) m/s.
+    debris_velocity_m_s: (B, 3) m/s.
+  """
+  spread_m = geometry.spread(corners_m, criteria.spread)
+  speed = geometry.norm(net_velocity_m_s - debris_velocity_m_s)
+  return Conditions(np.asarray(touching, dtype=bool), spread_m, speed,
+                    spread_m <= criteria.max_satellite_spread_m,
+                    speed <= criteria.max_relative_speed_m_s)
+
+
 def conditions_met(criteria: CaptureCriteria, in_contact: np.ndarray, corners_m: np.ndarray,
                    net_velocity_m_s: np.ndarray, debris_velocity_m_s: np.ndarray) -> np.ndarray:
   """Whether all three capture conditions hold this step, (...,) bool."""
-  close = geometry.spread(corners_m, criteria.spread) <= criteria.max_satellite_spread_m
-  slow = geometry.norm(net_velocity_m_s - debris_velocity_m_s) <= \
-      criteria.max_relative_speed_m_s
-  return np.asarray(in_contact, dtype=bool) & close & slow
+  return conditions(criteria, in_contact, corners_m, net_velocity_m_s, debris_velocity_m_s).met
 
 
 def update_hold(hold_steps: np.ndarray, met: np.ndarray) -> np.ndarray:

@@ -121,6 +121,25 @@ class CaptureLogic:
     """No net node within `loss_distance_m` of the target's surface, (B,) bool."""
     return self.net_distance(qpos) > self._machine_settings.loss_distance_m
 
+  def conditions(self, qpos, qvel, body_mass) -> capture.Conditions:
+    """The capture test's three conditions as the last physics step met them, (B,) each.
+
+    For tools that trace an episode (`bench/trace_failures.py`): call it after a step with
+    that step's state; the test itself (`after_physics`) computes the same.
+    """
+    index = self._spacecraft.index
+    corners = index.positions(qpos).take(self._spacecraft.corner_rows, axis=1)
+    return self._conditions(self.state.in_contact, qpos, corners, index.velocities(qvel),
+                            index.masses(body_mass))
+
+  def _conditions(self, in_contact, qpos, corners, velocities, masses) -> capture.Conditions:
+    net_velocity = capture.barycentre_velocity(self._criteria.barycentre, velocities, masses)
+    touching = in_contact
+    if self._criteria.contact_distance_m is not None:
+      touching = touching | (self.net_distance(qpos) <= self._criteria.contact_distance_m)
+    return capture.conditions(self._criteria, touching, corners, net_velocity,
+                              velocities[:, 0])
+
   def after_physics(self, qpos, qvel, body_mass, sensordata, time_s, thrust_n,
                     rows=None) -> None:
     """Contact, the capture test and the metrics after one physics step, all (B, ...).
@@ -146,12 +165,7 @@ class CaptureLogic:
       state.first_contact_s = np.where(first, time_s, state.first_contact_s)
       area = capture.effective_area(corners, positions[:, 1:].mean(axis=1), positions[:, 0])
       state.effective_area_m2 = np.where(first, area, state.effective_area_m2)
-    net_velocity = capture.barycentre_velocity(self._criteria.barycentre, velocities, masses)
-    touching = state.in_contact
-    if self._criteria.contact_distance_m is not None:
-      touching = touching | (self.net_distance(qpos) <= self._criteria.contact_distance_m)
-    met = capture.conditions_met(self._criteria, touching, corners, net_velocity,
-                                 velocities[:, 0])
+    met = self._conditions(state.in_contact, qpos, corners, velocities, masses).met
     state.hold = capture.update_hold(state.hold, met)
     state.peak_thrust_n = np.maximum(state.peak_thrust_n, geometry.norm(thrust_n).max(axis=-1))
     done = ~state.captured & (state.hold >= self._criteria.hold_steps)

@@ -140,6 +140,14 @@ class CaptureTask(composer.Task):
   def settings(self) -> TaskSettings:
     return self._settings
 
+  def set_start(self, start) -> None:
+    """Starts the episodes after the next reset from `start` (the scene is unchanged).
+
+    Args:
+      start: A `starts.StaticStart` or `starts.TumblingStart`.
+    """
+    self._settings = dataclasses.replace(self._settings, start=start)
+
   @property
   def task_observables(self):
     return self._task_observables

@@ -7,6 +7,8 @@ its model once and reads its observables through `DirectUpdater`.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from dm_control import composer
 from dm_control.composer import observation
@@ -88,16 +90,48 @@ class CaptureEnvironment(composer.Environment):
   observables are read through `DirectUpdater`.
   """
 
-  def __init__(self, task, label: str, **kwargs):
+  def __init__(self, task, name: str, label: str, **kwargs):
     # Read by `_make_observation_updater`, which dm_control calls while it constructs.
     self._updater_options = (
         kwargs.get('strip_singleton_obs_buffer_dim', False),
         kwargs.get('delayed_observation_padding') == composer.ObservationPadding.INITIAL_VALUE)
     super().__init__(task, **kwargs)
-    self._label = label
+    self._name, self._label = name, label
     self._episode = 0
     if not kwargs.get('recompile_mjcf_every_episode', True):
       self._mjcf_never_compiled = False  # dm_control's flag: the first reset compiles no more.
+
+  def reuse_for(self, name: str, seed, params: dict | None = None) -> bool:
+    """Makes this environment's next episodes those of `load(name, seed, **params)`.
+
+    Only when the two differ in their start alone (the start index or direction, the
+    tumbling rate and axis angles, the replicate): the task's start is replaced and the
+    random state seeded again, so the episodes are bit-identical to a freshly built
+    environment's, without its scene build and compile (about 80 ms). Otherwise nothing
+    changes and a new environment must be built.
+
+    Args:
+      name: A registered task name.
+      seed: An integer seed (None or a `RandomState` cannot be restarted: returns False).
+      params: Task parameters, as for `load`.
+
+    Returns:
+      Whether this environment now runs those episodes.
+
+    Raises:
+      ValueError: For a bad seed or parameter, as `load` would.
+    """
+    _check_seed(seed)
+    if name != self._name or not isinstance(seed, (int, np.integer)):
+      return False
+    scene_settings, task_settings = settings_for(name, dict(params or {}))
+    if scene_settings != self.task.scene.settings or \
+        dataclasses.replace(task_settings, start=self.task.settings.start) != self.task.settings:
+      return False
+    self.task.set_start(task_settings.start)
+    self.random_state.seed(seed)
+    self._label, self._episode = _label(name, seed, params), 0
+    return True
 
   def _make_observation_updater(self):
     return DirectUpdater(self._task.observables, self._task.physics_steps_per_control_step,
@@ -119,6 +153,19 @@ class CaptureEnvironment(composer.Environment):
           episode=f'{self._episode} of {self._label}') from error
 
 
+def _check_seed(seed) -> None:
+  if not (seed is None or isinstance(seed, np.random.RandomState) or (
+      isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) and
+      0 <= seed < 2**32)):
+    raise ValueError(f'seed must be None or an integer in [0, 2**32), got {seed!r}')
+
+
+def _label(name: str, seed, params: dict | None) -> str:
+  """How errors name an environment's episodes: the task, seed and parameters."""
+  return f'{name}(seed={seed}' + ''.join(f', {k}={v!r}' for k, v in sorted(
+      (params or {}).items())) + ')'
+
+
 def build_environment(name: str, seed=None, params: dict | None = None,
                       recompile_mjcf_every_episode: bool = False) -> composer.Environment:
   """The one builder behind every registered factory.
@@ -131,15 +178,11 @@ def build_environment(name: str, seed=None, params: dict | None = None,
       default; no capture task changes its MJCF between episodes, so it is compiled once
       (bench/skips.py measures the saving and checks the episodes are bit-identical).
   """
-  if not (seed is None or isinstance(seed, np.random.RandomState) or (
-      isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) and
-      0 <= seed < 2**32)):
-    raise ValueError(f'seed must be None or an integer in [0, 2**32), got {seed!r}')
+  _check_seed(seed)
   scene_settings, task_settings = settings_for(name, dict(params or {}))
   task = CaptureTask(build_scene(scene_settings), task_settings)
-  label = f'{name}(seed={seed}' + ''.join(f', {k}={v!r}' for k, v in sorted(
-      (params or {}).items())) + ')'
-  return CaptureEnvironment(task, label, time_limit=episode_time_limit(task_settings),
-                              random_state=seed,
-                              recompile_mjcf_every_episode=recompile_mjcf_every_episode,
-                              strip_singleton_obs_buffer_dim=True, legacy_step=False)
+  return CaptureEnvironment(task, name, _label(name, seed, params),
+                            time_limit=episode_time_limit(task_settings),
+                            random_state=seed,
+                            recompile_mjcf_every_episode=recompile_mjcf_every_episode,
+                            strip_singleton_obs_buffer_dim=True, legacy_step=False)

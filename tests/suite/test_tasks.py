@@ -291,3 +291,76 @@ def test_capture_from_5m_above(net, controller):
   assert 0 < metrics['first_contact_s'] < metrics['time_to_capture_s'] < 600.0
   assert 0 < metrics['total_propellant_kg'] < 20.0
   assert 0.5 * 144.0 < metrics['effective_area_m2'] <= 144.0 + 1e-6  # Net open at contact.
+
+
+def test_the_traced_capture_conditions_are_the_ones_the_hold_counts():
+  """`CaptureLogic.conditions` after a step: the hold grows exactly while all three are met."""
+  env = debris_suite.load('static_capture', net='edges', controller='pid',
+                          start_direction=(0.0, 0.0, 1.0), start_distance_m=0.5, seed=0,
+                          time_limit_s=20.0, **{'capture.max_satellite_spread_m': 30.0,
+                                               'capture.max_relative_speed_m_s': 1.0,
+                                               'capture.hold_steps': 1000})
+  agent, timestep = debris_suite.make_agent(env), env.reset()
+  logic, physics, hold, seen = env.task.logic, env.physics, 0, set()
+  while not timestep.last():
+    timestep = env.step(agent(timestep))
+    met = logic.conditions(physics.data.qpos[None], physics.data.qvel[None],
+                           physics.model.body_mass[None])
+    assert bool(met.touching[0]) == bool(logic.in_contact[0])
+    assert met.spread_m[0] == pytest.approx(np.max(np.linalg.norm(
+        timestep.observation['corner_positions'][:, None] -
+        timestep.observation['corner_positions'][None], axis=-1)))
+    hold = hold + 1 if met.met[0] else 0
+    assert logic.state.hold[0] == hold
+    seen.add((bool(met.touching[0]), bool(met.slow[0])))
+  assert (True, True) in seen and len(seen) > 1  # Met and not met, both visited.
+
+
+def _episode(env):
+  agent, timestep = debris_suite.make_agent(env), env.reset()
+  observations = [timestep.observation]
+  while not timestep.last():
+    timestep = env.step(agent(timestep))
+    observations.append(timestep.observation)
+  return observations, env.task.metrics()
+
+
+def _assert_same_episode(a, b):
+  assert a[1] == b[1]
+  assert len(a[0]) == len(b[0])
+  for x, y in zip(a[0], b[0]):
+    for key in x:
+      np.testing.assert_array_equal(x[key], y[key])
+
+
+@pytest.mark.parametrize('name, first, then', [
+    ('static_capture', dict(start=3), dict(start=11)),
+    ('static_capture', dict(seed=1), dict(seed=2)),  # A start drawn from the random state.
+    ('tumbling_capture', dict(spin_deg_s=1.0, alpha_deg=30.0),
+     dict(spin_deg_s=2.0, alpha_deg=60.0, replicate=1)),
+])
+def test_a_reused_environment_runs_another_start_as_a_new_one_would(name, first, then):
+  common = dict(controller='pid', net='edges', time_limit_s=1.0)
+  params = lambda given: {k: v for k, v in given.items() if k != 'seed'}  # noqa: E731
+  env = debris_suite.load(name, seed=first.get('seed', 0), **common, **params(first))
+  _episode(env)
+  model = env.physics.model.ptr
+  assert env.reuse_for(name, then.get('seed', 0), dict(common, **params(then)))
+  reused = _episode(env)
+  assert env.physics.model.ptr is model  # Neither rebuilt nor recompiled.
+  fresh = debris_suite.load(name, seed=then.get('seed', 0), **common, **params(then))
+  _assert_same_episode(reused, _episode(fresh))
+
+
+def test_an_environment_is_not_reused_for_another_scene_or_task():
+  env = debris_suite.load('static_capture', seed=0, net='edges', start=3)
+  start = env.task.settings.start
+  assert not env.reuse_for('static_capture', 0, dict(net='shell', start=4))
+  assert not env.reuse_for('static_capture', 0, dict(net='edges', start=4, controller='pid'))
+  assert not env.reuse_for('tumbling_capture', 0, dict(net='edges'))
+  assert not env.reuse_for('static_capture', None, dict(net='edges', start=4))
+  assert env.task.settings.start == start  # Nothing changed.
+  with pytest.raises(ValueError, match='seed'):
+    env.reuse_for('static_capture', -1, dict(net='edges', start=4))
+  with pytest.raises(ValueError, match='net.rows'):
+    env.reuse_for('static_capture', 0, dict(net='edges', nodes=-4))
