@@ -14,6 +14,12 @@ def _is_real(value) -> bool:
   return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
+def require_finite(name: str, value) -> None:
+  """Raises ValueError unless `value` is a finite number."""
+  if not _is_real(value):
+    raise ValueError(f'{name} must be a finite number, got {value!r}')
+
+
 def require_positive(name: str, value) -> None:
   """Raises ValueError unless `value` is a finite number > 0."""
   if not _is_real(value) or value <= 0:

@@ -27,14 +27,20 @@ class EnvisatSettings:
   Attributes:
     mass_kg: Mass, kg (paper: 7821 kg).
     principal_inertia_kg_m2: Ixx, Iyy, Izz about the centre of mass, kg m^2.
+    array_offset_m: Moves the solar array and its boom along the body z axis (away from the
+      ASAR antenna), m. 0: in the bus's mid-plane, the asset's placement. Envisat's real
+      placement is not published in a form we found (`assets/envisat/README.md`), so this is
+      a sensitivity setting, not a reading of the spacecraft; mass and inertia are unchanged.
   """
 
   mass_kg: float = constants.ENVISAT_MASS_KG
   principal_inertia_kg_m2: tuple = (17023.3, 124825.7, 129112.2)
+  array_offset_m: float = 0.0
 
   def __post_init__(self):
     validation.require_positive('envisat.mass_kg', self.mass_kg)
     _require_inertia('envisat.principal_inertia_kg_m2', self.principal_inertia_kg_m2)
+    validation.require_finite('envisat.array_offset_m', self.array_offset_m)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -108,6 +114,9 @@ class _FreeRigidBody(composer.Entity):
     return self._body
 
 
+ARRAY_PARTS = ('solar_array_boom', 'solar_array')  # What `array_offset_m` moves.
+
+
 class Envisat(_FreeRigidBody):
   """Envisat: bus, solar array on its boom, and ASAR antenna, as boxes."""
 
@@ -115,8 +124,11 @@ class Envisat(_FreeRigidBody):
     self._settings = settings
     self._build_body(name, settings.mass_kg, settings.principal_inertia_kg_m2)
     for part, spec in envisat_geometry()['parts'].items():
+      centre = np.asarray(spec['centre_m'], dtype=float)
+      if part in ARRAY_PARTS:
+        centre = centre + [0.0, 0.0, settings.array_offset_m]
       self._add_geom(name=part, type='box', size=np.asarray(spec['size_m']) / 2,
-                     pos=spec['centre_m'], rgba=spec['rgba'])
+                     pos=centre, rgba=spec['rgba'])
 
   @property
   def settings(self) -> EnvisatSettings:
