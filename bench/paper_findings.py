@@ -3,7 +3,8 @@
 Run: `python bench/paper_findings.py [FOLDER ...]` -> `bench/results/paper_findings.md`
 (default folders: every committed full run of `DEFAULT_RUNS` that exists: `static_sphere`
 (legacy), `static_sphere_paper` and its 1 um replicate `static_sphere_paper_r1`,
-`static_sphere_paper_spread_adjacent` (the 8 m rule between neighbours),
+`static_sphere_paper_spread_adjacent` (the 8 m rule between neighbours) and its SMC
+replicate, `static_sphere_array_offset` (the solar array raised 1.3 m, a sensitivity run),
 `static_sphere_improved`, `static_sphere_10m`, the random start set, the tumbling runs).
 
 The paper's findings ("Results", static case), one table each:
@@ -12,7 +13,8 @@ The paper's findings ("Results", static case), one table each:
    formulation reaching up to 100 %").
 3. SMC is slower than PID and meets Envisat with a larger effective area.
 4. SMC is much slower "when approaching Envisat from above and from the sides", less so from
-   below (the paper attributes this to the solar array).
+   below (the paper attributes this to the solar array): the table's last row is SMC's mean
+   time to capture less PID's, per band, with a 95 % (Welch) interval.
 
 The tumbling findings ("Results", tumbling case), for a run of `tumbling_capture` episodes:
 5. PID keeps a much higher capture rate than SMC "for all scenarios tested"; its drop with
@@ -40,13 +42,15 @@ from debris_suite.evaluation.report import distinct  # noqa: E402
 
 RESULTS = pathlib.Path(__file__).parent / 'results'
 DEFAULT_RUNS = ('static_sphere', 'static_sphere_paper', 'static_sphere_paper_r1',
-                'static_sphere_paper_spread_adjacent',
-                'static_sphere_improved',
+                'static_sphere_paper_spread_adjacent', 'static_sphere_paper_spread_adjacent_r1',
+                'static_sphere_array_offset', 'static_sphere_improved',
                 'static_sphere_improved_v1', 'static_sphere_10m', 'static_sphere_random_sample',
                 'tumbling_paper', 'tumbling_paper_long_axis')
 # A run shown again on the nets of another (its same cells): the major-axis tumbling run on
-# the long-axis run's shell net.
-SAME_CELLS = (('tumbling_paper', 'tumbling_paper_long_axis'),)
+# the long-axis run's shell net; the array-offset run's baseline and its replicate on edges.
+SAME_CELLS = (('tumbling_paper', 'tumbling_paper_long_axis'),
+              ('static_sphere_paper_spread_adjacent', 'static_sphere_array_offset'),
+              ('static_sphere_paper_spread_adjacent_r1', 'static_sphere_array_offset'))
 NETS = ('edges', 'shell', 'elasticity')
 CONTROLLERS = ('pid', 'smc')
 BANDS = ('above', 'sides', 'below')
@@ -68,6 +72,18 @@ def _mean(values) -> str:
   sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (len(values) - 1))
   half = 1.96 * sd / math.sqrt(len(values))
   return f'{mean:.1f} [{mean - half:.1f}, {mean + half:.1f}]'
+
+
+def _difference(values, others) -> str:
+  """'mean(values) - mean(others) [low, high]', 95 % normal interval (Welch), or '-'."""
+  if len(values) < 2 or len(others) < 2:
+    return '-'
+  def moments(xs):
+    mean = sum(xs) / len(xs)
+    return mean, sum((x - mean) ** 2 for x in xs) / (len(xs) - 1) / len(xs)
+  (a, var_a), (b, var_b) = moments(values), moments(others)
+  half = 1.96 * math.sqrt(var_a + var_b)
+  return f'{a - b:+.1f} [{a - b - half:+.1f}, {a - b + half:+.1f}]'
 
 
 def _rate(records) -> str:
@@ -111,6 +127,11 @@ def findings(name: str, records: list) -> list:
       cells += [_rate(group),
                 _mean([r['metrics']['time_to_capture_s'] for r in captured(group)])]
     lines.append(f'| {controller.upper()} | ' + ' | '.join(cells) + ' |')
+  times = {key: [r['metrics']['time_to_capture_s'] for r in captured(by[key])]
+           for key in by}
+  lines.append('| SMC - PID | ' + ' | '.join(
+      f' | {_difference(times.get(("smc", b), []), times.get(("pid", b), []))}'
+      for b in BANDS) + ' |')
   return lines + ['']
 
 
@@ -176,8 +197,9 @@ def main():
   for run, other in SAME_CELLS:
     if run in loaded and other in loaded:
       nets = {r['params']['net'] for r in loaded[other]}
-      lines += tumbling_findings(f'{run} on the nets of {other}',
-                                 [r for r in loaded[run] if r['params']['net'] in nets])
+      same = [r for r in loaded[run] if r['params']['net'] in nets]
+      show = tumbling_findings if same and same[0]['task'] == 'tumbling_capture' else findings
+      lines += show(f'{run} on the nets of {other}', same)
   text = '\n'.join(lines)
   pathlib.Path(args.out).write_text(text)
   print(text)

@@ -45,3 +45,16 @@ def test_the_findings_count_alpha_zero_copies_once():
   tilted = [dict(r, params={**r['params'], 'alpha_deg': 45.0}) for r in records]
   lines = paper_findings.tumbling_findings('run', records + tilted)
   assert lines[0].startswith('## run (8 episodes, 5 distinct')
+
+
+def test_the_smc_minus_pid_time_per_band_carries_a_welch_interval():
+  def record(controller, z, time_s):
+    return {'task': 'static_capture', 'params': {'controller': controller, 'net': 'edges'},
+            'metrics': {'captured': True, 'start_position_m': [0.0, 0.0, z],
+                        'time_to_capture_s': time_s, 'effective_area_m2': 120.0}}
+  records = [record('smc', 5.0, t) for t in (300.0, 310.0)] + \
+      [record('pid', 5.0, t) for t in (100.0, 110.0)] + [record('smc', -5.0, 200.0)]
+  row = [line for line in paper_findings.findings('run', records)
+         if line.startswith('| SMC - PID')][0]
+  # Above: 305 - 105 = +200, each mean's variance 50 / 2 = 25, half width 1.96 sqrt(50).
+  assert row == '| SMC - PID |  | +200.0 [+186.1, +213.9] |  | - |  | - |'
