@@ -85,6 +85,18 @@ def table(base: dict, other: dict, replicate: dict | None = None) -> str:
   return '\n'.join(lines)
 
 
+def unchanged(base: dict, other: dict) -> str:
+  """A line: how many paired episodes have exactly the same metrics in both runs.
+
+  Where a change touches only some episodes (moving a part of Envisat the net never meets,
+  say), those it does not touch rerun bit-identically; this counts them.
+  """
+  shared = set(base) & set(other)
+  same = sum(base[k]['metrics'] == other[k]['metrics'] for k in shared)
+  return (f'Unchanged: {same} of {len(shared)} paired episodes have the same metrics in both '
+          'runs, to the bit.')
+
+
 def main():
   parser = argparse.ArgumentParser(description=__doc__,
                                    formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -92,9 +104,13 @@ def main():
   parser.add_argument('--base', default='bench/results/static_sphere/episodes.jsonl')
   parser.add_argument('--replicate', help='the base run moved by a replicate shift')
   parser.add_argument('--out', help='also write the table to this file')
+  parser.add_argument('--unchanged', action='store_true',
+                      help='add how many paired episodes have identical metrics')
   args = parser.parse_args()
-  text = table(load(args.base), load(args.other),
-               load(args.replicate) if args.replicate else None)
+  base, other = load(args.base), load(args.other)
+  text = table(base, other, load(args.replicate) if args.replicate else None)
+  if args.unchanged:
+    text += '\n\n' + unchanged(base, other)
   print(text)
   if args.out:
     pathlib.Path(args.out).write_text(text + '\n')

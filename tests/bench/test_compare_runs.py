@@ -37,3 +37,11 @@ def test_a_controller_with_several_nets_gets_a_pooled_row_and_flips_by_direction
   assert [row.split(' | ')[1] for row in rows] == ['edges', 'shell', 'all']
   assert '| 0 / 1 |' in rows[0] and '| 2 / 0 |' in rows[1]
   assert rows[2].startswith('| smc | all | 6 | 50.0 %') and '| 2 / 1 |' in rows[2]
+
+
+def test_unchanged_counts_episodes_with_identical_metrics():
+  base, other = _run([True, False, True]), _run([True, False, True])
+  key = sorted(other)[0]
+  other[key] = {'metrics': dict(other[key]['metrics'], time_to_capture_s=200.0 + 1e-12)}
+  assert compare_runs.unchanged(base, other) == ('Unchanged: 2 of 3 paired episodes have the '
+                                                 'same metrics in both runs, to the bit.')
