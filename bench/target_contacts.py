@@ -7,7 +7,9 @@ spread between neighbours (`static_sphere_array_offset`'s settings), one episode
 offset (`envisat.array_offset_m`) and controller, run to its end in the composer
 environment. Per episode: captured or not, the control steps, and in how many of them the
 net (any node) touches each of Envisat's parts (MuJoCo's contacts after the step); then,
-per offset and controller, the episodes that touched the array or its boom at all.
+per offset and controller, the episodes that touched the array or its boom at all. The
+capture test under `paper` also counts a node within 0.1 m of the target as touching
+(`capture.contact_distance_m`), so a capture can show few steps of MuJoCo contact.
 
 It says whether the array's placement can matter to capture: the array spans x = -21 to
 -7 m, the bus -5 to 5 m, and a 12 m net is centred on Envisat's centre of mass.
