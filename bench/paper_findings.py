@@ -5,6 +5,7 @@ Run: `python bench/paper_findings.py [FOLDER ...]` -> `bench/results/paper_findi
 (legacy), `static_sphere_paper` and its 1 um replicate `static_sphere_paper_r1`,
 `static_sphere_paper_spread_adjacent` (the 8 m rule between neighbours) and its SMC
 replicate, `static_sphere_array_offset` (the solar array raised 1.3 m, a sensitivity run),
+its 1 um replicate and `static_sphere_array_offset_down` (lowered 1.3 m),
 `static_sphere_improved`, `static_sphere_10m`, the random start set, the tumbling runs).
 
 The paper's findings ("Results", static case), one table each:
@@ -43,7 +44,8 @@ from debris_suite.evaluation.report import distinct  # noqa: E402
 RESULTS = pathlib.Path(__file__).parent / 'results'
 DEFAULT_RUNS = ('static_sphere', 'static_sphere_paper', 'static_sphere_paper_r1',
                 'static_sphere_paper_spread_adjacent', 'static_sphere_paper_spread_adjacent_r1',
-                'static_sphere_array_offset', 'static_sphere_improved',
+                'static_sphere_array_offset', 'static_sphere_array_offset_r1',
+                'static_sphere_array_offset_down', 'static_sphere_improved',
                 'static_sphere_improved_v1', 'static_sphere_10m', 'static_sphere_random_sample',
                 'tumbling_paper', 'tumbling_paper_long_axis')
 # A run shown again on the nets of another (its same cells): the major-axis tumbling run on
