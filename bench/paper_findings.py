@@ -15,7 +15,7 @@ The paper's findings ("Results", static case), one table each:
 3. SMC is slower than PID and meets Envisat with a larger effective area.
 4. SMC is much slower "when approaching Envisat from above and from the sides", less so from
    below (the paper attributes this to the solar array): the table's last row is SMC's mean
-   time to capture less PID's, per band, with a 95 % (Welch) interval.
+   time to capture less PID's, per band, with a 95 % normal interval (unequal variances).
 
 The tumbling findings ("Results", tumbling case), for a run of `tumbling_capture` episodes:
 5. PID keeps a much higher capture rate than SMC "for all scenarios tested"; its drop with
@@ -77,7 +77,8 @@ def _mean(values) -> str:
 
 
 def _difference(values, others) -> str:
-  """'mean(values) - mean(others) [low, high]', 95 % normal interval (Welch), or '-'."""
+  """'mean(values) - mean(others) [low, high]', a 95 % normal interval with unequal variances
+  (1.96 standard errors of the difference), or '-'."""
   if len(values) < 2 or len(others) < 2:
     return '-'
   def moments(xs):

@@ -42,7 +42,10 @@ def episode(start: int, controller: str, array_offset_m: float) -> dict:
     timestep = env.step(agent(timestep))
     steps += 1
     data = env.physics.data
-    parts = {part_of.get(int(g)) for c in data.contact[:data.ncon] for g in (c.geom1, c.geom2)}
+    # The net is the scene's flex: its contacts name the flex on one side (geom -1 there);
+    # a satellite touching Envisat is a geom-geom contact and is not counted.
+    parts = {part_of.get(int(g)) for c in data.contact[:data.ncon] if max(c.flex) >= 0
+             for g in c.geom}
     for part in parts - {None}:
       touched[part] += 1
   return dict(start=start, captured=env.task.metrics()['captured'], steps=steps, **touched)

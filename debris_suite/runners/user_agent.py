@@ -126,7 +126,10 @@ def run_composer(specs: Iterable[EpisodeSpec], agent: UserAgent) -> Iterator[Epi
 
   Consecutive episodes that differ only in their start (a protocol's cell) share one
   environment (`CaptureEnvironment.reuse_for`: the same episodes as in environments of
-  their own, without building and compiling each); the factory is called for every episode.
+  their own, without building and compiling each); the factory is called for every episode,
+  with that shared environment, so a factory that changes the environment (enables an
+  observable, edits the model) changes the cell's later episodes too, unless it makes the
+  same change every time.
 
   Yields:
     `EpisodeOutcome`s ('done', or 'diverged' with the reason), steps in physics steps as the

@@ -125,8 +125,12 @@ class CaptureEnvironment(composer.Environment):
     if name != self._name or not isinstance(seed, (int, np.integer)):
       return False
     scene_settings, task_settings = settings_for(name, dict(params or {}))
-    if scene_settings != self.task.scene.settings or \
-        dataclasses.replace(task_settings, start=self.task.settings.start) != self.task.settings:
+    try:
+      same = (scene_settings == self.task.scene.settings and dataclasses.replace(
+          task_settings, start=self.task.settings.start) == self.task.settings)
+    except (ValueError, TypeError):  # A field that does not compare (an array): not shown same.
+      same = False
+    if not same:
       return False
     self.task.set_start(task_settings.start)
     self.random_state.seed(seed)

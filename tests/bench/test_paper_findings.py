@@ -47,7 +47,7 @@ def test_the_findings_count_alpha_zero_copies_once():
   assert lines[0].startswith('## run (8 episodes, 5 distinct')
 
 
-def test_the_smc_minus_pid_time_per_band_carries_a_welch_interval():
+def test_the_smc_minus_pid_time_per_band_carries_a_normal_interval():
   def record(controller, z, time_s):
     return {'task': 'static_capture', 'params': {'controller': controller, 'net': 'edges'},
             'metrics': {'captured': True, 'start_position_m': [0.0, 0.0, z],

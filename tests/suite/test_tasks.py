@@ -364,3 +364,12 @@ def test_an_environment_is_not_reused_for_another_scene_or_task():
     env.reuse_for('static_capture', -1, dict(net='edges', start=4))
   with pytest.raises(ValueError, match='net.rows'):
     env.reuse_for('static_capture', 0, dict(net='edges', nodes=-4))
+
+
+def test_settings_that_do_not_compare_are_not_reused_and_do_not_raise():
+  inertia = np.array([17023.3, 124825.7, 129112.2])  # An array in a settings field.
+  env = debris_suite.load('static_capture', seed=0, start=3,
+                          **{'envisat.principal_inertia_kg_m2': inertia})
+  assert not env.reuse_for('static_capture', 0,
+                           {'start': 4, 'envisat.principal_inertia_kg_m2': inertia.copy()})
+  assert env.task.settings.start.start_index == 3
