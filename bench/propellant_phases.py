@@ -1,0 +1,102 @@
+"""Where a capture's propellant goes: propellant, time and thrust per phase of the state machine.
+
+Run: `python bench/propellant_phases.py [--every 20] [--guidance paper]
+[--spread adjacent]` -> `bench/results/propellant_phases.md`. For every `--every`-th start
+of the 200-point lattice, each net and both controllers, one static_capture episode from
+5 m in the composer environment, run to its end. Each control step's propellant (summed
+over the four satellites) is put down to the phase the step was taken in (the phase the
+agent's corner targets came from): orienting, approaching, capturing while the corners
+close, and capturing while the net is held (`fsm.envelop_spread_m`: the corner targets
+frozen, the paper's thrust "reaching zero"). Per controller, over the captured episodes:
+the mean propellant per capture in each phase, its share, the mean time in each phase, and
+the mean thrust per satellite there.
+
+It says why `paper` spends more than the paper's 2 kg target per capture.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+
+import _output
+import numpy as np
+
+import debris_suite
+from debris_suite.agents import fsm
+
+PHASES = ('orienting', 'approaching', 'capturing, closing', 'capturing, held')
+NETS = ('edges', 'shell', 'elasticity')
+
+
+def _phase(task) -> str:
+  phase = int(task.logic.machine.phase[0])
+  if phase == fsm.CAPTURING:
+    return PHASES[3] if bool(task.logic.machine.enveloped[0]) else PHASES[2]
+  return PHASES[phase]
+
+
+def episode(start: int, net: str, controller: str, params: dict) -> dict:
+  """Propellant kg, control steps and summed thrust N per phase of one episode."""
+  env = debris_suite.load('static_capture', seed=0, start=start, net=net,
+                          controller=controller, **params)
+  task, agent, timestep = env.task, None, env.reset()
+  agent = debris_suite.make_agent(env)
+  spent, steps, thrust = (collections.Counter() for _ in range(3))
+  left = float(task.dynamics.propellant_kg.sum())
+  while not timestep.last():
+    phase = _phase(task)  # The phase whose targets this step's command tracks.
+    timestep = env.step(agent(timestep))
+    now = float(task.dynamics.propellant_kg.sum())
+    spent[phase] += left - now
+    steps[phase] += 1
+    thrust[phase] += float(np.linalg.norm(task.dynamics.thrust_n, axis=-1).mean())
+    left = now
+  return dict(captured=task.metrics()['captured'],
+              total=task.metrics()['total_propellant_kg'], spent=spent, steps=steps,
+              thrust=thrust, dt=env.control_timestep())
+
+
+def main():
+  parser = argparse.ArgumentParser(description=__doc__,
+                                   formatter_class=argparse.RawDescriptionHelpFormatter)
+  parser.add_argument('--every', type=int, default=20, help='every N-th start (default 20)')
+  parser.add_argument('--guidance', default='paper')
+  parser.add_argument('--spread', default='adjacent', choices=['pairwise', 'adjacent'],
+                      help="capture.spread (default 'adjacent': the reading that meets the "
+                           'rate targets)')
+  parser.add_argument('--out', default=_output.default_path('propellant_phases'))
+  args = parser.parse_args()
+  if not 1 <= args.every <= 200:
+    parser.error(f'--every must be in [1, 200], got {args.every}')
+  params = {'guidance': args.guidance, 'capture.spread': args.spread}
+  starts = range(0, 200, args.every)
+  lines = ['# Where a capture\'s propellant goes', '',
+           f'`python bench/propellant_phases.py --every {args.every} --guidance {args.guidance} '
+           f'--spread {args.spread}`: starts {", ".join(map(str, starts))} of the lattice, '
+           f'nets {", ".join(NETS)}, from 5 m; means over the captured episodes; propellant '
+           'summed over the four satellites.', '']
+  for controller in ('pid', 'smc'):
+    runs = [episode(k, net, controller, params) for net in NETS for k in starts]
+    won = [r for r in runs if r['captured']]
+    if not won:
+      lines += [f'## {controller.upper()}: no capture in {len(runs)} episodes', '']
+      continue
+    total = sum(r['total'] for r in won) / len(won)
+    lines += [f'## {controller.upper()}: {len(won)} of {len(runs)} captured, '
+              f'{total:.2f} kg per capture', '',
+              '| phase | kg per capture | share | s per capture | mean thrust N per satellite |',
+              '|---|---|---|---|---|']
+    for phase in PHASES:
+      kg = sum(r['spent'][phase] for r in won) / len(won)
+      steps = sum(r['steps'][phase] for r in won)
+      seconds = steps * won[0]['dt'] / len(won)
+      thrust = sum(r['thrust'][phase] for r in won) / steps if steps else float('nan')
+      lines.append(f'| {phase} | {kg:.3f} | {kg / total:.0%} | {seconds:.1f} | '
+                   + (f'{thrust:.1f} |' if steps else '- |'))
+    lines.append('')
+  _output.publish(lines, args.out)
+
+
+if __name__ == '__main__':
+  main()
