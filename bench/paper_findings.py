@@ -64,15 +64,20 @@ def band(start_position_m) -> str:
   return 'above' if z > 0.5 else 'below' if z < -0.5 else 'sides'
 
 
+def _mean_and_error(values) -> tuple[float, float]:
+  """The mean of two or more values and its squared standard error."""
+  mean = sum(values) / len(values)
+  return mean, sum((v - mean) ** 2 for v in values) / (len(values) - 1) / len(values)
+
+
 def _mean(values) -> str:
   """'mean [low, high]' with a 95 % normal interval, or '-' for no values."""
   if not values:
     return '-'
-  mean = sum(values) / len(values)
   if len(values) < 2:
-    return f'{mean:.1f}'
-  sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (len(values) - 1))
-  half = 1.96 * sd / math.sqrt(len(values))
+    return f'{sum(values) / len(values):.1f}'
+  mean, error2 = _mean_and_error(values)
+  half = 1.96 * math.sqrt(error2)
   return f'{mean:.1f} [{mean - half:.1f}, {mean + half:.1f}]'
 
 
@@ -81,11 +86,8 @@ def _difference(values, others) -> str:
   (1.96 standard errors of the difference), or '-'."""
   if len(values) < 2 or len(others) < 2:
     return '-'
-  def moments(xs):
-    mean = sum(xs) / len(xs)
-    return mean, sum((x - mean) ** 2 for x in xs) / (len(xs) - 1) / len(xs)
-  (a, var_a), (b, var_b) = moments(values), moments(others)
-  half = 1.96 * math.sqrt(var_a + var_b)
+  (a, error2_a), (b, error2_b) = _mean_and_error(values), _mean_and_error(others)
+  half = 1.96 * math.sqrt(error2_a + error2_b)
   return f'{a - b:+.1f} [{a - b - half:+.1f}, {a - b + half:+.1f}]'
 
 

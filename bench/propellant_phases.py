@@ -24,6 +24,7 @@ import numpy as np
 
 import debris_suite
 from debris_suite.agents import fsm
+from debris_suite.runners import episode as episode_loop
 
 PHASES = ('orienting', 'approaching', 'capturing, closing', 'capturing, held')
 NETS = ('edges', 'shell', 'elasticity')
@@ -36,25 +37,34 @@ def _phase(task) -> str:
   return PHASES[phase]
 
 
+class _PhaseLedger(episode_loop.Observer):
+  """Puts each step's propellant, steps and thrust down to the phase it was taken in."""
+
+  def __init__(self):
+    self.spent, self.steps, self.thrust = (collections.Counter() for _ in range(3))
+
+  def begin(self, env, timestep):
+    self._phase, self._left = _phase(env.task), float(env.task.dynamics.propellant_kg.sum())
+
+  def step(self, env, timestep, steps):
+    dynamics = env.task.dynamics
+    now = float(dynamics.propellant_kg.sum())
+    self.spent[self._phase] += self._left - now
+    self.steps[self._phase] += 1
+    self.thrust[self._phase] += float(np.linalg.norm(dynamics.thrust_n, axis=-1).mean())
+    # The phase after this step is the one whose targets the next step's command tracks.
+    self._phase, self._left = _phase(env.task), now
+
+
 def episode(start: int, net: str, controller: str, params: dict) -> dict:
   """Propellant kg, control steps and summed thrust N per phase of one episode."""
   env = debris_suite.load('static_capture', seed=0, start=start, net=net,
                           controller=controller, **params)
-  task, agent, timestep = env.task, None, env.reset()
-  agent = debris_suite.make_agent(env)
-  spent, steps, thrust = (collections.Counter() for _ in range(3))
-  left = float(task.dynamics.propellant_kg.sum())
-  while not timestep.last():
-    phase = _phase(task)  # The phase whose targets this step's command tracks.
-    timestep = env.step(agent(timestep))
-    now = float(task.dynamics.propellant_kg.sum())
-    spent[phase] += left - now
-    steps[phase] += 1
-    thrust[phase] += float(np.linalg.norm(task.dynamics.thrust_n, axis=-1).mean())
-    left = now
-  return dict(captured=task.metrics()['captured'],
-              total=task.metrics()['total_propellant_kg'], spent=spent, steps=steps,
-              thrust=thrust, dt=env.control_timestep())
+  ledger = _PhaseLedger()
+  result = episode_loop.run_episode(env, debris_suite.make_agent(env), observers=[ledger])
+  return dict(captured=result.metrics['captured'], total=result.metrics['total_propellant_kg'],
+              spent=ledger.spent, steps=ledger.steps, thrust=ledger.thrust,
+              dt=env.control_timestep())
 
 
 def main():

@@ -7,7 +7,8 @@ spread between neighbours (`static_sphere_array_offset`'s settings), one episode
 offset (`envisat.array_offset_m`) and controller, run to its end in the composer
 environment. Per episode: captured or not, the control steps, and in how many of them the
 net (any node) touches each of Envisat's parts (MuJoCo's contacts after the step); then,
-per offset and controller, the episodes that touched the array or its boom at all. The
+per offset and controller, the episodes that touched the array or its boom at all, and the
+captures in which the net touched neither the bus nor the ASAR antenna (it held the array). The
 capture test under `paper` also counts a node within 0.1 m of the target as touching
 (`capture.contact_distance_m`), so a capture can show few steps of MuJoCo contact.
 
@@ -23,8 +24,25 @@ import _output
 
 import debris_suite
 from debris_suite.entities import debris
+from debris_suite.runners import episode as episode_loop
 
 PARTS = ('bus', 'asar_antenna') + debris.ARRAY_PARTS
+
+
+class _PartContacts(episode_loop.Observer):
+  """Counts, after each step, the parts of Envisat the net touches."""
+
+  def __init__(self, part_of: dict):
+    self.part_of, self.touched = part_of, dict.fromkeys(PARTS, 0)
+
+  def step(self, env, timestep, steps):
+    data = env.physics.data
+    # The net is the scene's flex: its contacts name the flex on one side (geom -1 there);
+    # a satellite touching Envisat is a geom-geom contact and is not counted.
+    parts = {self.part_of.get(int(g)) for c in data.contact[:data.ncon] if max(c.flex) >= 0
+             for g in c.geom}
+    for part in parts - {None}:
+      self.touched[part] += 1
 
 
 def episode(start: int, controller: str, array_offset_m: float) -> dict:
@@ -35,20 +53,10 @@ def episode(start: int, controller: str, array_offset_m: float) -> dict:
                              'envisat.array_offset_m': array_offset_m})
   model = env.physics.model
   part_of = {i: model.geom(i).name.split('/')[-1] for i in range(model.ngeom)}
-  part_of = {i: name for i, name in part_of.items() if name in PARTS}
-  agent, timestep = debris_suite.make_agent(env), env.reset()
-  steps, touched = 0, dict.fromkeys(PARTS, 0)
-  while not timestep.last():
-    timestep = env.step(agent(timestep))
-    steps += 1
-    data = env.physics.data
-    # The net is the scene's flex: its contacts name the flex on one side (geom -1 there);
-    # a satellite touching Envisat is a geom-geom contact and is not counted.
-    parts = {part_of.get(int(g)) for c in data.contact[:data.ncon] if max(c.flex) >= 0
-             for g in c.geom}
-    for part in parts - {None}:
-      touched[part] += 1
-  return dict(start=start, captured=env.task.metrics()['captured'], steps=steps, **touched)
+  counter = _PartContacts({i: name for i, name in part_of.items() if name in PARTS})
+  result = episode_loop.run_episode(env, debris_suite.make_agent(env), observers=[counter])
+  return dict(start=start, captured=result.metrics['captured'], steps=result.steps,
+              **counter.touched)
 
 
 def main():
@@ -74,7 +82,8 @@ def main():
            'spread between neighbours; steps in which any net node touches each part.', '']
   lines = []
   summary = ['| array offset m | controller | episodes | touching the array or boom | '
-             'captured |', '|---|---|---|---|---|']
+             'captured | captured touching neither the bus nor the antenna |',
+             '|---|---|---|---|---|---|']
   for offset in args.array_offset:
     for controller in args.controller:
       rows = [episode(k, controller, offset) for k in starts]
@@ -84,8 +93,9 @@ def main():
                 ' | '.join(str(r[p]) for p in PARTS) + ' |' for r in rows]
       lines.append('')
       on_array = sum(any(r[p] for p in debris.ARRAY_PARTS) for r in rows)
+      array_only = sum(r['captured'] and not r['bus'] and not r['asar_antenna'] for r in rows)
       summary.append(f'| {offset:g} | {controller.upper()} | {len(rows)} | {on_array} | '
-                     f'{sum(r["captured"] for r in rows)} |')
+                     f'{sum(r["captured"] for r in rows)} | {array_only} |')
   _output.publish(intro + summary + [''] + lines, args.out)
 
 
