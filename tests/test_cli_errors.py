@@ -110,7 +110,7 @@ def test_other_bad_inputs(tmp_path, capsys, monkeypatch, argv, message):
 
 
 def _faults():
-  spec = importlib.util.spec_from_file_location('faults', ROOT / 'bench' / 'faults.py')
+  spec = importlib.util.spec_from_file_location('faults', ROOT / 'benchmarks' / 'faults.py')
   module = importlib.util.module_from_spec(spec)
   spec.loader.exec_module(module)
   return module

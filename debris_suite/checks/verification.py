@@ -1,4 +1,4 @@
-"""Accuracy checks against closed forms, shared by the tests and `bench/physics_core.py`."""
+"""Accuracy checks against closed forms, shared by the tests and `benchmarks/physics_core.py`."""
 
 from __future__ import annotations
 

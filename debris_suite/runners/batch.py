@@ -11,7 +11,7 @@ next ones, so the batch stays full.
 
 On several cores the episodes are split over streams: batches stepped by their own Python
 threads (`Batch.step` releases the GIL), so that the numpy of one overlaps the physics of
-another instead of leaving every core idle while it runs (bench/throughput.py).
+another instead of leaving every core idle while it runs (benchmarks/throughput.py).
 
 A simulation that diverges (MuJoCo raises, or `health.step_causes`, the composer task's rule
 set, finds the step untrustworthy: a fatal MuJoCo warning, a non-finite state or force, or

@@ -329,7 +329,7 @@ def run(specs: Iterable[EpisodeSpec], nworld: int = 256, device: str | None = No
       (`SpacecraftModel`, numpy, forces and masses uploaded every step) or 'device'
       (`DeviceSpacecraft`, Warp kernels; orbit models none, cw, ya); 'auto' (default):
       'device' where the orbit model has kernels, the faster on Warp's CPU device
-      (bench/gpu.py section 3), else 'host'. The state machine, trackers and capture
+      (benchmarks/gpu.py section 3), else 'host'. The state machine, trackers and capture
       logic run on the host either way.
   """
   if step_logic not in STEP_LOGIC:
@@ -471,7 +471,7 @@ def episodes(group: WarpGroup, members: collections.deque, timing: dict | None =
 # and propellant come down for the host's capture logic. tests/runners/test_warp.py holds
 # the kernels equal to those host functions. Propellant is float64 on the device too (a
 # float32 tank of 26 kg would lose about 1 % of each 0.16 g step to rounding).
-# bench/gpu.py times it against the host numpy path (section 5; the README has the
+# benchmarks/gpu.py times it against the host numpy path (section 5; the README has the
 # measured comparison); `run`'s step_logic='auto' picks the kernels where they exist.
 
 _KERNELS = None

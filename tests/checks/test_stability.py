@@ -5,7 +5,7 @@ warning or non-finite value, so finishing is the main assertion; the strain boun
 net that tears apart without going to NaN.
 
 The second part tests the stress-test classifier `debris_suite.checks.stability` (the
-`bench/stability.py` sweep): defaults stable, each failure detected with its reason, bad
+`benchmarks/stability.py` sweep): defaults stable, each failure detected with its reason, bad
 input refused (`-k classif` runs only these, in seconds).
 """
 

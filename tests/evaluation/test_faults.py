@@ -1,4 +1,4 @@
-"""Fault injection on the results store (bench/faults.py): every fault ends with 0 records
+"""Fault injection on the results store (benchmarks/faults.py): every fault ends with 0 records
 lost or duplicated and a clear message. Bounded: about 30 s in all."""
 
 import importlib.util
@@ -7,7 +7,7 @@ import random
 
 import pytest
 
-_PATH = pathlib.Path(__file__).resolve().parents[2] / 'bench' / 'faults.py'
+_PATH = pathlib.Path(__file__).resolve().parents[2] / 'benchmarks' / 'faults.py'
 _SPEC = importlib.util.spec_from_file_location('faults', _PATH)
 faults = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(faults)

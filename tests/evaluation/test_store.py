@@ -1,7 +1,7 @@
 """The SQLite results store: import of the committed results keeps every record, export,
 one writer, protocol fingerprints, canonical ids, and the report reading either format.
 
-No simulation: outcomes come from a stand-in runner (bench/faults.py's), except the one
+No simulation: outcomes come from a stand-in runner (benchmarks/faults.py's), except the one
 diverging episode of the batch runner."""
 
 import importlib.util
@@ -20,7 +20,7 @@ from debris_suite.suite import registry
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 TASKS = ROOT / 'tasks'
 COMMITTED = sorted(p.parent for p in (ROOT / 'bench' / 'results').glob('*/episodes.jsonl'))
-_SPEC = importlib.util.spec_from_file_location('faults', ROOT / 'bench' / 'faults.py')
+_SPEC = importlib.util.spec_from_file_location('faults', ROOT / 'benchmarks' / 'faults.py')
 faults = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(faults)
 

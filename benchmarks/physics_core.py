@@ -1,7 +1,7 @@
 """Physics-core figures: speed of the default scene per material, and accuracy checks.
 
-Run: `python bench/physics_core.py [--seconds 60]`. Prints a table and writes it to
-`bench/results/physics_core.md`. Speed is measured side by side in one run:
+Run: `python benchmarks/physics_core.py [--seconds 60]`. Prints a table and writes it to
+`benchmarks/results/physics_core.md`. Speed is measured side by side in one run:
 
 * idle: `mujoco.mj_step` on the compiled default scene with no forces (a net at rest);
 * spread: corners pulled apart at 20 N through `SpacecraftDynamics` (YA orbital force on every

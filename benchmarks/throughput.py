@@ -1,7 +1,7 @@
 """Closed-loop throughput: composer environment, batch runner at 1 and 2 cores, bare step.
 
-Run: `python bench/throughput.py [--episodes 16] [--seconds 30]`. Writes
-`bench/results/throughput.md`. All on the default scene (10 x 10 shell net, self-contact,
+Run: `python benchmarks/throughput.py [--episodes 16] [--seconds 30]`. Writes
+`benchmarks/results/throughput.md`. All on the default scene (10 x 10 shell net, self-contact,
 20 ms, SMC), static_capture from start points 0.. with the same episodes for every runner:
 
 * composer: `debris_suite.load` + `run_episode`, one episode at a time, on the first quarter

@@ -1,7 +1,7 @@
 """Run time against error for every setting that trades speed for accuracy.
 
-Run: `python bench/work_precision.py [--quick] [--fresh]`. Writes
-`bench/results/work_precision.{md,png,jsonl}`.
+Run: `python benchmarks/work_precision.py [--quick] [--fresh]`. Writes
+`benchmarks/results/work_precision.{md,png,jsonl}`.
 
 Scenarios:
 

@@ -3,8 +3,8 @@
 import pathlib
 import sys
 
-sys.path.insert(0, str(pathlib.Path(__file__).parents[2] / 'bench'))
-import gpu  # noqa: E402  (bench script; imports without the gpu extra)
+sys.path.insert(0, str(pathlib.Path(__file__).parents[2] / 'benchmarks'))
+import gpu  # noqa: E402  (benchmark script; imports without the gpu extra)
 
 
 def test_a_spent_budget_writes_a_skipped_row_of_the_table_width():

@@ -6,7 +6,7 @@ RESULTS = pathlib.Path(__file__).parent / 'results'
 
 
 def default_path(name: str) -> str:
-  """bench/results/NAME.md."""
+  """benchmarks/results/NAME.md."""
   return str(RESULTS / f'{name}.md')
 
 

@@ -1,15 +1,15 @@
 """Numerical-stability sweep: which settings keep the capture simulation stable.
 
-Run: `python bench/stability.py [--quick]`. Each cell (one material, settings moved one at a
+Run: `python benchmarks/stability.py [--quick]`. Each cell (one material, settings moved one at a
 time off the paper's defaults) flies the net from 5 m above Envisat onto it with the 'wrap'
 pattern for 20 s, then coasts 10 s with no thrust, and is classified stable or unstable by
 `debris_suite.checks.stability.run_cell` (non-finite state or fatal MuJoCo warning, edge
 stretch, net-Envisat penetration, kinetic energy growing while coasting). A 2-D map crosses
 time step and Young's modulus for the elastic materials.
 
-Writes `bench/results/stability.md` (margins of the defaults and the tables),
-`bench/results/stability.png` (one panel per material, and the maps) and
-`bench/results/stability.jsonl` (one row per cell). `--quick` runs a small subset and writes
+Writes `benchmarks/results/stability.md` (margins of the defaults and the tables),
+`benchmarks/results/stability.png` (one panel per material, and the maps) and
+`benchmarks/results/stability.jsonl` (one row per cell). `--quick` runs a small subset and writes
 `stability_quick.*` instead. The whole sweep takes a few minutes on 2 cores.
 """
 
@@ -288,7 +288,7 @@ def main():
                                    formatter_class=argparse.RawDescriptionHelpFormatter)
   parser.add_argument('--quick', action='store_true', help='a small subset (about a minute)')
   parser.add_argument('--name', default=None,
-                      help='results base name in bench/results (default: stability, or '
+                      help='results base name in benchmarks/results (default: stability, or '
                       'stability_quick with --quick)')
   args = parser.parse_args()
   name = args.name or ('stability_quick' if args.quick else 'stability')
@@ -312,7 +312,7 @@ def main():
   limits, phases = stability.StabilityLimits(), stability.Phases()
   lines = [f'# Numerical stability ({platform.processor() or platform.machine()}, '
            f'{platform.python_version()}, mujoco {mujoco.__version__})', '',
-           f'`python bench/stability.py{" --quick" if args.quick else ""}`: {len(runner)} '
+           f'`python benchmarks/stability.py{" --quick" if args.quick else ""}`: {len(runner)} '
            f'distinct cells in {elapsed:.0f} s wall ({runner.wall_s:.0f} s in cells). '
            f'Scenario: net 5 m above Envisat, moving towards it at the impact speed; '
            f"{phases.wrap_s:g} s of the 'wrap' pattern at the thrust limit, then "
@@ -334,8 +334,8 @@ def main():
   lines += ['', "## Time step x Young's modulus", '']
   for material in MAP_MATERIALS:
     lines += map_table(map_rows, material) + ['']
-  lines += [f'Figure: `bench/results/{name}.png`; one row per cell: '
-            f'`bench/results/{name}.jsonl`.']
+  lines += [f'Figure: `benchmarks/results/{name}.png`; one row per cell: '
+            f'`benchmarks/results/{name}.jsonl`.']
   _output.publish(lines, results / f'{name}.md')
 
 

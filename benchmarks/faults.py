@@ -1,8 +1,8 @@
 """Fault injection for the results store: what was tried, what was lost.
 
-Run: `python bench/faults.py` (writes `bench/results/faults.md`; `--kills N` and `--damage N`
-set the number of tries). `tests/evaluation/test_faults.py` runs the same faults with fewer
-tries and requires 0 records lost or duplicated and a clear message for each.
+Run: `python benchmarks/faults.py` (writes `benchmarks/results/faults.md`; `--kills N` and
+`--damage N` set the number of tries). `tests/evaluation/test_faults.py` runs the same faults
+with fewer tries and requires 0 records lost or duplicated and a clear message for each.
 
 The faults are injected into `debris-suite evaluate`'s own code path (`sweep.evaluate` and
 the SQLite store) run in a child process, with the batch runner replaced by one that yields a
@@ -27,12 +27,11 @@ import sys
 import tempfile
 import time
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from debris_suite.evaluation import protocol as protocol_lib
+from debris_suite.evaluation import results, sweep
+from debris_suite.runners import batch
 
-from debris_suite.evaluation import protocol as protocol_lib  # noqa: E402
-from debris_suite.evaluation import results, sweep  # noqa: E402
-from debris_suite.runners import batch  # noqa: E402
+ROOT = pathlib.Path(__file__).resolve().parents[1]  # The child runs here (the package installed).
 
 EPISODES = 40
 METRICS = dict(captured=True, time_to_capture_s=28.3, first_contact_s=15.3,
@@ -76,7 +75,7 @@ def evaluate_fake(protocol_path, out, sleep_s: float = 0.0) -> list:
 
 
 def _child(argv) -> int:
-  """`python bench/faults.py --child PROTOCOL OUT SLEEP`: one run, CLI-style errors."""
+  """`python benchmarks/faults.py --child PROTOCOL OUT SLEEP`: one run, CLI-style errors."""
   path, out, sleep_s = argv[0], argv[1], float(argv[2])
   try:
     evaluate_fake(path, out, sleep_s)
@@ -435,11 +434,11 @@ def main() -> int:
   parser = argparse.ArgumentParser(description=__doc__)
   parser.add_argument('--kills', type=int, default=20)
   parser.add_argument('--damage', type=int, default=40)
-  parser.add_argument('--out', default=str(ROOT / 'bench' / 'results' / 'faults.md'))
+  parser.add_argument('--out', default=str(ROOT / 'benchmarks' / 'results' / 'faults.md'))
   args = parser.parse_args()
   with tempfile.TemporaryDirectory() as tmp:
     rows = run_all(tmp, args.kills, args.damage)
-  text = markdown(rows, 'python bench/faults.py' + (
+  text = markdown(rows, 'python benchmarks/faults.py' + (
       f' --kills {args.kills}' if args.kills != 20 else '') + (
       f' --damage {args.damage}' if args.damage != 40 else ''))
   pathlib.Path(args.out).write_text(text)

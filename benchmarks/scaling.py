@@ -1,6 +1,7 @@
 """Cost of one physics step against net resolution N (an N x N net), and its growth exponent.
 
-Run: `python bench/scaling.py [--sizes 10 15 20 30 40]`. Writes `bench/results/scaling.md`.
+Run: `python benchmarks/scaling.py [--sizes 10 15 20 30 40]`. Writes
+`benchmarks/results/scaling.md`.
 
 For each material and N, the net flies the open-loop 'wrap' pattern (`suite/maneuvers.py`)
 for 30 s: it spreads, flies onto Envisat (first contact at about 16 s) and wraps it. Only the

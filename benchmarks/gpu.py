@@ -2,8 +2,8 @@
 
 Run on a GPU machine (one prepared script, a few minutes; `pip install '.[gpu]'`):
 
-    python bench/gpu.py                     # -> bench/results/gpu.md
-    python bench/gpu.py --quick             # a dry run on Warp's CPU device (-> gpu_quick.md)
+    python benchmarks/gpu.py                     # -> benchmarks/results/gpu.md
+    python benchmarks/gpu.py --quick             # a dry run on Warp's CPU device (-> gpu_quick.md)
 
 Sections, each written to the results file as soon as it is measured (a run cut short keeps
 what it measured), each skipped with a note once `--budget-s` is spent:
@@ -32,11 +32,11 @@ what it measured), each skipped with a note once `--budget-s` is spent:
    (`runners.warp.DeviceSpacecraft`), same inputs, outputs checked equal, and the whole
    loop with `step_logic='host'` against `'device'`.
 6. `--sample`: the 240-episode `static_sphere_sample` through `--backend warp` into
-   `bench/results/static_sphere_sample_warp/` (resumable: a call cut short goes on at the
+   `benchmarks/results/static_sphere_sample_warp/` (resumable: a call cut short goes on at the
    next) and its capture rates per configuration against the committed CPU run's
    (`bench/compare_runs.py`), the chaos-band check of issue 14.
 
-On one H100/H200: `timeout 570 python bench/gpu.py --budget-s 420` (the kernels compile on
+On one H100/H200: `timeout 570 python benchmarks/gpu.py --budget-s 420` (the kernels compile on
 the first run; later runs load them from Warp's cache).
 """
 
@@ -63,7 +63,8 @@ from debris_suite.runners import warp
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 MATERIALS = ('edges', 'shell', 'elasticity')
-COMMITTED = ROOT / 'bench' / 'results' / 'static_sphere' / 'episodes.jsonl'
+# The committed CPU run of static_sphere (under the guidance of its day, `legacy`).
+COMMITTED = ROOT / 'studies' / 'legacy_reading' / 'results' / 'static_sphere' / 'episodes.jsonl'
 
 
 class Budget:
@@ -501,9 +502,9 @@ def host_floor(args, budget, lines, path):
 
 def sample_against_cpu(args, lines, path):
   """The 240-episode static_sphere sample through the backend (resumable), against the CPU."""
-  import compare_runs  # pylint: disable=import-outside-toplevel  (bench/, beside this file)
+  import compare_runs  # pylint: disable=import-outside-toplevel  (benchmarks/, beside this file)
   from debris_suite.evaluation import sweep  # pylint: disable=import-outside-toplevel
-  out = ROOT / 'bench' / 'results' / 'static_sphere_sample_warp'
+  out = ROOT / 'benchmarks' / 'results' / 'static_sphere_sample_warp'
   loaded = protocols.load(ROOT / 'tasks' / 'static_sphere_sample.toml')
   tick = time.perf_counter()
   records = sweep.evaluate(loaded, out, backend='warp', nsim=40, progress=False)
@@ -512,7 +513,7 @@ def sample_against_cpu(args, lines, path):
   (out / 'comparison.md').write_text(table + '\n')
   lines += ['', '## 6. The static_sphere sample (240 episodes) against the CPU runner', '',
             f'`tasks/static_sphere_sample.toml` through `--backend warp` into '
-            f'`bench/results/static_sphere_sample_warp/` ({len(records)} episodes, this call '
+            f'`benchmarks/results/static_sphere_sample_warp/` ({len(records)} episodes, this call '
             f'{wall / 60:.1f} min; resumable), against the committed CPU run of the same '
             'episodes (`bench/compare_runs.py`: rates, intervals, flips):', '', table]
   _output.publish(lines, path)
@@ -541,7 +542,7 @@ def main(argv=None):
                       help='also run all 1200 episodes through the backend (long)')
   parser.add_argument('--sample', action='store_true',
                       help='also run the 240-episode static_sphere sample through the '
-                      'backend (resumable, bench/results/static_sphere_sample_warp) and '
+                      'backend (resumable, benchmarks/results/static_sphere_sample_warp) and '
                       'compare its capture rates with the CPU run')
   parser.add_argument('--out')
   args = parser.parse_args(argv)
@@ -563,7 +564,7 @@ def main(argv=None):
   device = wp.get_device(args.device)
   lines = ['# MuJoCo Warp backend benchmark' + (' (--quick: CPU-device dry run)'
                                                 if args.quick else ''), '',
-           f'`python bench/gpu.py {" ".join(argv if argv is not None else sys.argv[1:])}`'
+           f'`python benchmarks/gpu.py {" ".join(argv if argv is not None else sys.argv[1:])}`'
            f' on {device.name} ({args.device}); host {platform.processor() or platform.machine()}, '
            f'{os.cpu_count()} CPUs; mujoco {mujoco.__version__}, mujoco_warp '
            f'{mujoco_warp.__version__}, warp {wp.__version__}; 10 x 10 net, 20 ms, '

@@ -1,12 +1,12 @@
 """Work a scene does that cannot change its result: what skipping it saves, and proof.
 
-Run: `python bench/skips.py [--quick]`. Writes `bench/results/skips.md`.
+Run: `python benchmarks/skips.py [--quick]`. Writes `benchmarks/results/skips.md`.
 
 Each candidate is measured side by side with the default in one run, on the same closed-loop
 PID captures (every material, several start points, the batch runner on one thread), and
 compared episode by episode: the capture outcome must be the same for every episode, and the
 time to capture and propellant must agree within the default's own error against its 1 ms
-reference (`bench/work_precision.py`, capture/pid: `CAPTURE_TOLERANCE_S`,
+reference (`benchmarks/work_precision.py`, capture/pid: `CAPTURE_TOLERANCE_S`,
 `PROPELLANT_TOLERANCE_KG`). A skip that meets this may become a default; one that does not
 is reported with what it changed.
 
@@ -36,7 +36,7 @@ from debris_suite.runners.episode import run_episode
 MATERIALS = ('edges', 'shell', 'elasticity')
 STARTS = (0, 17, 60, 120, 185)
 # The default's own error against its 1 ms reference on the canonical PID capture is about
-# 0.05 s in time to capture and a few grams of propellant (bench/results/work_precision.md);
+# 0.05 s in time to capture and a few grams of propellant (benchmarks/results/work_precision.md);
 # start-to-start chaos is larger, so the tolerance is set at 1 s and 5 % of propellant.
 CAPTURE_TOLERANCE_S = 1.0
 PROPELLANT_TOLERANCE = 0.05

@@ -1,7 +1,7 @@
 """The six material x controller captures from the canonical start, and closed-loop speed.
 
-Run: `python bench/closed_loop.py`. Writes `bench/results/closed_loop.md`. For each of the
-six combinations: one `static_capture` episode from 5 m above Envisat (start direction +z,
+Run: `python benchmarks/closed_loop.py`. Writes `benchmarks/results/closed_loop.md`. For each
+of the six combinations: one `static_capture` episode from 5 m above Envisat (start direction +z,
 seed 0) through the dm_env loop with the paper's controller, reporting capture time,
 effective area at first contact and propellant; and, on that same episode, the steps per
 second of the whole closed loop (physics + orbit + thrust + state machine + controller +
