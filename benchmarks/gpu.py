@@ -34,7 +34,7 @@ what it measured), each skipped with a note once `--budget-s` is spent:
 6. `--sample`: the 240-episode `static_sphere_sample` through `--backend warp` into
    `benchmarks/results/static_sphere_sample_warp/` (resumable: a call cut short goes on at the
    next) and its capture rates per configuration against the committed CPU run's
-   (`bench/compare_runs.py`), the chaos-band check of issue 14.
+   (`debris-suite compare`), the chaos-band check of issue 14.
 
 On one H100/H200: `timeout 570 python benchmarks/gpu.py --budget-s 420` (the kernels compile on
 the first run; later runs load them from Warp's cache).
@@ -502,20 +502,20 @@ def host_floor(args, budget, lines, path):
 
 def sample_against_cpu(args, lines, path):
   """The 240-episode static_sphere sample through the backend (resumable), against the CPU."""
-  import compare_runs  # pylint: disable=import-outside-toplevel  (benchmarks/, beside this file)
+  from debris_suite.evaluation import compare  # pylint: disable=import-outside-toplevel
   from debris_suite.evaluation import sweep  # pylint: disable=import-outside-toplevel
   out = ROOT / 'benchmarks' / 'results' / 'static_sphere_sample_warp'
   loaded = protocols.load(ROOT / 'tasks' / 'static_sphere_sample.toml')
   tick = time.perf_counter()
   records = sweep.evaluate(loaded, out, backend='warp', nsim=40, progress=False)
   wall = time.perf_counter() - tick
-  table = compare_runs.table(compare_runs.load(COMMITTED), compare_runs.load(out))
+  table = compare.table(compare.load(COMMITTED), compare.load(out))
   (out / 'comparison.md').write_text(table + '\n')
   lines += ['', '## 6. The static_sphere sample (240 episodes) against the CPU runner', '',
             f'`tasks/static_sphere_sample.toml` through `--backend warp` into '
             f'`benchmarks/results/static_sphere_sample_warp/` ({len(records)} episodes, this call '
             f'{wall / 60:.1f} min; resumable), against the committed CPU run of the same '
-            'episodes (`bench/compare_runs.py`: rates, intervals, flips):', '', table]
+            'episodes (`debris-suite compare`: rates, intervals, flips):', '', table]
   _output.publish(lines, path)
 
 

@@ -8,6 +8,7 @@
   debris-suite report results/P                 table and figures from a results folder
   debris-suite export results/P --format jsonl|csv   the store as a flat table
   debris-suite import results/P [--from FILE]   an exported or older episodes.jsonl -> store
+  debris-suite compare results/B --base results/A [--replicate R]   two runs, cell by cell
 
 Bad input (a parameter, a path, an option) exits with status 2 and one line naming it.
 """
@@ -208,6 +209,15 @@ def _import_command(args) -> int:
   return 0
 
 
+def _compare_command(args) -> int:
+  from debris_suite.evaluation import compare
+  text = compare.compare(args.other, args.base, args.replicate, show_unchanged=args.unchanged)
+  print(text)
+  if args.out:
+    pathlib.Path(args.out).write_text(text + '\n')
+  return 0
+
+
 def _report_command(args) -> int:
   from debris_suite.evaluation import report
   print(report.write_report(args.folder))
@@ -336,6 +346,20 @@ def main(argv=None) -> int:
   importer.add_argument('folder')
   importer.add_argument('--from', dest='source', help='JSONL file (default FOLDER/episodes.jsonl)')
   importer.set_defaults(handler=_import_command)
+  comparer = commands.add_parser(
+      'compare', help='compare two runs of the same episodes against the chaos band',
+      description='Two runs of the same episodes, configuration by configuration: capture\n'
+                  'rates with 95 % Wilson intervals, the outcomes that flip, and whether the\n'
+                  'runs differ beyond the intervals (and beyond the flips of a replicate of\n'
+                  'the base, if given). Episodes are paired by controller, net, start, start\n'
+                  'set, spin, alpha, beta and distance.')
+  comparer.add_argument('other', help='the run compared: a results folder or an episodes.jsonl')
+  comparer.add_argument('--base', required=True, help='the base run (folder or episodes.jsonl)')
+  comparer.add_argument('--replicate', help='the base run moved by a replicate shift')
+  comparer.add_argument('--out', help='also write the table to this file')
+  comparer.add_argument('--unchanged', action='store_true',
+                        help='add how many paired episodes have identical metrics')
+  comparer.set_defaults(handler=_compare_command)
   for sub in commands.choices.values():  # An option without help still shows its default.
     for action in sub._actions:  # pylint: disable=protected-access
       if action.help is None and not any(action.default is skip

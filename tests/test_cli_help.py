@@ -24,7 +24,8 @@ def _help(argv, capsys):
 
 def test_top_help_lists_commands_one_per_line(capsys):
   text = _help([], capsys)
-  for command in ('scene', 'run', 'render', 'view', 'evaluate', 'report', 'export', 'import'):
+  for command in ('scene', 'run', 'render', 'view', 'evaluate', 'report', 'export', 'import',
+                  'compare'):
     lines = [line for line in text.splitlines() if line.split()[:1] == [command]]
     assert len(lines) == 1, (command, text)
   # The module docstring's usage lines stay lines (not one reflowed paragraph).

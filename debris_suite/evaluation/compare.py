@@ -1,0 +1,165 @@
+"""Compares two runs of the same episodes, configuration by configuration, against the chaos band.
+
+`debris-suite compare OTHER --base BASE [--replicate BASE_REPLICATE] [--unchanged] [--out F.md]`,
+each a results folder or an `episodes.jsonl`. Episodes are paired by what makes them the same
+episode (`IDENTITY`: controller, net, start, start set, spin, alpha, beta, distance); what
+differs (the guidance, its overrides, a replicate shift, solver settings, the spin axis:
+`tumbling_paper` against `tumbling_paper_long_axis` pairs their cells) is the treatment. Per
+configuration the table gives each run's capture rate with its 95 % Wilson interval, how
+many outcomes flip, and the verdict of `debris_suite.evaluation.stats.compare`: the runs
+differ only if the intervals do not overlap and, when a replicate of the base is given (the
+same starts moved by 1 um), the change in captures exceeds the replicate's own flips.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+import pathlib
+
+from debris_suite.evaluation import results, stats
+from debris_suite.suite import registry
+
+IDENTITY = ('controller', 'net', 'start', 'start_set', 'spin_deg_s', 'alpha_deg', 'beta_deg',
+            'start_distance_m')
+# Start directions as the studies read them: "above" more than 30 deg above Envisat's
+# horizontal plane (unit z > 0.5), "below" more than 30 deg under it, "sides" the rest.
+BANDS = ('above', 'sides', 'below')
+
+
+def _identity(value):
+  return float(value) if isinstance(value, int) and not isinstance(value, bool) else value
+
+
+def load(path) -> dict:
+  """The records of a run, keyed by what makes an episode the same episode.
+
+  Args:
+    path: A results folder (its SQLite store, else its `episodes.jsonl`) or a JSONL file.
+
+  Returns:
+    A dict from the episode's identity (the values of `IDENTITY`, defaults filled in, whole
+    numbers as floats) to its record.
+
+  Raises:
+    results.ResultsError: The folder or file holds no readable records.
+    OSError: The file cannot be read.
+  """
+  path = pathlib.Path(path)
+  records = results.read(path) if path.is_dir() else results.read_jsonl(path)
+  keyed = {}
+  for record in records:
+    params = registry.full_params(record['task'], record['params'])  # Defaults filled in.
+    keyed[tuple(_identity(params.get(k)) for k in IDENTITY)] = record
+  return keyed
+
+
+def band(start_position_m) -> str:
+  """The start direction's band.
+
+  Args:
+    start_position_m: The start position relative to Envisat, m (a record's
+      `metrics['start_position_m']`).
+
+  Returns:
+    'above', 'sides' or 'below' (`BANDS`).
+  """
+  z = start_position_m[2] / math.sqrt(sum(c * c for c in start_position_m))
+  return 'above' if z > 0.5 else 'below' if z < -0.5 else 'sides'
+
+
+def _mean(values, spec) -> str:
+  """The mean formatted with `spec`, or '-' when there is nothing to average (no capture)."""
+  return format(sum(values) / len(values), spec) if values else '-'
+
+
+def _row(controller: str, net: str, keys, base: dict, other: dict, replicate) -> str:
+  """One table row over the episodes `keys` (one configuration, or a controller's nets)."""
+  a = [bool(base[k]['metrics']['captured']) for k in keys]
+  b = [bool(other[k]['metrics']['captured']) for k in keys]
+  band_flips = (sum(bool(replicate[k]['metrics']['captured']) != x for k, x in zip(keys, a))
+                if replicate else None)
+  result = stats.compare(a, b, band_flips)
+  gained = sum(y and not x for x, y in zip(a, b))
+  fuel = [_mean([run[k]['metrics']['total_propellant_kg'] for k in keys
+                 if run[k]['metrics']['captured']], '.2f') for run in (base, other)]
+  time = [_mean([run[k]['metrics']['time_to_capture_s'] for k in keys
+                 if run[k]['metrics']['captured']], '.0f') for run in (base, other)]
+  return (f'| {controller} | {net} | {len(keys)} | '
+          f'{stats.format_rate(result.captured_a, len(keys))} | '
+          f'{stats.format_rate(result.captured_b, len(keys))} | '
+          f'{gained} / {result.flips - gained} | '
+          f'{fuel[0]} / {fuel[1]} | {time[0]} / {time[1]} | {result.verdict} |')
+
+
+def table(base: dict, other: dict, replicate: dict | None = None) -> str:
+  """The comparison as a markdown table.
+
+  Only episodes in both runs (and in the replicate, when given) are compared.
+
+  Args:
+    base: The base run, from `load`.
+    other: The run compared with it, from `load`.
+    replicate: The base run with every start moved by a replicate shift, from `load`: its
+      flips against the base are the chaos band a difference must exceed.
+
+  Returns:
+    One row per (controller, net), and per controller over all its nets when it has
+    several: episodes, both capture rates with their intervals, the flips in each
+    direction, mean propellant and time to capture of the captures, and the verdict.
+  """
+  shared = sorted(set(base) & set(other) & (set(replicate) if replicate else set(base)),
+                  key=repr)
+  groups = collections.defaultdict(list)
+  for key in shared:
+    groups[key[:2]].append(key)
+  lines = ['| controller | net | episodes | base captured | other captured | '
+           'flips: captured only in other / only in base | '
+           'mean propellant kg base / other | mean time s base / other | verdict |',
+           '|---|---|---|---|---|---|---|---|---|']
+  for controller in sorted({c for c, _ in groups}):
+    nets = sorted(n for c, n in groups if c == controller)
+    for net in nets:
+      lines.append(_row(controller, net, groups[controller, net], base, other, replicate))
+    if len(nets) > 1:
+      pooled = [k for net in nets for k in groups[controller, net]]
+      lines.append(_row(controller, 'all', pooled, base, other, replicate))
+  return '\n'.join(lines)
+
+
+def unchanged(base: dict, other: dict) -> str:
+  """How many paired episodes have exactly the same metrics in both runs.
+
+  Where a change touches only some episodes (moving a part of Envisat the net never meets,
+  say), those it does not touch rerun bit-identically; this counts them.
+
+  Args:
+    base: One run, from `load`.
+    other: The other run, from `load`.
+
+  Returns:
+    One line of text.
+  """
+  shared = set(base) & set(other)
+  same = sum(base[k]['metrics'] == other[k]['metrics'] for k in shared)
+  return (f'Unchanged: {same} of {len(shared)} paired episodes have the same metrics in both '
+          'runs, to the bit.')
+
+
+def compare(other, base, replicate=None, show_unchanged: bool = False) -> str:
+  """The whole comparison of two runs, as `debris-suite compare` prints it.
+
+  Args:
+    other: The run compared: a results folder or an `episodes.jsonl`.
+    base: The base run, the same.
+    replicate: The base run moved by a replicate shift, the same, or None.
+    show_unchanged: Add the line of `unchanged`.
+
+  Returns:
+    The markdown table, and the `unchanged` line after a blank line when asked for.
+  """
+  base_run, other_run = load(base), load(other)
+  text = table(base_run, other_run, load(replicate) if replicate else None)
+  if show_unchanged:
+    text += '\n\n' + unchanged(base_run, other_run)
+  return text
