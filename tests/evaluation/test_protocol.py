@@ -7,6 +7,8 @@ import pytest
 from debris_suite.evaluation import protocol
 
 TASKS = pathlib.Path(__file__).resolve().parents[2] / 'tasks'
+PROTOCOLS = {p.stem: p for p in [*sorted(TASKS.parent.glob('studies/*/protocols/*.toml')),
+                                 *sorted(TASKS.glob('*.toml'))]}  # tasks/ wins a shared name.
 
 
 @pytest.mark.parametrize('name, count', [('static_sphere', 1200), ('static_sphere_10m', 200),
@@ -19,12 +21,12 @@ TASKS = pathlib.Path(__file__).resolve().parents[2] / 'tasks'
                                          ('static_sphere_paper_spread_adjacent_r1', 600),
                                          ('static_sphere_random_sample_spread_adjacent', 240)])
 def test_shipped_protocols_expand(name, count):
-  loaded = protocol.load(TASKS / f'{name}.toml')
+  loaded = protocol.load(PROTOCOLS[name])
   episodes = loaded.episodes()
   assert len(episodes) == count
   ids = [e.id for e in episodes]
   assert len(set(ids)) == count  # Addressable.
-  assert ids == [e.id for e in protocol.load(TASKS / f'{name}.toml').episodes()]  # Stable.
+  assert ids == [e.id for e in protocol.load(PROTOCOLS[name]).episodes()]  # Stable.
   assert all(i.startswith(f'{name}/') for i in ids)
 
 

@@ -19,7 +19,7 @@ from debris_suite.suite import registry
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 TASKS = ROOT / 'tasks'
-COMMITTED = sorted(p.parent for p in (ROOT / 'bench' / 'results').glob('*/episodes.jsonl'))
+COMMITTED = sorted(p.parent for p in ROOT.glob('studies/*/results/**/episodes.jsonl'))
 _SPEC = importlib.util.spec_from_file_location('faults', ROOT / 'benchmarks' / 'faults.py')
 faults = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(faults)
@@ -60,7 +60,7 @@ def test_import_keeps_every_committed_record(tmp_path, folder):
                                         ('tumbling_sample', 'tumbling_sample.toml'),
                                         ('static_sphere_sample_cg', 'protocol.toml')])
 def test_imported_results_resume_under_their_protocol(tmp_path, name, toml):
-  folder = ROOT / 'bench' / 'results' / name
+  folder = next(ROOT.glob(f'studies/*/results/{name}'))
   path = folder / toml if (folder / toml).exists() else TASKS / toml
   out = tmp_path / name
   out.mkdir()
@@ -75,7 +75,7 @@ def test_imported_results_resume_under_their_protocol(tmp_path, name, toml):
 def test_import_skips_a_torn_last_line_and_refuses_a_bad_one(tmp_path):
   out = tmp_path / 'old'
   out.mkdir()
-  lines = (ROOT / 'bench/results/tumbling_sample/episodes.jsonl').read_text().splitlines()
+  lines = (ROOT / 'studies/legacy_reading/results/tumbling_sample/episodes.jsonl').read_text().splitlines()
   (out / results.FILE_NAME).write_text('\n'.join(lines[:5]) + '\n{"id": "tumbling/cut')
   counts = results.import_jsonl(out)
   assert counts['imported'] == 5 and counts['torn_tail'] == 1
@@ -274,7 +274,8 @@ def test_evaluate_reports_when_the_trajectory_episode_diverges(tmp_path, monkeyp
 def test_report_export_and_import_at_the_command_line(tmp_path, capsys):
   out = tmp_path / 'tumbling_sample'
   out.mkdir()
-  shutil.copy(ROOT / 'bench/results/tumbling_sample/episodes.jsonl', out / results.FILE_NAME)
+  shutil.copy(ROOT / 'studies/legacy_reading/results/tumbling_sample/episodes.jsonl',
+              out / results.FILE_NAME)
   assert _cli(['report', str(out)]) == 0  # The committed JSONL, as it is.
   assert capsys.readouterr().out.startswith('tumbling: 42 episodes')
   assert _cli(['import', str(out)]) == 0

@@ -11,7 +11,7 @@ from debris_suite.agents import fsm
 from debris_suite.suite import metrics
 from debris_suite.suite.capture_logic import CaptureState
 
-RESULTS = pathlib.Path(__file__).resolve().parents[2] / 'bench' / 'results'
+RESULTS = pathlib.Path(__file__).resolve().parents[2] / 'studies'  # studies/*/results/**.
 
 
 def test_stored_records_round_trip_with_their_keys_in_order():
