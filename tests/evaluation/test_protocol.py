@@ -11,7 +11,7 @@ PROTOCOLS = {p.stem: p for p in [*sorted(TASKS.parent.glob('studies/*/protocols/
                                  *sorted(TASKS.glob('*.toml'))]}  # tasks/ wins a shared name.
 
 
-@pytest.mark.parametrize('name, count', [('static_sphere', 1200), ('static_sphere_10m', 200),
+@pytest.mark.parametrize('name, count', [('static_sphere', 1200), ('static_sphere_10m', 1200),
                                          ('tumbling', 1176), ('tumbling_paper', 1176),
                                          ('static_sphere_improved_random_sample', 240),
                                          ('tumbling_paper_long_axis', 392), ('smoke', 12),
