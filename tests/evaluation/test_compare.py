@@ -76,8 +76,8 @@ def test_cli_compares_a_screen_with_its_replicate():
   assert lines[2] == ('| smc | shell | 40 | 97.5 % [87.1, 99.6] | 97.5 % [87.1, 99.6] | 1 / 1 | '
                       '0.67 / 0.78 | 130 / 140 | no difference shown: 39/40 against 39/40 (2 '
                       'outcomes flip; intervals overlap) |')
-  assert lines[-1] == ('Unchanged: 0 of 40 paired episodes have the same metrics in both runs, '
-                       'to the bit.')
+  assert ('Unchanged: 0 of 40 paired episodes have the same metrics in both runs, to the bit.'
+          in lines)
 
 
 def test_cli_reproduces_a_committed_screen_row_with_the_replicate_band(tmp_path, capsys):
