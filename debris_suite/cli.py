@@ -9,6 +9,7 @@
   debris-suite export results/P --format jsonl|csv   the store as a flat table
   debris-suite import results/P [--from FILE]   an exported or older episodes.jsonl -> store
   debris-suite compare results/B --base results/A [--replicate R]   two runs, cell by cell
+  debris-suite reproduce results/P              rerun a sample of its episodes, bit for bit
 
 Bad input (a parameter, a path, an option) exits with status 2 and one line naming it.
 """
@@ -26,6 +27,8 @@ from debris_suite.checks import open_loop
 from debris_suite.entities.net import MATERIALS, NetSettings
 from debris_suite.physics import health
 from debris_suite.physics.orbit import MODELS, OrbitSettings
+from debris_suite.suite.guidance import DEFAULT as DEFAULT_GUIDANCE
+from debris_suite.suite.guidance import PRESETS as GUIDANCE_PRESETS
 from debris_suite.suite.scene import PhysicsSettings, SceneSettings
 
 
@@ -61,7 +64,7 @@ def _load(args):
       net=args.net, nodes=args.nodes, controller=args.controller, orbit=args.orbit,
       time_limit_s=args.time_limit, start=args.start, spin_deg_s=args.spin,
       alpha_deg=args.alpha, beta_deg=args.beta, preset=args.preset,
-      guidance_mode=args.guidance_mode, reward=args.reward).items()
+      guidance=args.guidance, guidance_mode=args.guidance_mode, reward=args.reward).items()
             if value is not None}
   env = debris_suite.load(args.task, seed=args.seed, **params)
   return env, debris_suite.make_agent(env), params
@@ -151,6 +154,8 @@ def _evaluate_command(args) -> int:
   from debris_suite.evaluation import protocol, report, sweep
   sweep.check_options(args.backend, args.address, args.nsim, args.threads, args.chunk)
   loaded = protocol.load(args.protocol)
+  if args.guidance is not None:
+    loaded = loaded.with_guidance(args.guidance)
   out = pathlib.Path(args.out or pathlib.Path('results') / loaded.name)
   if args.new_folder:
     out = sweep.next_free_folder(out)
@@ -209,6 +214,28 @@ def _import_command(args) -> int:
   return 0
 
 
+def _reproduce_command(args) -> int:
+  from debris_suite.evaluation import reproduce, results
+  records = results.read(args.folder)
+  if not records:
+    raise ValueError(f'no results in {args.folder}')
+  chosen = reproduce.sample(records, args.captures, args.failures)
+  print(f'{args.folder}: rerunning {len(chosen)} of {len(records)} episodes (per configuration '
+        f'the first {args.captures} captures and {args.failures} failures); '
+        f'{reproduce.version_note(chosen)}')
+  for record in chosen:
+    changed = reproduce.check_settings(record)
+    if changed:
+      print(f'  {record["id"]}: its parameters now mean other settings: {"; ".join(changed)}')
+  identical = 0
+  for rerun in reproduce.rerun(chosen, nthread=args.threads):
+    identical += rerun.identical
+    print(f'  {"identical" if rerun.identical else "DIFFERS  "} {rerun.record["id"]}'
+          f'{"" if rerun.identical else ": " + rerun.difference()}')
+  print(f'{identical} of {len(chosen)} episodes rerun bit for bit')
+  return 0 if identical == len(chosen) else 1
+
+
 def _compare_command(args) -> int:
   from debris_suite.evaluation import compare
   text = compare.compare(args.other, args.base, args.replicate, show_unchanged=args.unchanged)
@@ -254,6 +281,9 @@ def _add_episode_arguments(parser) -> None:
   parser.add_argument('--beta', type=float, help='tumbling_capture: axis azimuth from y, deg '
                       f'(default: {tumbling.get("beta_deg")})')
   parser.add_argument('--preset', choices=('envisat_2013',), help='tumbling_capture preset')
+  parser.add_argument('--guidance', choices=tuple(GUIDANCE_PRESETS),
+                      help=f'the reading of the paper\'s controller (default: {DEFAULT_GUIDANCE}; '
+                           'improved: ours, beyond the paper)')
   parser.add_argument('--guidance-mode', choices=('on', 'off'),
                       help="'off': no state machine; the agent does the whole job "
                            f"(default: {common['guidance_mode']})")
@@ -320,6 +350,9 @@ def main(argv=None) -> int:
   evaluate = commands.add_parser('evaluate', help='run a protocol (resumable) and report it')
   evaluate.add_argument('protocol', help='a protocol file, e.g. tasks/static_sphere.toml')
   evaluate.add_argument('--out', help='results folder (default results/NAME)')
+  evaluate.add_argument('--guidance', choices=tuple(GUIDANCE_PRESETS),
+                        help='run the protocol under this guidance preset instead of its own '
+                             '(results and ids under NAME_GUIDANCE)')
   evaluate.add_argument('--backend', choices=('local', 'ray', 'warp'), default='local')
   evaluate.add_argument('--address', help='Ray cluster address (default: start Ray here)')
   evaluate.add_argument('--nsim', type=int, default=32, help='simulations per batch')
@@ -346,6 +379,15 @@ def main(argv=None) -> int:
   importer.add_argument('folder')
   importer.add_argument('--from', dest='source', help='JSONL file (default FOLDER/episodes.jsonl)')
   importer.set_defaults(handler=_import_command)
+  reproducer = commands.add_parser(
+      'reproduce', help='rerun a sample of stored episodes from their records, bit for bit')
+  reproducer.add_argument('folder', help='a results folder (store or episodes.jsonl)')
+  reproducer.add_argument('--captures', type=int, default=1,
+                          help='captures per configuration, first in file order (default 1)')
+  reproducer.add_argument('--failures', type=int, default=1,
+                          help='failures per configuration, first in file order (default 1)')
+  reproducer.add_argument('--threads', type=int, default=0, help='threads (0: all CPUs)')
+  reproducer.set_defaults(handler=_reproduce_command)
   comparer = commands.add_parser(
       'compare', help='compare two runs of the same episodes against the chaos band',
       description='Two runs of the same episodes, configuration by configuration: capture\n'

@@ -14,10 +14,11 @@ same starts moved by 1 um), the change in captures exceeds the replicate's own f
 from __future__ import annotations
 
 import collections
+import json
 import math
 import pathlib
 
-from debris_suite.evaluation import results, stats
+from debris_suite.evaluation import provenance, results, stats
 from debris_suite.suite import registry
 
 IDENTITY = ('controller', 'net', 'start', 'start_set', 'spin_deg_s', 'alpha_deg', 'beta_deg',
@@ -162,4 +163,50 @@ def compare(other, base, replicate=None, show_unchanged: bool = False) -> str:
   text = table(base_run, other_run, load(replicate) if replicate else None)
   if show_unchanged:
     text += '\n\n' + unchanged(base_run, other_run)
+  notes = warnings(base_run, other_run)
+  if notes:
+    text += '\n\n' + '\n'.join(f'- warning: {note}' for note in notes)
   return text
+
+
+def _leaves(value, prefix=''):
+  if isinstance(value, dict):
+    for key, item in value.items():
+      yield from _leaves(item, f'{prefix}{key}.')
+  else:
+    yield prefix.rstrip('.'), json.dumps(value)
+
+
+def _settings_values(run: dict) -> dict:
+  """Settings field -> the set of values it takes over a run (the start left out: it is
+  what the episodes of a run differ by)."""
+  values = collections.defaultdict(set)
+  for record in run.values():
+    for path, value in _leaves(record.get('settings') or {}):
+      if not path.startswith('task.start.'):
+        values[path].add(value)
+  return values
+
+
+def warnings(base: dict, other: dict, limit: int = 12) -> list:
+  """What differs between two runs besides their episodes' starts, one line each: the
+  versions that ran them (`provenance.differences`) and the settings fields whose values
+  differ (the treatment compared, and anything else that changed with it)."""
+  notes = []
+  base_versions = {provenance.label(r.get('versions')) for r in base.values()}
+  other_versions = {provenance.label(r.get('versions')) for r in other.values()}
+  if base_versions != other_versions:
+    notes.append(f'the runs ran on other versions (chaotic episodes change with them): base '
+                 f'{"; ".join(sorted(base_versions))}; other {"; ".join(sorted(other_versions))}')
+  base_settings, other_settings = _settings_values(base), _settings_values(other)
+  if not base_settings or not other_settings:
+    notes.append('a run\'s records do not carry their settings; what differs is unknown')
+    return notes
+  differing = [path for path in sorted(set(base_settings) | set(other_settings))
+               if base_settings.get(path) != other_settings.get(path)]
+  for path in differing[:limit]:
+    notes.append(f'settings differ: {path}: base {", ".join(sorted(base_settings.get(path, ())))}'
+                 f'; other {", ".join(sorted(other_settings.get(path, ())))}')
+  if len(differing) > limit:
+    notes.append(f'... and {len(differing) - limit} more settings fields')
+  return notes

@@ -89,6 +89,26 @@ class Protocol:
                                  self.task, {**self.fixed, **dict(zip(keys, values))}))
             for values in itertools.product(*(self.grid[k] for k in keys))]
 
+  def with_guidance(self, guidance: str) -> 'Protocol':
+    """The protocol under another guidance preset (`evaluate --guidance`): its episodes run
+    with `guidance` fixed, under the name `NAME_GUIDANCE` (so its results and ids do not
+    mix with the protocol's own); itself when the protocol already runs `guidance`.
+
+    Raises:
+      ProtocolError: For an unknown preset, or a protocol whose grid varies the guidance.
+    """
+    from debris_suite.suite import guidance as presets
+    if guidance not in presets.PRESETS:
+      raise ProtocolError(f'--guidance must be one of {", ".join(presets.PRESETS)}, got '
+                          f'{guidance!r}')
+    if 'guidance' in self.grid:
+      raise ProtocolError(f'{self.path}: [grid].guidance varies the guidance already; drop '
+                          f'--guidance or that grid key')
+    if self.fixed.get('guidance', presets.DEFAULT) == guidance:
+      return self
+    return dataclasses.replace(self, name=f'{self.name}_{guidance}',
+                               fixed={**self.fixed, 'guidance': guidance})
+
   def count(self) -> int:
     """The number of episodes, without building them."""
     return math.prod(len(values) for values in self.grid.values())

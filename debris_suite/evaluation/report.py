@@ -21,7 +21,7 @@ import pathlib
 
 import numpy as np
 
-from debris_suite.evaluation import stats
+from debris_suite.evaluation import provenance, stats
 from debris_suite.evaluation.results import read
 from debris_suite.runners.episode import Observer, run_episode
 from debris_suite.suite.metrics import EpisodeMetrics
@@ -321,6 +321,23 @@ def _with_defaults(record) -> dict:
   return dict(record, params=params)
 
 
+def _paper_static_table(records) -> bool:
+  """Whether the records are the paper's static experiment (its table applies): static
+  starts on the 5 m lattice sphere."""
+  return all(r['task'] == 'static_capture' and float(r['params'].get('start_distance_m', 0))
+             == 5.0 and r['params'].get('start_set', 'lattice') == 'lattice' and
+             r['params'].get('start_direction') is None for r in records)
+
+
+def versions_table(records) -> str:
+  """Which versions ran the episodes (`provenance.label`), with counts: a chaotic episode
+  can change with any of them."""
+  counts = collections.Counter(provenance.label(r.get('versions')) for r in records)
+  lines = ['| episodes | ran on |', '|---|---|']
+  lines += [f'| {count} | {label} |' for label, count in sorted(counts.items())]
+  return '\n'.join(lines)
+
+
 def write_report(folder, out=None) -> str:
   """Prints and returns the summary table; writes the figures into `folder`.
 
@@ -336,7 +353,7 @@ def write_report(folder, out=None) -> str:
   task = records[0]['task']
   protocol = records[0].get('protocol', '')
   text = (f'{protocol or task}: {len(records)} episodes\n\n' +
-          format_summary(summary(records), compare_with_paper=protocol == 'static_sphere'))
+          format_summary(summary(records), compare_with_paper=_paper_static_table(records)))
   unique = distinct(records)
   if len(unique) < len(records):
     text += (f'\n\nEach distinct episode counted once ({len(records) - len(unique)} copies '
@@ -345,6 +362,7 @@ def write_report(folder, out=None) -> str:
              format_summary(summary(unique), compare_with_paper=False))
   if any(r['params'].get('agent') for r in records):
     text += '\n\nAgents side by side (all episodes of each):\n\n' + agents_table(records)
+  text += '\n\n' + versions_table(records)
   if task == 'static_capture':
     sphere_figure(records, folder / 'sphere.png')
   else:

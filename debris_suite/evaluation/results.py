@@ -5,13 +5,21 @@ holds three tables:
 
 * `episodes`: one row per finished episode, `id` the primary key; `status` ('done' or
   'diverged'), `reason`, `task`, `seed`, `protocol`, `params` (every parameter, defaults
-  filled in, as JSON), `metrics` (JSON), `steps`, `finished_unix_s` (wall clock at commit;
-  NULL for imported records that had none), `run` (the `runs` row that wrote it) and
-  `digest` (SHA-256 of the row's values, checked on every read);
+  filled in, as JSON: what `load` reruns it from), `settings` (JSON: the complete settings
+  it ran with, `registry.resolved_settings`: every scene, start, state-machine, tracker and
+  capture field, resolved), `versions` (JSON: `provenance.versions()` of the process that
+  ran it: debris_suite, commit, Python, MuJoCo, dm_control, numpy, platform), `metrics`
+  (JSON), `steps`, `finished_unix_s` (wall clock at commit; NULL for imported records that
+  had none), `run` (the `runs` row that wrote it) and `digest` (SHA-256 of the row's
+  values, checked on every read);
 * `runs`: one row per `evaluate` (or import) that wrote to the store: when, host, process,
-  command line, the protocol's file, its text and its fingerprint;
-* `meta`: `schema_version`, and the protocol's `fingerprint` and `description` that every
-  run into the folder must match.
+  command line, the protocol's file, its text, its fingerprint and the writer's versions;
+* `meta`: `schema_version`, the `versions` of the first run, and the protocol's
+  `fingerprint` and `description` that every run into the folder must match.
+
+A record is the whole truth about one episode: it reruns from its `params` alone, and its
+`settings` say what those parameters meant when it ran (`tests/evaluation/
+test_committed_results.py` checks both for every committed record).
 
 Each episode is inserted and committed in its own transaction, so killing the process at any
 moment loses at most the episodes in flight; SQLite's atomic commit and recovery replace
@@ -44,23 +52,26 @@ import sqlite3
 import sys
 import time
 
+from debris_suite.evaluation import provenance
+
 FILE_NAME = 'episodes.jsonl'  # An export, or the store of versions before SQLite.
 DB_NAME = 'episodes.sqlite'
 LOCK_NAME = 'writer.lock'
-SCHEMA_VERSION = '1'
-COLUMNS = ('id', 'status', 'reason', 'task', 'seed', 'protocol', 'params', 'metrics', 'steps',
-           'finished_unix_s')
-_JSON_COLUMNS = ('params', 'metrics')
+SCHEMA_VERSION = '2'
+COLUMNS = ('id', 'status', 'reason', 'task', 'seed', 'protocol', 'params', 'settings',
+           'versions', 'metrics', 'steps', 'finished_unix_s')
+_JSON_COLUMNS = ('params', 'settings', 'versions', 'metrics')
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS runs (
   run INTEGER PRIMARY KEY AUTOINCREMENT, started_unix_s REAL NOT NULL, host TEXT NOT NULL,
   pid INTEGER NOT NULL, command TEXT NOT NULL, protocol_file TEXT, protocol_text TEXT,
-  fingerprint TEXT, source TEXT);
+  fingerprint TEXT, source TEXT, versions TEXT);
 CREATE TABLE IF NOT EXISTS episodes (
   id TEXT PRIMARY KEY NOT NULL, status TEXT NOT NULL CHECK (status IN ('done', 'diverged')),
   reason TEXT NOT NULL, task TEXT NOT NULL, seed INTEGER NOT NULL, protocol TEXT NOT NULL,
-  params TEXT NOT NULL, metrics TEXT NOT NULL, steps INTEGER NOT NULL,
+  params TEXT NOT NULL, settings TEXT NOT NULL, versions TEXT NOT NULL,
+  metrics TEXT NOT NULL, steps INTEGER NOT NULL,
   finished_unix_s REAL, run INTEGER REFERENCES runs (run), digest TEXT NOT NULL);
 """
 
@@ -148,6 +159,10 @@ def read_db(path) -> list:
   try:
     connection = _connect_read(path)
     try:
+      schema = dict(connection.execute('SELECT key, value FROM meta')).get('schema_version')
+      if schema != SCHEMA_VERSION:
+        raise ResultsError(f'{path} has schema {schema}; this version reads schema '
+                           f'{SCHEMA_VERSION} (records with their settings and versions)')
       rows = connection.execute(_SELECT).fetchall()
     finally:
       connection.close()
@@ -236,8 +251,9 @@ def _record(outcome) -> dict:
     params['agent'] = spec.agent
   return dict(id=spec.id, status=outcome.status, reason=outcome.reason, task=spec.task,
               seed=spec.seed, protocol=spec.protocol, params=params,
-              metrics=outcome.metrics, steps=int(outcome.steps), finished_unix_s=time.time())
-
+              settings=registry.resolved_settings(spec.task, dict(spec.params)),
+              versions=provenance.versions(), metrics=outcome.metrics,
+              steps=int(outcome.steps), finished_unix_s=time.time())
 
 
 class ResultStore:
@@ -324,6 +340,12 @@ class ResultStore:
           "SELECT name FROM sqlite_master WHERE type = 'table'")}
       if not {'meta', 'runs', 'episodes'} <= tables:  # Always there: see `_create`.
         raise _damaged(self.path, 'its tables are missing')
+      schema = dict(connection.execute('SELECT key, value FROM meta')).get('schema_version')
+      if schema != SCHEMA_VERSION:
+        raise ResultsError(
+            f'{self.path} has schema {schema}, this version writes schema {SCHEMA_VERSION} '
+            f'(records that carry their settings and versions); nothing was changed. Read '
+            f'it with the version that wrote it, or rerun into a new folder')
       # Every record read and checked before anything (even the journal mode) is written.
       self.records = [_row_record(row, self.path) for row in connection.execute(_SELECT)]
       connection.execute('PRAGMA journal_mode=WAL')
@@ -334,10 +356,13 @@ class ResultStore:
         self._check_protocol(protocol)
       self.run = connection.execute(
           'INSERT INTO runs (started_unix_s, host, pid, command, protocol_file, protocol_text, '
-          'fingerprint, source) VALUES (?, ?, ?, ?, ?, ?, ?, ?)',
+          'fingerprint, source, versions) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)',
           (time.time(), socket.gethostname(), os.getpid(), command,
            getattr(protocol, 'path', None), _protocol_text(protocol),
-           protocol.fingerprint() if protocol is not None else None, source)).lastrowid
+           protocol.fingerprint() if protocol is not None else None, source,
+           json.dumps(provenance.versions()))).lastrowid
+      connection.execute("INSERT OR IGNORE INTO meta VALUES ('versions', ?)",
+                         (json.dumps(provenance.versions()),))
     except sqlite3.DatabaseError as error:
       raise self._sqlite_error(error) from None
 
@@ -497,8 +522,9 @@ def _protocol_text(protocol):
 def export(folder, path, fmt: str = 'jsonl') -> int:
   """Writes a folder's records as a flat table; returns their number.
 
-  `jsonl`: one object per line with `COLUMNS` (params and metrics as objects), the format
-  `read` accepts. `csv`: one row per episode, `params.NAME` and `metrics.NAME` columns
+  `jsonl`: one object per line with `COLUMNS` (params, settings, versions and metrics as
+  objects), the format `read` accepts. `csv`: one row per episode, `params.NAME`,
+  `versions.NAME` and `metrics.NAME` columns and the settings as one JSON column
   (lists as JSON text). The file is written beside its destination and renamed into place.
   """
   if fmt not in ('jsonl', 'csv'):
@@ -514,15 +540,17 @@ def export(folder, path, fmt: str = 'jsonl') -> int:
         for record in records:
           handle.write(json.dumps({key: record.get(key) for key in COLUMNS}) + '\n')
       else:
-        params = sorted({k for r in records for k in r['params']})
-        metrics = sorted({k for r in records for k in r['metrics']})
+        flat = ('params', 'versions', 'metrics')  # One column per field; settings as JSON.
+        keys = {group: sorted({k for r in records for k in (r.get(group) or {})})
+                for group in flat}
         writer = csv.writer(handle)
-        writer.writerow([c for c in COLUMNS if c not in _JSON_COLUMNS] +
-                        [f'params.{k}' for k in params] + [f'metrics.{k}' for k in metrics])
+        writer.writerow([c for c in COLUMNS if c not in _JSON_COLUMNS] + ['settings'] +
+                        [f'{group}.{k}' for group in flat for k in keys[group]])
         for r in records:
           writer.writerow([r.get(c) for c in COLUMNS if c not in _JSON_COLUMNS] +
-                          [_cell(r['params'].get(k)) for k in params] +
-                          [_cell(r['metrics'].get(k)) for k in metrics])
+                          [_cell(r.get('settings'))] +
+                          [_cell((r.get(group) or {}).get(k)) for group in flat
+                           for k in keys[group]])
       handle.flush()
       os.fsync(handle.fileno())
     os.replace(partial, path)
@@ -544,9 +572,10 @@ def _cell(value):
 def import_jsonl(folder, source=None) -> dict:
   """Moves a JSONL results file into the folder's database, keeping every record.
 
-  Each record keeps its fields; its id becomes the canonical id of its task, parameters and
-  seed (values normalised, defaults left out), its params get the defaults filled in, and
-  the id it had is kept in the `runs` table's source note only when it changed. Records
+  Each record keeps its fields, its `settings` and `versions` among them (a record without
+  them, exported before records described themselves, is refused: what it ran cannot be
+  known); its id becomes the canonical id of its task, parameters and seed (values
+  normalised, defaults left out) and its params get the defaults filled in. Records
   already in the database (same id, same metrics and status) are skipped; a conflicting one
   is refused.
 
@@ -570,6 +599,11 @@ def import_jsonl(folder, source=None) -> dict:
              len([l for l in data.split(b'\n') if l.strip()]) > len(records))
   converted, renamed, seen = [], 0, {}
   for record in records:
+    missing = [key for key in ('settings', 'versions') if not record.get(key)]
+    if missing:
+      raise ResultsError(f'{source}: episode {record["id"]} has no {" or ".join(missing)} '
+                         f'(written before records carried what ran them); nothing was '
+                         f'imported')
     try:
       given = dict(record['params'])
       agent = given.pop('agent', '') or ''  # A user's agent's name (`EpisodeSpec.agent`).
@@ -590,7 +624,8 @@ def import_jsonl(folder, source=None) -> dict:
     converted.append(dict(id=spec.id, status=record['status'],
                           reason=record.get('reason', ''), task=record['task'],
                           seed=record.get('seed', 0), protocol=record.get('protocol', ''),
-                          params=full, metrics=record['metrics'],
+                          params=full, settings=record['settings'],
+                          versions=record['versions'], metrics=record['metrics'],
                           steps=int(record.get('steps', 0)),
                           finished_unix_s=record.get('finished_unix_s')))
   counts = dict(read=len(records), imported=0, already_there=0, torn_tail=torn,

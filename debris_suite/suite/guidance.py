@@ -3,19 +3,23 @@
 The paper leaves several choices open or contradicts itself (README, "Paper fidelity"); each
 reading is a parameter, and a guidance preset fixes them all at once:
 
-* `legacy`: the project's first reading (to c634721): corners driven at the target's centre
-  of mass while capturing, never easing off; retry on 2 s without contact; orienting about
-  the corners' current centroid.
-* `paper`: our faithful reading: closing thrust that falls to zero once the net envelops the
-  target, a retry only when the net is off the target, orienting about a held centre, a net
-  resting on the target counted as touching it, and a PID integral that does not wind up
-  while the thrust is saturated; the paper's gains, per unit mass.
+* `paper` (the default): our faithful reading: closing thrust that falls to zero once the
+  net envelops the target, a retry only when the net is off the target, orienting about a
+  held centre, a net resting on the target counted as touching it, and a PID integral that
+  does not wind up while the thrust is saturated; the paper's gains, per unit mass; the
+  paper's 8 m rule over every pair of satellites (`capture.spread = 'adjacent'`, between
+  neighbours only, is a sensitivity reading adopted after the SMC shortfall was seen:
+  `studies/paper_fidelity/`).
 * `improved`: ours, beyond the paper (documented as such): the `paper` state machine that
   also abandons a capture attempt that has not closed after 60 s and backs off 3 m before it
   tries again, a critically damped PID (Kd = 2 sqrt(Kp), no integral) and a sliding surface
   5x steeper (lambda 0.05 1/s) with a 20x wider boundary layer (sigma 0.2 m/s: within it the
   switching term is a smooth, proportional push, so the corners do not chatter; screened
-  against sigma 0.05 and smaller K in `bench/paper_screens.py`).
+  against sigma 0.05 and smaller K in `studies/paper_fidelity/`).
+
+The project's first reading, `legacy` (corners driven at the target's centre of mass while
+capturing, never easing off; retry on 2 s without contact), is no longer a preset: its
+committed results keep the settings they ran with (`studies/legacy_reading/`).
 
 `load(..., guidance='paper', **{'fsm.envelop_spread_m': 7.0, 'pid.kd': 0.2})` starts from a
 preset and overrides single fields (dotted names: `fsm.`, `pid.`, `smc.`, `capture.` + the
@@ -49,14 +53,13 @@ _PAPER_FSM = StateMachineSettings(envelop_spread_m=7.5, envelop_speed_m_s=0.1,
 _PAPER_CAPTURE = CaptureCriteria(contact_distance_m=0.1)
 
 PRESETS = {
-    'legacy': Guidance(),
     'paper': Guidance(fsm=_PAPER_FSM, pid=PidGains(anti_windup=True), capture=_PAPER_CAPTURE),
     'improved': Guidance(
         fsm=dataclasses.replace(_PAPER_FSM, closing_timeout_steps=3000, retreat_m=3.0),
         pid=PidGains(kp=1e-2, ki=0.0, kd=0.2), smc=SmcGains(slope=5e-2, boundary=0.2),
         capture=_PAPER_CAPTURE),
 }
-DEFAULT = 'legacy'
+DEFAULT = 'paper'
 GROUPS = tuple(field.name for field in dataclasses.fields(Guidance))
 
 
@@ -67,7 +70,10 @@ def resolve(name: str = DEFAULT, overrides: dict | None = None) -> Guidance:
     ValueError: For an unknown preset, group or field, or an invalid value (named).
   """
   if name not in PRESETS:
-    raise ValueError(f'guidance must be one of {", ".join(map(repr, PRESETS))}, got {name!r}')
+    retired = (" ('legacy' is no longer a preset: its results keep the settings they ran "
+               "with, in studies/legacy_reading/)" if name == 'legacy' else '')
+    raise ValueError(f'guidance must be one of {", ".join(map(repr, PRESETS))}, got '
+                     f'{name!r}{retired}')
   guidance = PRESETS[name]
   by_group = {}
   for key, value in (overrides or {}).items():

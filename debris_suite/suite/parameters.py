@@ -24,7 +24,7 @@ Parameters (all optional):
                 of the scene's settings (`SceneSettings`), resolved by dataclasses.replace;
                 a field with a short name above ('net.material' = net,
                 'physics.iterations' = solver_iterations, `SCENE_ALIASES`) is that name
-  guidance      'legacy' | 'paper' | 'improved' (`suite.guidance`), and dotted overrides
+  guidance      'paper' (the default) | 'improved' (`suite.guidance`), and dotted overrides
                 'fsm.<field>', 'pid.<field>', 'smc.<field>'; 'capture.<field>' for the
                 capture criteria (`suite.capture.CaptureCriteria`)
   static_capture only:    start (index 0..199) or start_direction (3 numbers);
@@ -269,11 +269,6 @@ def _normalised_dotted(key: str, value):
   return value
 
 
-# Parameters added after results were stored: at their defaults they are left out of
-# `full_params` too, so records, exports and fingerprints of earlier runs stay identical.
-_LISTED_ONLY_WHEN_SET = ('guidance_mode', 'reward')
-
-
 def full_params(name: str, params: dict) -> dict:
   """Every parameter of task `name`, normalised, with the defaults filled in.
 
@@ -295,9 +290,6 @@ def full_params(name: str, params: dict) -> dict:
   out = {key: _normalised(key, params.get(key, defaults[key])) for key in sorted(defaults)}
   if out.get('preset') is not None and 'spin_deg_s' not in params:
     del out['spin_deg_s']
-  for key in _LISTED_ONLY_WHEN_SET:  # Newer parameters: stored records stay as they were.
-    if out[key] == defaults[key]:
-      del out[key]
   if dotted:
     _guidance_and_criteria(out['guidance'], dotted)  # Names each unknown or bad field.
     out.update({key: _normalised_dotted(key, value) for key, value in sorted(dotted.items())})
@@ -360,6 +352,31 @@ def settings_for(name: str, params: dict):
   capture_task.physics_steps_per_control_step(task_settings.control_timestep_s,
                                               scene_settings.physics.timestep_s)
   return scene_settings, task_settings
+
+
+def resolved_settings(name: str, params: dict) -> dict:
+  """The complete settings task `name` runs with under `params`, as JSON-ready data.
+
+  `{'scene': SceneSettings as a dict, 'task': TaskSettings as a dict}`: every field of the
+  scene, the start, the state machine, both trackers' gains and the capture criteria,
+  resolved (a preset's values, not its name). Results records store it, so a record says
+  what ran even after a default or a preset changes.
+
+  Raises:
+    ValueError: As `settings_for`.
+  """
+  scene_settings, task_settings = settings_for(name, params)
+  return {'scene': _json_ready(dataclasses.asdict(scene_settings)),
+          'task': _json_ready(dataclasses.asdict(task_settings))}
+
+
+def _json_ready(value):
+  """Tuples as lists, recursively (what JSON gives back)."""
+  if isinstance(value, (list, tuple)):
+    return [_json_ready(v) for v in value]
+  if isinstance(value, dict):
+    return {k: _json_ready(v) for k, v in value.items()}
+  return value
 
 
 def _with_scene_overrides(scene_settings: SceneSettings, overrides: dict) -> SceneSettings:

@@ -146,7 +146,7 @@ def test_gain_units_per_unit_mass_or_newtons():
 def test_guidance_presets_and_dotted_overrides():
   paper = guidance.resolve('paper')
   assert paper.fsm.envelop_spread_m is not None and paper.fsm.anchor_orienting
-  assert guidance.resolve('legacy') == guidance.Guidance()
+  assert guidance.DEFAULT == 'paper' and guidance.resolve() == paper
   tuned = guidance.resolve('paper', {'pid.kd': 0.2, 'fsm.capture_target': 'beyond'})
   assert tuned.pid.kd == 0.2 and tuned.fsm.capture_target == 'beyond'
   assert tuned.smc == paper.smc
@@ -156,6 +156,13 @@ def test_guidance_presets_and_dotted_overrides():
       guidance.resolve('paper', bad)
   with pytest.raises(ValueError, match='guidance'):
     guidance.resolve('best')
+
+
+def test_legacy_is_refused_with_the_presets_named():
+  import debris_suite
+  with pytest.raises(ValueError, match=r"guidance must be one of 'paper', 'improved', got "
+                     r"'legacy' \('legacy' is no longer a preset"):
+    debris_suite.load('static_capture', guidance='legacy')
 
 
 def test_distance_to_rotated_boxes():

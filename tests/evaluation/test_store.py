@@ -56,12 +56,11 @@ def test_import_keeps_every_committed_record(tmp_path, folder):
   assert len(results.read(out)) == len(original)
 
 
-@pytest.mark.parametrize('name, toml', [('static_sphere', 'static_sphere.toml'),
-                                        ('tumbling_sample', 'tumbling_sample.toml'),
-                                        ('static_sphere_sample_cg', 'protocol.toml')])
-def test_imported_results_resume_under_their_protocol(tmp_path, name, toml):
+@pytest.mark.parametrize('name', ['static_sphere_paper', 'static_sphere_10m',
+                                  'static_sphere_improved_random_sample'])
+def test_imported_results_resume_under_their_protocol(tmp_path, name):
   folder = next(ROOT.glob(f'studies/*/results/{name}'))
-  path = folder / toml if (folder / toml).exists() else TASKS / toml
+  path = next(ROOT.glob(f'studies/*/protocols/{name}.toml'))
   out = tmp_path / name
   out.mkdir()
   shutil.copy(folder / results.FILE_NAME, out / results.FILE_NAME)

@@ -15,12 +15,12 @@ from debris_suite.suite import capture_task, registry
 from debris_suite.suite.metrics import KEYS
 
 
-def test_defaults_leave_ids_and_stored_params_unchanged():
+def test_defaults_leave_ids_unchanged_and_are_stored_in_full():
   explicit = registry.canonical_params('static_capture', dict(guidance_mode='on',
                                                               reward='sparse', start=3))
   assert explicit == {'start': 3}
   full = registry.full_params('static_capture', {'start': 3})
-  assert 'guidance_mode' not in full and 'reward' not in full
+  assert full['guidance_mode'] == 'on' and full['reward'] == 'sparse'  # No shim: all stored.
   assert registry.canonical_params('static_capture', dict(guidance_mode='off')) == {
       'guidance_mode': 'off'}
   for key, bad in (('guidance_mode', 'of'), ('reward', 'dense')):

@@ -1,0 +1,112 @@
+"""Rerunning stored episodes from their records, and whether they come back bit for bit.
+
+A record reruns from its `params` alone (`spec_of`); `check_settings` says whether those
+parameters still mean the settings the record ran with (a changed default or preset makes
+them differ), and `rerun` runs records on the batch runner (bit-identical to the composer
+environment) and compares status, steps and every metric exactly. `sample` picks, per
+configuration, the first captures and failures in file order, an unbiased choice of which
+episodes to check (not the ones picked because they failed).
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+
+from debris_suite.evaluation import provenance
+
+
+def spec_of(record):
+  """The `EpisodeSpec` that reruns a record: its task, parameters, seed and protocol."""
+  from debris_suite.runners.spec import EpisodeSpec
+  from debris_suite.suite import registry
+  params = dict(record['params'])
+  agent = params.pop('agent', '') or ''
+  if agent:
+    raise ValueError(f'episode {record["id"]} was run by the user agent {agent!r}; rerun it '
+                     f'with `evaluate --agent {agent}`')
+  spec = EpisodeSpec.make(record['task'], seed=record['seed'],
+                          protocol=record.get('protocol', ''),
+                          **registry.canonical_params(record['task'], params))
+  return dataclasses.replace(spec, agent=agent)
+
+
+def check_settings(record) -> list:
+  """The settings fields on which the record and its parameters (read by today's package)
+  differ, as 'path: stored -> now' lines; empty when the record reruns what it ran."""
+  from debris_suite.suite import registry
+  params = {k: v for k, v in record['params'].items() if k != 'agent'}
+  now = registry.resolved_settings(record['task'], params)
+  return [f'{path}: {stored!r} -> {current!r}'
+          for path, stored, current in _leaf_differences(record.get('settings') or {}, now)]
+
+
+def _leaf_differences(first, second, prefix=''):
+  keys = sorted(set(first) | set(second)) if isinstance(first, dict) and isinstance(
+      second, dict) else None
+  if keys is None:
+    if first != second:
+      yield prefix.rstrip('.'), first, second
+    return
+  for key in keys:
+    yield from _leaf_differences(first.get(key), second.get(key), f'{prefix}{key}.')
+
+
+def sample(records, captures: int = 1, failures: int = 1) -> list:
+  """Per (task, controller, net): the first `captures` captures and `failures` failures, in
+  the records' order (an unbiased pick)."""
+  taken = collections.defaultdict(lambda: {True: 0, False: 0})
+  chosen = []
+  for record in records:
+    params = record['params']
+    key = (record['task'], params.get('controller'), params.get('net'))
+    captured = bool(record['metrics'].get('captured'))
+    if taken[key][captured] < (captures if captured else failures):
+      taken[key][captured] += 1
+      chosen.append(record)
+  return chosen
+
+
+@dataclasses.dataclass(frozen=True)
+class Rerun:
+  """One record rerun: whether it came back identical, and what differed if not."""
+
+  record: dict
+  status: str
+  steps: int
+  metrics: dict
+
+  @property
+  def identical(self) -> bool:
+    return (self.status, self.steps, self.metrics) == (
+        self.record['status'], self.record['steps'], self.record['metrics'])
+
+  def difference(self) -> str:
+    """What differs, in one line ('' when identical)."""
+    if self.identical:
+      return ''
+    stored = self.record['metrics']
+    keys = [k for k in sorted(set(stored) | set(self.metrics))
+            if stored.get(k) != self.metrics.get(k)]
+    return (f'steps {self.record["steps"]} -> {self.steps}; status {self.record["status"]} '
+            f'-> {self.status}; metrics differ in {", ".join(keys) or "none"}')
+
+
+def rerun(records, nsim: int = 16, nthread: int = 0):
+  """Reruns records on the batch runner; yields a `Rerun` for each, as each finishes."""
+  from debris_suite.evaluation.results import jsonable
+  from debris_suite.runners import batch
+  by_id = {}
+  for record in records:
+    by_id[spec_of(record).id] = record
+  specs = [spec_of(record) for record in by_id.values()]
+  for outcome in batch.run(specs, nsim=nsim, nthread=nthread):
+    yield Rerun(by_id[outcome.spec.id], outcome.status, int(outcome.steps),
+                jsonable(outcome.metrics))
+
+
+def version_note(records) -> str:
+  """Which versions made the records against the running ones, in one line."""
+  made = collections.Counter(provenance.label(r.get('versions')) for r in records)
+  return (f'made on {"; ".join(f"{label} ({n})" for label, n in made.items())}; '
+          f'rerun on {provenance.label(provenance.versions())}')

@@ -1,0 +1,37 @@
+"""Every committed results folder describes itself: each record carries the complete settings
+it ran with and the versions that ran it, and its parameters still mean those settings."""
+
+import json
+import pathlib
+
+import pytest
+
+from debris_suite.evaluation import provenance, reproduce, results
+
+ROOT = pathlib.Path(__file__).parents[2]
+COMMITTED = sorted(p.parent for p in ROOT.glob('studies/**/episodes.jsonl'))
+
+
+def test_the_committed_folders_are_found():
+  assert len(COMMITTED) >= 40  # Every study's results; a move that loses them fails here.
+
+
+@pytest.mark.parametrize('folder', COMMITTED, ids=lambda p: str(p.relative_to(ROOT)))
+def test_every_record_carries_its_settings_and_versions(folder):
+  records = results.read(folder)
+  assert records
+  for record in records:
+    assert set(record['settings']) == {'scene', 'task'}, record['id']
+    assert record['settings']['task']['controller'] == record['params']['controller']
+    versions = record['versions']
+    assert versions['mujoco'] and versions['dm_control'] and versions['commit'], record['id']
+    assert provenance.label(versions).startswith('mujoco ')
+    # The parameters rerun what ran: today's package reads them as the stored settings.
+    assert reproduce.check_settings(record) == [], record['id']
+
+
+def test_a_changed_default_is_caught_by_the_settings_check():
+  record = json.loads((COMMITTED[0] / 'episodes.jsonl').read_text().splitlines()[0])
+  record['settings']['task']['smc_gains']['boundary'] += 1.0
+  (difference,) = reproduce.check_settings(record)
+  assert difference.startswith('task.smc_gains.boundary: ')
