@@ -63,8 +63,10 @@ from debris_suite.runners import warp
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 MATERIALS = ('edges', 'shell', 'elasticity')
-# The committed CPU run of static_sphere (under the guidance of its day, `legacy`).
-COMMITTED = ROOT / 'studies' / 'legacy_reading' / 'results' / 'static_sphere' / 'episodes.jsonl'
+# The committed CPU run of the static sphere under `paper`, the default guidance that
+# `tasks/static_sphere_sample.toml` runs (its every 5th start is the sample's).
+COMMITTED = (ROOT / 'studies' / 'paper_fidelity' / 'results' / 'static_sphere_paper' /
+             'episodes.jsonl')
 
 
 class Budget:

@@ -124,7 +124,7 @@ class CaptureLogic:
   def conditions(self, qpos, qvel, body_mass) -> capture.Conditions:
     """The capture test's three conditions as the last physics step met them, (B,) each.
 
-    For tools that trace an episode (`bench/trace_failures.py`): call it after a step with
+    For tools that trace an episode (`studies/failure_anatomy/trace_failures.py`): call it after a step with
     that step's state; the test itself (`after_physics`) computes the same.
     """
     index = self._spacecraft.index

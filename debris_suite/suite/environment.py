@@ -86,7 +86,7 @@ class CaptureEnvironment(composer.Environment):
   Unless `recompile_mjcf_every_episode`, the model compiled here serves the first episode
   too: dm_control compiles it once more at the first reset, for `initialize_episode_mjcf`
   hooks that may change the MJCF, and the scene's only one (`Net.scope_flex_bodies`) has
-  already run in `build_scene` (about 40 ms per environment, bench/results/skips.md). The
+  already run in `build_scene` (about 40 ms per environment, benchmarks/results/skips.md). The
   observables are read through `DirectUpdater`.
   """
 
@@ -180,7 +180,7 @@ def build_environment(name: str, seed=None, params: dict | None = None,
     params: Task parameters (see the module docstring).
     recompile_mjcf_every_episode: dm_control recompiles the model at every reset by
       default; no capture task changes its MJCF between episodes, so it is compiled once
-      (bench/skips.py measures the saving and checks the episodes are bit-identical).
+      (benchmarks/skips.py measures the saving and checks the episodes are bit-identical).
   """
   _check_seed(seed)
   scene_settings, task_settings = settings_for(name, dict(params or {}))

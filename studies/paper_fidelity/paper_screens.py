@@ -24,9 +24,14 @@ from debris_suite.evaluation import compare
 HERE = pathlib.Path(__file__).resolve().parent
 ROOT = HERE / 'results' / 'paper_screens'
 BASE = HERE.parent / 'legacy_reading' / 'results' / 'static_sphere'  # The legacy full run.
+# The first reading, `legacy` (no longer a preset), as `paper` with its fields reverted: the
+# overrides its migrated records carry (studies/record_migration/).
+LEGACY = {'fsm.envelop_spread_m': None, 'fsm.envelop_speed_m_s': None,
+          'fsm.loss_distance_m': None, 'fsm.anchor_orienting': False,
+          'pid.anti_windup': False, 'capture.contact_distance_m': None}
 # Variant -> (guidance, dotted overrides), in the order they were screened.
 VARIANTS = {
-    'legacy_r1': ('legacy', {'replicate': 1}),
+    'legacy_r1': ('paper', {**LEGACY, 'replicate': 1}),
     'paper_v2': ('paper', {'pid.anti_windup': False}),
     'paper_v2_aw': ('paper', {}),
     'paper_v2_literal': ('paper', {'pid.per_unit_mass': False, 'smc.per_unit_mass': False}),
@@ -60,7 +65,7 @@ VARIANTS = {
     'improved_smc_b02': ('improved', {'smc.boundary': 0.2}),  # Now the preset's own value.
     'improved_smc_k02_b01': ('improved', {'smc.switching': 0.02, 'smc.boundary': 0.1}),
     # Another start set: 40 uniformly random directions (`start_set = "random"`).
-    'random_legacy': ('legacy', {'start_set': 'random'}),
+    'random_legacy': ('paper', {**LEGACY, 'start_set': 'random'}),
     'random_improved': ('improved', {'start_set': 'random', 'smc.boundary': 0.05}),
     'random_improved_smc_b02': ('improved', {'start_set': 'random'}),  # sigma 0.2 (SMC only).
 }

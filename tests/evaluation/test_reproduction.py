@@ -1,0 +1,55 @@
+"""The canonical committed results rerun bit for bit on the pinned versions (constraints.txt):
+per table, the first capture of every configuration and the table's first failure, in file
+order (an unbiased pick, not one made because an episode failed)."""
+
+import importlib.metadata
+import pathlib
+
+import pytest
+
+from debris_suite.evaluation import reproduce, results
+
+ROOT = pathlib.Path(__file__).parents[2]
+CANONICAL = ('paper_fidelity/results/static_sphere_paper',
+             'improved_guidance/results/static_sphere_improved',
+             'tumbling/results/tumbling_paper', 'ten_metres/results/static_sphere_10m')
+
+
+def _pins() -> dict:
+  pins = {}
+  for line in (ROOT / 'constraints.txt').read_text().splitlines():
+    if '==' in line and not line.startswith('#'):
+      name, _, version = line.partition('==')
+      pins[name.strip().lower()] = version.strip()
+  return pins
+
+
+def _unpinned() -> list:
+  pins = _pins()
+  return [f'{name} {importlib.metadata.version(name)} (pinned {pins[name]})'
+          for name in ('mujoco', 'dm-control', 'numpy')
+          if importlib.metadata.version(name) != pins[name]]
+
+
+def canonical_sample() -> list:
+  chosen = []
+  for folder in CANONICAL:
+    records = results.read(ROOT / 'studies' / folder)
+    chosen += reproduce.sample(records, captures=1, failures=0)
+    chosen += [r for r in records if not r['metrics']['captured']][:1]
+  return chosen
+
+
+def test_the_sample_covers_every_cell_with_captures_and_failures():
+  chosen = canonical_sample()
+  assert len(chosen) == 6 + 6 + 6 + 1 + 4
+  assert sum(not r['metrics']['captured'] for r in chosen) == 4
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(bool(_unpinned()), reason=f'not the pinned versions: {_unpinned()}')
+def test_canonical_episodes_rerun_bit_for_bit_on_the_pinned_versions():
+  reruns = list(reproduce.rerun(canonical_sample(), nsim=8))
+  assert len(reruns) == 23
+  differing = [f'{r.record["id"]}: {r.difference()}' for r in reruns if not r.identical]
+  assert not differing, '\n'.join(differing)
