@@ -338,18 +338,11 @@ def versions_table(records) -> str:
   return '\n'.join(lines)
 
 
-def write_report(folder, out=None) -> str:
-  """Prints and returns the summary table; writes the figures into `folder`.
-
-  The folder may hold the SQLite store or an exported `episodes.jsonl` (`results.read`).
-  """
-  folder = pathlib.Path(folder)
-  if not folder.is_dir():
-    raise ValueError(f'no results in {folder}: no such folder')
-  records = [_with_defaults(r) for r in read(folder)]
-  if not records:
-    raise ValueError(f'no results in {folder} (expected {folder}/episodes.sqlite or '
-                     f'{folder}/episodes.jsonl)')
+def summary_text(records) -> str:
+  """The report's text for a run's records: the table (beside the paper's for the static
+  sphere), each distinct episode once where copies exist, agents side by side, and the
+  versions that ran them. `summary.md` holds exactly this."""
+  records = [_with_defaults(r) for r in records]
   task = records[0]['task']
   protocol = records[0].get('protocol', '')
   text = (f'{protocol or task}: {len(records)} episodes\n\n' +
@@ -362,13 +355,30 @@ def write_report(folder, out=None) -> str:
              format_summary(summary(unique), compare_with_paper=False))
   if any(r['params'].get('agent') for r in records):
     text += '\n\nAgents side by side (all episodes of each):\n\n' + agents_table(records)
-  text += '\n\n' + versions_table(records)
-  if task == 'static_capture':
+  return text + '\n\n' + versions_table(records)
+
+
+def write_report(folder, out=None, figures: bool = True) -> str:
+  """Prints and returns the summary text (`summary_text`); writes it to `summary.md` and the
+  figures into `folder` (not with `figures=False`).
+
+  The folder may hold the SQLite store or an exported `episodes.jsonl` (`results.read`).
+  """
+  folder = pathlib.Path(folder)
+  if not folder.is_dir():
+    raise ValueError(f'no results in {folder}: no such folder')
+  records = [_with_defaults(r) for r in read(folder)]
+  if not records:
+    raise ValueError(f'no results in {folder} (expected {folder}/episodes.sqlite or '
+                     f'{folder}/episodes.jsonl)')
+  text = summary_text(records)
+  if figures and records[0]['task'] == 'static_capture':
     sphere_figure(records, folder / 'sphere.png')
-  else:
+  elif figures:
+    unique = distinct(records)
     rate_figure(unique, 'spin_deg_s', 'spin rate (deg/s)', folder / 'spin_rate.png')
     rate_figure(unique, 'alpha_deg', 'alpha (deg)', folder / 'alpha.png')
-  if (folder / 'trajectory.npz').exists():
+  if figures and (folder / 'trajectory.npz').exists():
     trajectory_figure(folder / 'trajectory.npz', folder / 'trajectory.png')
   (folder / 'summary.md').write_text(text + '\n')
   return text

@@ -6,7 +6,7 @@ import pathlib
 
 import pytest
 
-from debris_suite.evaluation import provenance, reproduce, results
+from debris_suite.evaluation import provenance, report, reproduce, results
 
 ROOT = pathlib.Path(__file__).parents[2]
 COMMITTED = sorted(p.parent for p in ROOT.glob('studies/**/episodes.jsonl'))
@@ -35,3 +35,13 @@ def test_a_changed_default_is_caught_by_the_settings_check():
   record['settings']['task']['smc_gains']['boundary'] += 1.0
   (difference,) = reproduce.check_settings(record)
   assert difference.startswith('task.smc_gains.boundary: ')
+
+
+SUMMARIES = [folder for folder in COMMITTED if (folder / 'summary.md').exists()]
+
+
+@pytest.mark.parametrize('folder', SUMMARIES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_every_committed_summary_is_what_the_report_makes_of_its_records(folder):
+  text = (folder / 'summary.md').read_text()
+  assert text == report.summary_text(results.read(folder)) + '\n'
+  assert '| episodes | ran on |' in text and 'mujoco 4.0.1' in text
