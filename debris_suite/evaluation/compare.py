@@ -193,8 +193,8 @@ def warnings(base: dict, other: dict, limit: int = 12) -> list:
   versions that ran them (`provenance.differences`) and the settings fields whose values
   differ (the treatment compared, and anything else that changed with it)."""
   notes = []
-  base_versions = {provenance.label(r.get('versions')) for r in base.values()}
-  other_versions = {provenance.label(r.get('versions')) for r in other.values()}
+  base_versions = {provenance.label(r.get('versions'), commit=False) for r in base.values()}
+  other_versions = {provenance.label(r.get('versions'), commit=False) for r in other.values()}
   if base_versions != other_versions:
     notes.append(f'the runs ran on other versions (chaotic episodes change with them): base '
                  f'{"; ".join(sorted(base_versions))}; other {"; ".join(sorted(other_versions))}')

@@ -64,12 +64,13 @@ def versions() -> dict:
 COMPARED = ('mujoco', 'dm_control', 'numpy', 'python')
 
 
-def label(version_set: dict | None) -> str:
-  """One line: `mujoco 4.0.1, dm_control 1.0.52, numpy 2.4.6, python 3.11.7, commit abc1234`."""
+def label(version_set: dict | None, commit: bool = True) -> str:
+  """One line: `mujoco 4.0.1, dm_control 1.0.52, numpy 2.4.6, python 3.11.7, commit abc1234`
+  (without the commit when `commit` is False)."""
   if not version_set:
     return 'versions not recorded'
   parts = [f'{key} {version_set.get(key) or "not recorded"}' for key in COMPARED]
-  commit = version_set.get('commit')
+  commit = commit and version_set.get('commit')
   if commit:
     parts.append(f'commit {commit[:7]}{" (dirty)" if version_set.get("dirty") else ""}')
   return ', '.join(parts)

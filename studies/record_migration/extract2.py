@@ -1,5 +1,4 @@
 import json, subprocess, sys, pathlib
-sys.path.insert(0, '/tmp/wt/test/bench')
 REPO='/work/main'
 src = subprocess.run(['git','-C',REPO,'show','d3776d2:bench/paper_screens.py'],capture_output=True,text=True).stdout
 ns = {}
