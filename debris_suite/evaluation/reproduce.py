@@ -54,11 +54,14 @@ def _leaf_differences(first, second, prefix=''):
 
 def sample(records, captures: int = 1, failures: int = 1) -> list:
   """Per (task, controller, net): the first `captures` captures and `failures` failures, in
-  the records' order (an unbiased pick)."""
+  the records' order (an unbiased pick). Episodes a user's agent ran are left out: the
+  agent, not the record, decides what they do (rerun them with `evaluate --agent`)."""
   taken = collections.defaultdict(lambda: {True: 0, False: 0})
   chosen = []
   for record in records:
     params = record['params']
+    if params.get('agent'):
+      continue
     key = (record['task'], params.get('controller'), params.get('net'))
     captured = bool(record['metrics'].get('captured'))
     if taken[key][captured] < (captures if captured else failures):

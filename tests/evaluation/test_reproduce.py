@@ -1,0 +1,36 @@
+"""Rerunning records: the unbiased sample, the settings check, and a rerun that differs."""
+
+import copy
+import pathlib
+
+from debris_suite.evaluation import reproduce, results
+
+ROOT = pathlib.Path(__file__).parents[2]
+SCREEN = ROOT / 'studies/paper_fidelity/results/paper_screens/paper_v2_aw'
+
+
+def test_the_sample_takes_the_first_captures_and_failures_in_file_order():
+  records = results.read(SCREEN)
+  chosen = reproduce.sample(records, captures=2, failures=1)
+  captured = [r for r in records if r['metrics']['captured']]
+  failed = [r for r in records if not r['metrics']['captured']]
+  assert chosen == sorted(captured[:2] + failed[:1], key=records.index)
+  agent = dict(records[0], params=dict(records[0]['params'], agent='m:f'))
+  assert reproduce.sample([agent]) == []
+
+
+def test_a_rerun_that_differs_says_how():
+  record = results.read(SCREEN)[0]
+  changed = copy.deepcopy(record)
+  changed['metrics']['total_propellant_kg'] += 1e-12
+  same = reproduce.Rerun(record, record['status'], record['steps'], record['metrics'])
+  other = reproduce.Rerun(changed, record['status'], record['steps'] + 1, record['metrics'])
+  assert same.identical and same.difference() == ''
+  assert not other.identical
+  assert other.difference().startswith(f'steps {record["steps"]} -> {record["steps"] + 1}')
+  assert 'total_propellant_kg' in other.difference()
+
+
+def test_the_spec_of_a_record_has_its_id():
+  record = results.read(SCREEN)[0]
+  assert reproduce.spec_of(record).id == record['id']
