@@ -33,23 +33,35 @@ def spec_of(record):
 
 def check_settings(record) -> list:
   """The settings fields on which the record and its parameters (read by today's package)
-  differ, as 'path: stored -> now' lines; empty when the record reruns what it ran."""
+  differ, as 'path: stored -> now' lines; empty when the record reruns what it ran.
+
+  A field added to the settings after the record was made is absent from it; it agrees
+  when today's value is the field's neutral default (`registry.neutral_settings`), the
+  behaviour from before the field existed."""
   from debris_suite.suite import registry
   params = {k: v for k, v in record['params'].items() if k != 'agent'}
   now = registry.resolved_settings(record['task'], params)
+  neutral = registry.neutral_settings(record['task'])
   return [f'{path}: {stored!r} -> {current!r}'
-          for path, stored, current in _leaf_differences(record.get('settings') or {}, now)]
+          for path, stored, current in _leaf_differences(record.get('settings') or {}, now,
+                                                         neutral)]
 
 
-def _leaf_differences(first, second, prefix=''):
-  keys = sorted(set(first) | set(second)) if isinstance(first, dict) and isinstance(
-      second, dict) else None
-  if keys is None:
-    if first != second:
-      yield prefix.rstrip('.'), first, second
+_ABSENT = object()
+
+
+def _leaf_differences(stored, now, neutral, prefix=''):
+  if isinstance(stored, dict) and isinstance(now, dict):
+    for key in sorted(set(stored) | set(now)):
+      yield from _leaf_differences(stored.get(key, _ABSENT), now.get(key, _ABSENT),
+                                   neutral.get(key, _ABSENT) if isinstance(neutral, dict)
+                                   else _ABSENT, f'{prefix}{key}.')
     return
-  for key in keys:
-    yield from _leaf_differences(first.get(key), second.get(key), f'{prefix}{key}.')
+  if stored is _ABSENT and now == neutral:
+    return  # A field added since the record: it ran with the behaviour of its default.
+  if stored != now:
+    yield (prefix.rstrip('.'), None if stored is _ABSENT else stored,
+           None if now is _ABSENT else now)
 
 
 def sample(records, captures: int = 1, failures: int = 1) -> list:

@@ -370,6 +370,16 @@ def resolved_settings(name: str, params: dict) -> dict:
           'task': _json_ready(dataclasses.asdict(task_settings))}
 
 
+def neutral_settings(name: str) -> dict:
+  """The settings tree of the dataclasses' own defaults for task `name` (its start kind's
+  default start; no guidance preset applied), as `resolved_settings` writes it: a field
+  added to the settings takes its value here, the behaviour from before it existed, which
+  is what a record made before then ran with."""
+  start = settings_for(name, {})[1].start
+  return {'scene': _json_ready(dataclasses.asdict(SceneSettings())),
+          'task': _json_ready(dataclasses.asdict(TaskSettings(start=start)))}
+
+
 def _json_ready(value):
   """Tuples as lists, recursively (what JSON gives back)."""
   if isinstance(value, (list, tuple)):

@@ -19,7 +19,8 @@ from debris_suite.suite import parameters
 from debris_suite.suite.environment import CaptureEnvironment, build_environment  # noqa: F401
 from debris_suite.suite.parameters import (  # noqa: F401  (the registry's API)
     DEFAULTS, SCENE_ALIASES, SCENE_GROUPS, STATIC_START, TUMBLING_START, StartKind,
-    canonical_params, episode_time_limit, full_params, resolved_settings, settings_for)
+    canonical_params, episode_time_limit, full_params, neutral_settings, resolved_settings,
+    settings_for)
 
 SUITE = containers.TaggedTasks()  # Task name -> factory, with tags (dm_control's suite style).
 

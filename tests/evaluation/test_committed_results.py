@@ -30,6 +30,15 @@ def test_every_record_carries_its_settings_and_versions(folder):
     assert reproduce.check_settings(record) == [], record['id']
 
 
+def test_a_field_added_since_agrees_only_at_its_neutral_default():
+  paper = ROOT / 'studies/paper_fidelity/results/static_sphere_paper/episodes.jsonl'
+  record = json.loads(paper.read_text().splitlines()[0])  # `paper`: retreat_m at 0.
+  del record['settings']['task']['state_machine']['retreat_m']  # As if made before it.
+  assert reproduce.check_settings(record) == []
+  record['params']['fsm.retreat_m'] = 2.0
+  assert reproduce.check_settings(record) == ['task.state_machine.retreat_m: None -> 2.0']
+
+
 def test_a_changed_default_is_caught_by_the_settings_check():
   record = json.loads((COMMITTED[0] / 'episodes.jsonl').read_text().splitlines()[0])
   record['settings']['task']['smc_gains']['boundary'] += 1.0
