@@ -24,7 +24,8 @@ def test_every_record_carries_its_settings_and_versions(folder):
     assert set(record['settings']) == {'scene', 'task'}, record['id']
     assert record['settings']['task']['controller'] == record['params']['controller']
     versions = record['versions']
-    assert versions['mujoco'] and versions['dm_control'] and versions['commit'], record['id']
+    assert versions['mujoco'] and versions['dm_control'] and versions['debris_suite']
+    assert 'commit' in versions  # None for a copy installed outside a git checkout.
     assert provenance.label(versions).startswith('mujoco ')
     # The parameters rerun what ran: today's package reads them as the stored settings.
     assert reproduce.check_settings(record) == [], record['id']
@@ -53,4 +54,15 @@ SUMMARIES = [folder for folder in COMMITTED if (folder / 'summary.md').exists()]
 def test_every_committed_summary_is_what_the_report_makes_of_its_records(folder):
   text = (folder / 'summary.md').read_text()
   assert text == report.summary_text(results.read(folder)) + '\n'
-  assert '| episodes | ran on |' in text and 'mujoco 4.0.1' in text
+  assert '| episodes | ran on |' in text and 'mujoco 4.' in text
+
+
+def test_the_version_change_study_shows_what_compare_gives():
+  from debris_suite.evaluation import compare
+  study = ROOT / 'studies/record_migration'
+  table = compare.compare(study / 'results/static_sphere_sample_mujoco_4_1_0',
+                          ROOT / 'studies/paper_fidelity/results/static_sphere_paper',
+                          ROOT / 'studies/paper_fidelity/results/static_sphere_paper_r1',
+                          show_unchanged=True)
+  assert table in (study / 'versions.md').read_text()
+  assert 'Unchanged: 1 of 240' in table and 'replicate band 14 flips' in table
