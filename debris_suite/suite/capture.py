@@ -16,6 +16,8 @@ from debris_suite import geometry, validation
 
 
 BARYCENTRES = ('system', 'net')
+# What the net's barycentre velocity is compared with (`CaptureCriteria.reference`).
+REFERENCES = ('centre_of_mass', 'material_point')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -40,6 +42,12 @@ class CaptureCriteria:
       only intermittently in MuJoCo (its nodes bounce by millimetres from one 20 ms step to
       the next), so the 200 consecutive steps of contact are never met although the net
       envelops the target.
+    reference: The target velocity the net's barycentre velocity is compared with: the
+      target's centre of mass ('centre_of_mass', the default; the paper: "the barycenter
+      velocities of the net and Envisat") or the target's material point at the net's
+      barycentre ('material_point': v_com + omega x (x_net - x_com)), which a net held on a
+      spinning target moves with (`studies/tumbling/READINGS.md`, R7). Alike for a target
+      at rest.
   """
 
   max_satellite_spread_m: float = 8.0
@@ -48,6 +56,7 @@ class CaptureCriteria:
   barycentre: str = 'system'
   spread: str = 'pairwise'
   contact_distance_m: float | None = None
+  reference: str = 'centre_of_mass'
 
   def __post_init__(self):
     validation.require_positive('capture.max_satellite_spread_m', self.max_satellite_spread_m)
@@ -56,6 +65,7 @@ class CaptureCriteria:
     validation.require_choice('capture.barycentre', self.barycentre, BARYCENTRES)
     validation.require_choice('capture.spread', self.spread, geometry.SPREAD_MEASURES)
     validation.require_positive_or_none('capture.contact_distance_m', self.contact_distance_m)
+    validation.require_choice('capture.reference', self.reference, REFERENCES)
 
 
 def barycentre_velocity(barycentre: str, velocities_m_s: np.ndarray,
@@ -68,10 +78,28 @@ def barycentre_velocity(barycentre: str, velocities_m_s: np.ndarray,
     velocities_m_s: (B, 1 + P, 3) m/s, row 0 the target, then the net's P nodes.
     masses_kg: (B, 1 + P) kg, in the same order.
   """
+  return barycentre_of(barycentre, velocities_m_s, masses_kg)
+
+
+def barycentre_of(barycentre: str, values: np.ndarray, masses_kg: np.ndarray) -> np.ndarray:
+  """The net's barycentre of per-point `values` (positions or velocities), (B, 3).
+
+  Args:
+    barycentre: As `barycentre_velocity`.
+    values: (B, 1 + P, 3), row 0 the target, then the net's P nodes.
+    masses_kg: (B, 1 + P) kg, in the same order.
+  """
   if barycentre == 'system':
-    return (masses_kg[:, 1:, None] * velocities_m_s[:, 1:]).sum(axis=1) / \
+    return (masses_kg[:, 1:, None] * values[:, 1:]).sum(axis=1) / \
         masses_kg[:, 1:].sum(axis=1, keepdims=True)
-  return velocities_m_s[:, 1:].mean(axis=1)
+  return values[:, 1:].mean(axis=1)
+
+
+def material_point_velocity(centre_velocity_m_s: np.ndarray, angular_velocity_rad_s: np.ndarray,
+                            centre_m: np.ndarray, point_m: np.ndarray) -> np.ndarray:
+  """The velocity of a rigid body's material point at `point_m`, (B, 3) m/s:
+  v_com + omega x (point - com), every vector in the world frame."""
+  return centre_velocity_m_s + geometry.cross(angular_velocity_rad_s, point_m - centre_m)
 
 
 class Conditions(NamedTuple):

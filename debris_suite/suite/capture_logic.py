@@ -80,6 +80,8 @@ class CaptureLogic:
       raise ValueError('target_boxes are needed when fsm.loss_distance_m or '
                        'capture.contact_distance_m is set')
     self._target_quaternion_addresses = spacecraft.index.qpos_addresses[0, 0] + np.arange(3, 7)
+    # The free joint's angular velocity, in the target's body frame (MuJoCo's convention).
+    self._target_spin_addresses = spacecraft.index.qvel_addresses[0, 0] + np.arange(3, 6)
 
   @property
   def captured(self) -> np.ndarray:
@@ -129,16 +131,28 @@ class CaptureLogic:
     """
     index = self._spacecraft.index
     corners = index.positions(qpos).take(self._spacecraft.corner_rows, axis=1)
-    return self._conditions(self.state.in_contact, qpos, corners, index.velocities(qvel),
-                            index.masses(body_mass))
+    return self._conditions(self.state.in_contact, qpos, qvel, corners,
+                            index.velocities(qvel), index.masses(body_mass))
 
-  def _conditions(self, in_contact, qpos, corners, velocities, masses) -> capture.Conditions:
+  def _conditions(self, in_contact, qpos, qvel, corners, velocities,
+                  masses) -> capture.Conditions:
     net_velocity = capture.barycentre_velocity(self._criteria.barycentre, velocities, masses)
     touching = in_contact
     if self._criteria.contact_distance_m is not None:
       touching = touching | (self.net_distance(qpos) <= self._criteria.contact_distance_m)
     return capture.conditions(self._criteria, touching, corners, net_velocity,
-                              velocities[:, 0])
+                              self._reference_velocity(qpos, qvel, velocities, masses))
+
+  def _reference_velocity(self, qpos, qvel, velocities, masses) -> np.ndarray:
+    """The target velocity the net's is compared with (`CaptureCriteria.reference`), (B, 3)."""
+    if self._criteria.reference == 'centre_of_mass':
+      return velocities[:, 0]
+    positions = self._spacecraft.index.positions(qpos)
+    rotation = geometry.quaternion_to_matrix(qpos[:, self._target_quaternion_addresses])
+    local = qvel[:, self._target_spin_addresses]
+    spin = (rotation * local[:, None, :]).sum(axis=-1)  # R omega_body: the world frame.
+    point = capture.barycentre_of(self._criteria.barycentre, positions, masses)
+    return capture.material_point_velocity(velocities[:, 0], spin, positions[:, 0], point)
 
   def after_physics(self, qpos, qvel, body_mass, sensordata, time_s, thrust_n,
                     rows=None) -> None:
@@ -165,7 +179,7 @@ class CaptureLogic:
       state.first_contact_s = np.where(first, time_s, state.first_contact_s)
       area = capture.effective_area(corners, positions[:, 1:].mean(axis=1), positions[:, 0])
       state.effective_area_m2 = np.where(first, area, state.effective_area_m2)
-    met = self._conditions(state.in_contact, qpos, corners, velocities, masses).met
+    met = self._conditions(state.in_contact, qpos, qvel, corners, velocities, masses).met
     state.hold = capture.update_hold(state.hold, met)
     state.peak_thrust_n = np.maximum(state.peak_thrust_n, geometry.norm(thrust_n).max(axis=-1))
     done = ~state.captured & (state.hold >= self._criteria.hold_steps)
