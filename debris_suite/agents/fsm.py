@@ -27,6 +27,8 @@ from debris_suite import batch_state, geometry, validation
 ORIENTING, APPROACHING, CAPTURING = 0, 1, 2
 PHASE_NAMES = ('orienting', 'approaching', 'capturing')
 CAPTURE_TARGETS = ('centroid', 'contact_centroid', 'debris', 'beyond')
+# The frame the envelop hold's frozen corner targets are kept in (`hold_frame`).
+HOLD_FRAMES = ('hill', 'target')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -73,6 +75,10 @@ class StateMachineSettings:
       target in a pose it cannot close from. None: never (the paper).
     retreat_m: At a retry, the orienting centre is latched this much farther from the target
       than the net is (m), so the net backs off before it turns and approaches again.
+    hold_frame: Where the envelop hold keeps its frozen corner targets: 'hill' (offsets from
+      the target's centre of mass that keep their direction in the Hill frame: the default)
+      or 'target' (offsets fixed in the target's body frame, so the held corners turn with a
+      spinning target; `studies/tumbling/READINGS.md`, R1). Alike for a target at rest.
   """
 
   max_alignment_deg: float = 36.0
@@ -87,6 +93,7 @@ class StateMachineSettings:
   anchor_orienting: bool = False
   closing_timeout_steps: int | None = None
   retreat_m: float = 0.0
+  hold_frame: str = 'hill'
 
   def __post_init__(self):
     validation.require_choice('fsm.capture_target', self.capture_target, CAPTURE_TARGETS)
@@ -102,6 +109,7 @@ class StateMachineSettings:
     if self.closing_timeout_steps is not None:
       validation.require_int_at_least('fsm.closing_timeout_steps', self.closing_timeout_steps, 1)
     validation.require_non_negative('fsm.retreat_m', self.retreat_m)
+    validation.require_choice('fsm.hold_frame', self.hold_frame, HOLD_FRAMES)
 
 
 @dataclasses.dataclass
@@ -116,7 +124,8 @@ class MachineState(batch_state.BatchState):
     closing_point_m: (B, 3) m, the closing point latched at contact, relative to the target
       ('contact_centroid', 'beyond').
     enveloped: (B,) the net envelops the target (corner targets frozen).
-    hold_offsets_m: (B, 4, 3) m, the frozen corner targets relative to the target.
+    hold_offsets_m: (B, 4, 3) m, the frozen corner targets relative to the target (in the
+      target's body frame when `hold_frame` is 'target').
     capturing_steps: (B,) control steps since the current capture attempt began.
     backing_off: (B,) an abandoned attempt: contact does not start capturing, nor does
       orienting turn into approaching, until the net has been out of contact for
@@ -217,7 +226,8 @@ def _closing_point(settings, state, centroid, target_m):
 def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndarray,
          target_m: np.ndarray, in_contact: np.ndarray, stretched_side_m: float,
          off_target: np.ndarray | None = None,
-         corner_velocities_m_s: np.ndarray | None = None, spread_measure: str = 'pairwise'):
+         corner_velocities_m_s: np.ndarray | None = None, spread_measure: str = 'pairwise',
+         target_rotation: np.ndarray | None = None):
   """Advances the machine one control step and returns the corner targets.
 
   Args:
@@ -233,6 +243,8 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
       when `settings.envelop_speed_m_s` is set.
     spread_measure: How `settings.envelop_spread_m` is measured, as the capture test
       measures the satellites' spread (`geometry.SPREAD_MEASURES`, `capture.spread`).
+    target_rotation: The target's orientation, body to world, (B, 3, 3); needed when
+      `settings.hold_frame` is 'target'.
 
   Returns:
     Corner targets, (B, 4, 3) m.
@@ -242,6 +254,9 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
     raise ValueError('off_target is needed when fsm.loss_distance_m is set')
   if settings.envelop_speed_m_s is not None and corner_velocities_m_s is None:
     raise ValueError('corner_velocities_m_s is needed when fsm.envelop_speed_m_s is set')
+  turning = settings.hold_frame == 'target'
+  if turning and target_rotation is None:
+    raise ValueError("target_rotation is needed when fsm.hold_frame is 'target'")
   centroid = _mean_of_corners(corners_m)
   previous_phase = state.phase
   state.steps_without_contact = np.where(in_contact, 0, state.steps_without_contact + 1)
@@ -310,6 +325,8 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
       inward = geometry.unit(_closing_point(settings, state, centroid, target_m)[:, None] -
                              corners_m)
       held = held + settings.envelop_squeeze_m * inward
+    if turning:  # Kept in the target's body frame: R^T held.
+      held = (held[..., :, None] * target_rotation[:, None]).sum(axis=-2)
     state.hold_offsets_m = np.where(now[:, None, None], held, state.hold_offsets_m)
     # Contact gone for `contact_loss_steps` while the net still lies on the target: the
     # hold is released and the corners close again, until contact comes back.
@@ -318,6 +335,7 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
   meeting_point = _closing_point(settings, state, centroid, target_m)
   closing = meeting_point[:, None]  # Broadcast over the corners by the np.where below.
   if settings.envelop_spread_m is not None:  # Otherwise nothing is ever enveloped.
-    closing = np.where(state.enveloped[:, None, None], target_m[:, None] + state.hold_offsets_m,
-                       closing)
+    offsets = (state.hold_offsets_m if not turning else  # R offsets: back to the world.
+               (target_rotation[:, None] * state.hold_offsets_m[..., None, :]).sum(axis=-1))
+    closing = np.where(state.enveloped[:, None, None], target_m[:, None] + offsets, closing)
   return np.where(capturing[:, None, None], closing, free_targets)

@@ -209,11 +209,14 @@ class CaptureLogic:
     if self._machine_settings.envelop_speed_m_s is not None:
       velocities = self._spacecraft.index.velocities(qvel)
       relative_velocities = velocities.take(corners, axis=1) - velocities[:, :1]
+    rotation = (geometry.quaternion_to_matrix(qpos[:, self._target_quaternion_addresses])
+                if self._machine_settings.hold_frame == 'target' else None)
     self.state.targets = fsm.step(self._machine_settings, self.machine,
                                   positions.take(corners, axis=1),
                                   positions[:, 0], self.state.in_contact, self._side_length_m,
                                   off_target, relative_velocities,
-                                  spread_measure=self._criteria.spread)
+                                  spread_measure=self._criteria.spread,
+                                  target_rotation=rotation)
     if rows is not None:
       self.state.keep(rows, before)
       self.machine.keep(rows, machine_before)

@@ -46,6 +46,29 @@ def test_corner_targets_freeze_once_the_net_envelops_the_target_so_thrust_falls_
   np.testing.assert_allclose(targets, closed + [0.0, 0.5, 0.0])
 
 
+def _about_z(degrees):
+  t = np.deg2rad(degrees)
+  return np.array([[[np.cos(t), -np.sin(t), 0.0], [np.sin(t), np.cos(t), 0.0], [0, 0, 1.0]]])
+
+
+@pytest.mark.parametrize('frame', fsm.HOLD_FRAMES)
+def test_the_hold_turns_with_the_target_only_in_the_target_frame(frame):
+  settings = fsm.StateMachineSettings(envelop_spread_m=7.5, hold_frame=frame)
+  target, closed = np.zeros((1, 3)), _square([0, 0, -1], side=5.0)[None]
+  lead_in = fsm.StateMachineSettings(envelop_spread_m=7.5)  # Nothing is held before contact.
+  state = _capturing(lead_in, _square([0, 0, 1])[None], target)
+  rotation = _about_z(30.0)
+  fsm.step(settings, state, closed, target, np.array([True]), SIDE, target_rotation=rotation)
+  assert state.enveloped[0]
+  turned = fsm.step(settings, state, closed, target, np.array([True]), SIDE,
+                    target_rotation=_about_z(120.0))  # The target turned 90 deg about z.
+  expected = closed @ _about_z(90.0)[0].T if frame == 'target' else closed
+  np.testing.assert_allclose(turned, expected, atol=1e-12)
+  if frame == 'target':
+    with pytest.raises(ValueError, match='target_rotation'):
+      fsm.step(settings, state, closed, target, np.array([True]), SIDE)
+
+
 def test_the_envelop_rule_measures_the_spread_as_the_capture_test_does():
   settings = fsm.StateMachineSettings(envelop_spread_m=7.5)
   target = np.zeros((1, 3))
