@@ -3,7 +3,7 @@
 The order (README, "Layout"), lowest first; a module may import its own layer's package and
 any lower layer, never a higher one nor a sibling package of its own layer:
 
-  0  constants, validation, geometry, limits, batch_state   (the package's leaves)
+  0  constants, validation, geometry, limits, batch_state, jsondata   (the package's leaves)
   1  entities/
   2  physics/
   3  agents/
@@ -28,7 +28,7 @@ import pytest
 PACKAGE = pathlib.Path(__file__).resolve().parents[1] / 'debris_suite'
 
 LAYERS = {
-    'constants': 0, 'validation': 0, 'geometry': 0, 'limits': 0,
+    'constants': 0, 'validation': 0, 'geometry': 0, 'limits': 0, 'jsondata': 0,
     'batch_state': 0,
     'entities': 1,
     'physics': 2,

@@ -40,6 +40,7 @@ import math
 from typing import Callable
 
 from debris_suite import limits
+from debris_suite.jsondata import jsonable
 from debris_suite.entities.net import NetSettings
 from debris_suite.suite import capture, capture_task, starts
 from debris_suite.suite import guidance as guidance_presets
@@ -366,8 +367,8 @@ def resolved_settings(name: str, params: dict) -> dict:
     ValueError: As `settings_for`.
   """
   scene_settings, task_settings = settings_for(name, params)
-  return {'scene': _json_ready(dataclasses.asdict(scene_settings)),
-          'task': _json_ready(dataclasses.asdict(task_settings))}
+  return {'scene': jsonable(dataclasses.asdict(scene_settings)),
+          'task': jsonable(dataclasses.asdict(task_settings))}
 
 
 def neutral_settings(name: str) -> dict:
@@ -376,17 +377,8 @@ def neutral_settings(name: str) -> dict:
   added to the settings takes its value here, the behaviour from before it existed, which
   is what a record made before then ran with."""
   start = settings_for(name, {})[1].start
-  return {'scene': _json_ready(dataclasses.asdict(SceneSettings())),
-          'task': _json_ready(dataclasses.asdict(TaskSettings(start=start)))}
-
-
-def _json_ready(value):
-  """Tuples as lists, recursively (what JSON gives back)."""
-  if isinstance(value, (list, tuple)):
-    return [_json_ready(v) for v in value]
-  if isinstance(value, dict):
-    return {k: _json_ready(v) for k, v in value.items()}
-  return value
+  return {'scene': jsonable(dataclasses.asdict(SceneSettings())),
+          'task': jsonable(dataclasses.asdict(TaskSettings(start=start)))}
 
 
 def _with_scene_overrides(scene_settings: SceneSettings, overrides: dict) -> SceneSettings:
