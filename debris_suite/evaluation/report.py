@@ -17,12 +17,14 @@ from __future__ import annotations
 
 import collections
 import functools
+import io
 import pathlib
+import tempfile
 
 import numpy as np
 
 from debris_suite.evaluation import provenance, stats
-from debris_suite.evaluation.results import read
+from debris_suite.evaluation.results import no_results_message, read, write_file
 from debris_suite.runners.episode import Observer, run_episode
 from debris_suite.suite.metrics import EpisodeMetrics
 
@@ -82,20 +84,37 @@ def _metrics(record) -> EpisodeMetrics:
   return EpisodeMetrics.from_record(record['metrics'])
 
 
-def distinct(records: list) -> list:
-  """The records less copies: with the spin axis vertical (alpha 0 or 180 deg) beta turns
-  nothing, so every beta runs one and the same episode (the committed tumbling runs: every
-  alpha-0 group of four is identical); the lowest beta's is kept. Records without alpha
-  (static ones) are all kept."""
+def distinct(records: list, vertical: bool = True, agents: bool = True) -> list:
+  """The records less copies of one episode, the first of each kept:
+
+  * with the spin axis vertical (alpha 0 or 180 deg) beta turns nothing, so every beta runs
+    one and the same episode (the committed tumbling runs: every alpha-0 group of four is
+    identical); the lowest beta's is kept (`vertical`);
+  * a user's agent replaces the controller and its gains (and with guidance_mode 'off' the
+    state machine), so its episodes that differ only in those are one
+    (`runners.spec.episode_key`; `agents`): `evaluate` runs each once, older runs may
+    hold them twice.
+
+  Records without alpha (static ones) and without an agent are all kept."""
   kept, seen = [], set()
   for record in sorted(records, key=lambda r: float(r['params'].get('beta_deg', 0.0))):
     p = record['params']
-    vertical = 'alpha_deg' in p and float(p['alpha_deg']) in (0.0, 180.0)
-    key = tuple(sorted((k, str(v)) for k, v in p.items() if not (vertical and k == 'beta_deg')))
+    if agents and p.get('agent') and record.get('settings'):
+      key = ('agent', _agent_key(record))
+    else:
+      upright = vertical and 'alpha_deg' in p and float(p['alpha_deg']) in (0.0, 180.0)
+      key = tuple(sorted((k, str(v)) for k, v in p.items()
+                         if not (upright and k == 'beta_deg')))
     if key not in seen:
       seen.add(key)
       kept.append(record)
   return kept
+
+
+def _agent_key(record) -> str:
+  from debris_suite.runners.spec import episode_key  # Only for agents' records.
+  return episode_key(record['task'], record['seed'], record['params']['agent'],
+                     record['settings'])
 
 
 def summary(records) -> list:
@@ -186,7 +205,7 @@ def sphere_figure(records, path) -> None:
       ax.set_zlabel('z (m)')
   figure.colorbar(points, ax=axes.ravel().tolist(), shrink=0.6, pad=0.08,
                   label='time to capture (s)')
-  figure.savefig(path, dpi=90)
+  _save(figure, path)
   plt.close(figure)
 
 
@@ -221,7 +240,7 @@ def rate_figure(records, key, label, path) -> None:
   ax.set_ylim(-5, 105)
   ax.legend(fontsize=8)
   figure.tight_layout()
-  figure.savefig(path, dpi=90)
+  _save(figure, path)
   plt.close(figure)
 
 
@@ -254,7 +273,7 @@ def trajectory_figure(npz_path, path) -> None:
   for ax in (axes[1][0], axes[1][1], axes[1][2]):
     ax.set_xlabel('time (s)')
   figure.tight_layout()
-  figure.savefig(path, dpi=90)
+  _save(figure, path)
   plt.close(figure)
 
 
@@ -349,36 +368,92 @@ def summary_text(records) -> str:
           format_summary(summary(records), compare_with_paper=_paper_static_table(records)))
   unique = distinct(records)
   if len(unique) < len(records):
+    why = []
+    if len(distinct(records, agents=False)) < len(records):
+      why.append('at alpha 0 or 180 deg the spin axis is vertical and every beta runs the '
+                 'same episode')
+    if len(distinct(records, vertical=False)) < len(records):
+      why.append("an agent's episodes that differ only in what it replaces (the controller "
+                 'and its gains) are one episode')
     text += (f'\n\nEach distinct episode counted once ({len(records) - len(unique)} copies '
-             'left out: at alpha 0 or 180 deg the spin axis is vertical and every beta runs '
-             'the same episode; the figures use this count):\n\n' +
+             f'left out: {"; ".join(why)}; the figures use this count):\n\n' +
              format_summary(summary(unique), compare_with_paper=False))
   if any(r['params'].get('agent') for r in records):
-    text += '\n\nAgents side by side (all episodes of each):\n\n' + agents_table(records)
+    agent_copies = len(records) - len(distinct(records, vertical=False))
+    text += ('\n\nAgents side by side (all episodes of each' +
+             (f', each distinct episode once: {agent_copies} copies left out' if agent_copies
+              else '') + '):\n\n' + agents_table(distinct(records, vertical=False)))
   return text + '\n\n' + versions_table(records)
 
 
 def write_report(folder, out=None, figures: bool = True) -> str:
-  """Prints and returns the summary text (`summary_text`); writes it to `summary.md` and the
-  figures into `folder` (not with `figures=False`).
+  """Returns the summary text (`summary_text`) after writing it to `summary.md` and the
+  figures (not with `figures=False`) into `out` (default: `folder`); see `write`."""
+  return write(folder, out, figures)[0]
+
+
+def write(folder, out=None, figures: bool = True) -> tuple:
+  """Writes `summary.md` and the figures of a results folder; returns (text, notes).
 
   The folder may hold the SQLite store or an exported `episodes.jsonl` (`results.read`).
+  Each file is written through a temporary file and a rename (`results.write_file`): a
+  report's own files (`summary.md`, the figures) are replaced, nothing else is touched.
+  A folder that cannot be written to (read-only, as committed or shared results can be) is
+  still reported: the text is returned and nothing written, with a note saying so.
+
+  Args:
+    folder: The results folder.
+    out: Where to write `summary.md` and the figures instead (created if absent).
+    figures: Write the figures too.
+
+  Returns:
+    (text, notes): the summary text, and lines saying what was not written and why.
+
+  Raises:
+    ValueError: No results in the folder (`results.no_results_message`), or `out` cannot
+      be written.
   """
   folder = pathlib.Path(folder)
-  if not folder.is_dir():
-    raise ValueError(f'no results in {folder}: no such folder')
-  records = [_with_defaults(r) for r in read(folder)]
+  records = [_with_defaults(r) for r in read(folder)] if folder.is_dir() else []
   if not records:
-    raise ValueError(f'no results in {folder} (expected {folder}/episodes.sqlite or '
-                     f'{folder}/episodes.jsonl)')
+    raise ValueError(no_results_message(folder))
   text = summary_text(records)
+  destination = pathlib.Path(out) if out is not None else folder
+  if out is not None:
+    try:
+      destination.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+      raise ValueError(f'--out {destination}: cannot create it: '
+                       f'{error.strerror or error}') from None
+  if not _writable(destination):
+    if out is not None:
+      raise ValueError(f'--out {destination}: cannot write to it (read-only); give a folder '
+                       f'you can write to')
+    return text, [f'{folder} cannot be written to (read-only): summary.md and the figures '
+                  f'were not written; give --out DIR to write them to another folder']
   if figures and records[0]['task'] == 'static_capture':
-    sphere_figure(records, folder / 'sphere.png')
+    sphere_figure(records, destination / 'sphere.png')
   elif figures:
     unique = distinct(records)
-    rate_figure(unique, 'spin_deg_s', 'spin rate (deg/s)', folder / 'spin_rate.png')
-    rate_figure(unique, 'alpha_deg', 'alpha (deg)', folder / 'alpha.png')
+    rate_figure(unique, 'spin_deg_s', 'spin rate (deg/s)', destination / 'spin_rate.png')
+    rate_figure(unique, 'alpha_deg', 'alpha (deg)', destination / 'alpha.png')
   if figures and (folder / 'trajectory.npz').exists():
-    trajectory_figure(folder / 'trajectory.npz', folder / 'trajectory.png')
-  (folder / 'summary.md').write_text(text + '\n')
-  return text
+    trajectory_figure(folder / 'trajectory.npz', destination / 'trajectory.png')
+  write_file(destination / 'summary.md', lambda handle: handle.write(text + '\n'), force=True)
+  return text, []
+
+
+def _writable(folder: pathlib.Path) -> bool:
+  """Whether a file can be created in `folder` (tried: modes alone do not say, for root)."""
+  try:
+    with tempfile.TemporaryFile(dir=folder):
+      return True
+  except OSError:
+    return False
+
+
+def _save(figure, path) -> None:
+  """A figure as PNG through a temporary file and a rename (replacing the report's own)."""
+  buffer = io.BytesIO()
+  figure.savefig(buffer, format='png', dpi=90)
+  write_file(path, lambda handle: handle.write(buffer.getvalue()), force=True, mode='wb')

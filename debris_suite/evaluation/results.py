@@ -50,9 +50,11 @@ import pathlib
 import socket
 import sqlite3
 import sys
+import tempfile
 import time
 
 from debris_suite.evaluation import provenance
+from debris_suite.jsondata import jsonable  # noqa: F401  (re-exported: results.jsonable)
 
 FILE_NAME = 'episodes.jsonl'  # An export, or the store of versions before SQLite.
 DB_NAME = 'episodes.sqlite'
@@ -92,7 +94,32 @@ def db_path(folder) -> pathlib.Path:
   return pathlib.Path(folder) / DB_NAME
 
 
+SQLITE_HEADER = b'SQLite format 3\x00'
+# A store's own files: nothing is ever written over them but by the store itself.
+STORE_FILES = (DB_NAME, DB_NAME + '-wal', DB_NAME + '-shm', DB_NAME + '-journal',
+               DB_NAME + '.new', LOCK_NAME)
+
+
 def _damaged(path, error) -> ResultsError:
+  """The refusal of a damaged store, with what can be done about it.
+
+  `.recover` is offered only for a file that is an SQLite database: an empty file or one
+  that is not SQLite at all holds nothing it could recover.
+  """
+  try:
+    with open(path, 'rb') as handle:
+      head = handle.read(len(SQLITE_HEADER))
+  except OSError:
+    head = None
+  if head == b'':
+    return ResultsError(
+        f'{path} is empty (0 bytes), not a results store: it holds no episodes; nothing was '
+        f'changed. Remove it (or move it away) and run again, or use another --out')
+  if head is not None and head != SQLITE_HEADER:
+    return ResultsError(
+        f'{path} is not an SQLite database (it does not start with SQLite\'s header; a '
+        f'results store always does); nothing was changed. Move it away and run again, or '
+        f'use another --out')
   return ResultsError(
       f'{path} is damaged ({error}); nothing was changed. Keep a copy, then recover what '
       f'SQLite can read with `sqlite3 {path} .recover` or rerun into a new folder')
@@ -234,15 +261,6 @@ def _holder(lock_path) -> str:
   return text or 'another process'
 
 
-def jsonable(value):
-  """Tuples as lists, recursively (what JSON gives back)."""
-  if isinstance(value, (list, tuple)):
-    return [jsonable(v) for v in value]
-  if isinstance(value, dict):
-    return {k: jsonable(v) for k, v in value.items()}
-  return value
-
-
 def _record(outcome) -> dict:
   from debris_suite.suite import registry  # Imported here so readers stay light.
   spec = outcome.spec
@@ -260,13 +278,18 @@ class ResultStore:
   """The single writer of a results folder's `episodes.sqlite`.
 
   Args:
-    folder: The results folder (created if absent; removed again if opening fails and it
-      was created here).
+    folder: The results folder (created if absent, with any missing parents). If opening
+      fails, everything opening created (the store, its lock, the folders) is removed again,
+      and `discard` does the same for a run that ends before its first episode.
     protocol: The `Protocol` being run, or None. Its fingerprint is stored with the first
       run; a later run whose fingerprint differs is refused (`ProtocolChangedError`, naming
       what changed). A store imported without a protocol takes the first protocol whose
       episodes include every stored one with the same parameters.
     source: Where the records come from, for the `runs` table (imports).
+
+  An existing store is checked through a read-only connection (SQLite's integrity check,
+  the schema, every record's checksum and the protocol's fingerprint) before anything is
+  written to it, so a store that is refused is left byte for byte as it was.
 
   Raises:
     StoreLockedError: Another process is writing the folder.
@@ -279,22 +302,65 @@ class ResultStore:
     self.folder = pathlib.Path(folder)
     self.path = db_path(self.folder)
     self._lock = self._connection = None
-    created = not self.folder.exists()
+    self._owned = False  # Whether this process got the lock (only then may it remove files).
+    self._opened = False  # Whether opening succeeded (checks passed, the run recorded).
+    self.records, self.done_ids = [], set()
+    # What this opening creates, so that `discard` can take exactly that away again.
+    self._created_folders = []
+    parent = self.folder
+    while not parent.exists() and parent != parent.parent:
+      self._created_folders.append(parent)
+      parent = parent.parent
+    self._created_lock = not (self.folder / LOCK_NAME).exists()
+    self.created_db = not self.path.exists()
+    self._previous_holder = None
     try:
       self._open(protocol, source)
     except BaseException:
-      self.close()
-      if created:
-        for name in (LOCK_NAME, DB_NAME, DB_NAME + '-wal', DB_NAME + '-shm', DB_NAME + '.new'):
-          try:
-            (self.folder / name).unlink()
-          except OSError:
-            pass
-        try:
-          self.folder.rmdir()
-        except OSError:
-          pass
+      self._restore_holder()  # A refused store keeps even its lock file's line.
+      self.discard()
       raise
+
+  def _restore_holder(self) -> None:
+    if self._lock is None or self._previous_holder is None:
+      return
+    try:
+      self._lock.seek(0)
+      self._lock.truncate()
+      self._lock.write(self._previous_holder)
+      self._lock.flush()
+    except OSError:
+      pass
+
+  def discard(self) -> bool:
+    """Closes the store and removes what opening it created, if it holds no episode.
+
+    For a run that ends before its first episode (a failing agent, an interrupt) or a store
+    that is refused: the folder is left as it was found (a lock file this opening created is
+    removed too). A store that existed before, or that holds an episode, is only closed.
+    Returns whether the store was removed.
+    """
+    owned = self._owned
+    remove_store = (owned and self.created_db and not self.records and
+                    not (self._connection is not None and self.stored_ids()))
+    self.close()
+    if not owned:
+      return False
+    names = [DB_NAME + suffix for suffix in ('', '-wal', '-shm', '-journal', '.new',
+                                             '.new-journal')] if remove_store else []
+    if self._created_lock and (remove_store or not self._opened):
+      names.append(LOCK_NAME)  # A store refused, or removed: its lock goes too.
+    for name in names:
+      try:
+        (self.folder / name).unlink()
+      except OSError:
+        pass
+    for folder in self._created_folders:  # Deepest first; only if nothing else is there.
+      try:
+        folder.rmdir()
+      except OSError:
+        break
+    return remove_store
 
   def _open(self, protocol, source) -> None:
     folder = self.folder
@@ -314,9 +380,12 @@ class ResultStore:
       self._lock = None
       raise StoreLockedError(f'{folder} is being written by {holder}; wait for it to '
                              f'finish or use another --out') from None
+    self._owned = True
     command = ' '.join(sys.argv)
     since = datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M:%S UTC')
     try:
+      self._lock.seek(0)
+      self._previous_holder = self._lock.read()
       self._lock.seek(0)
       self._lock.truncate()
       self._lock.write(f'process {os.getpid()} on {socket.gethostname()} since {since} '
@@ -328,32 +397,23 @@ class ResultStore:
     if not self.path.exists() and (folder / FILE_NAME).exists() and source is None:
       raise ResultsError(f'{folder} holds {FILE_NAME} (an export, or a store written before '
                          f'SQLite); import it first: debris-suite import {folder}')
+    self.created_db = not self.path.exists()
     try:
-      if not self.path.exists():
+      if self.created_db:
         _create(self.path)
+      else:  # Every check before anything (even the journal mode) is written to it.
+        self._check_read_only(protocol)
       self._connection = sqlite3.connect(self.path, timeout=5, isolation_level=None)
       connection = self._connection
-      check = connection.execute('PRAGMA quick_check').fetchone()[0]
-      if check != 'ok':  # Refused before anything is written to it.
-        raise _damaged(self.path, check)
-      tables = {row[0] for row in connection.execute(
-          "SELECT name FROM sqlite_master WHERE type = 'table'")}
-      if not {'meta', 'runs', 'episodes'} <= tables:  # Always there: see `_create`.
-        raise _damaged(self.path, 'its tables are missing')
-      schema = dict(connection.execute('SELECT key, value FROM meta')).get('schema_version')
-      if schema != SCHEMA_VERSION:
-        raise ResultsError(
-            f'{self.path} has schema {schema}, this version writes schema {SCHEMA_VERSION} '
-            f'(records that carry their settings and versions); nothing was changed. Read '
-            f'it with the version that wrote it, or rerun into a new folder')
-      # Every record read and checked before anything (even the journal mode) is written.
-      self.records = [_row_record(row, self.path) for row in connection.execute(_SELECT)]
+      if self.created_db:
+        self.records = self._checked_records(connection)
       connection.execute('PRAGMA journal_mode=WAL')
       connection.execute('PRAGMA synchronous=FULL')
       self._inode = os.stat(self.path).st_ino
       self.done_ids = {record['id'] for record in self.records}
       if protocol is not None:
         self._check_protocol(protocol)
+        self._store_fingerprint(protocol)
       self.run = connection.execute(
           'INSERT INTO runs (started_unix_s, host, pid, command, protocol_file, protocol_text, '
           'fingerprint, source, versions) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)',
@@ -365,6 +425,61 @@ class ResultStore:
                          (json.dumps(provenance.versions()),))
     except sqlite3.DatabaseError as error:
       raise self._sqlite_error(error) from None
+    self._opened = True
+
+  def _checked_records(self, connection) -> list:
+    """Every record, after SQLite's integrity check, the tables and the schema (raises)."""
+    check = connection.execute('PRAGMA quick_check').fetchone()[0]
+    if check != 'ok':  # Refused before anything is written to it.
+      raise _damaged(self.path, check)
+    tables = {row[0] for row in connection.execute(
+        "SELECT name FROM sqlite_master WHERE type = 'table'")}
+    if not {'meta', 'runs', 'episodes'} <= tables:  # Always there: see `_create`.
+      raise _damaged(self.path, 'its tables are missing')
+    schema = dict(connection.execute('SELECT key, value FROM meta')).get('schema_version')
+    if schema != SCHEMA_VERSION:
+      raise ResultsError(
+          f'{self.path} has schema {schema}, this version writes schema {SCHEMA_VERSION} '
+          f'(records that carry their settings and versions); nothing was changed. Read '
+          f'it with the version that wrote it, or rerun into a new folder')
+    return [_row_record(row, self.path) for row in connection.execute(_SELECT)]
+
+  def _check_read_only(self, protocol) -> None:
+    """Checks an existing store through a read-only connection, so that a refusal (damage,
+    schema, another protocol) leaves its bytes as they were; sets `records`.
+
+    A store whose last commits are still in its WAL (a writer was killed) may need a
+    connection that can write to replay them; then the checks run on that one (the replay
+    is SQLite's recovery of committed episodes, not a change of them).
+    """
+    uri = f'file:{self.path.resolve()}?mode=ro'
+    try:
+      connection = sqlite3.connect(uri, uri=True, timeout=5)
+    except sqlite3.OperationalError:
+      connection = None
+    if connection is not None:
+      try:
+        try:
+          self.records = self._checked_records(connection)
+        except sqlite3.OperationalError as error:
+          if 'readonly' not in str(error) and 'unable to open' not in str(error):
+            raise
+          connection.close()
+          connection = None
+        else:
+          if protocol is not None:
+            self._check_protocol(protocol, connection)
+      finally:
+        if connection is not None:
+          connection.close()
+    if connection is None:
+      writer = sqlite3.connect(self.path, timeout=5, isolation_level=None)
+      try:
+        self.records = self._checked_records(writer)
+        if protocol is not None:
+          self._check_protocol(protocol, writer)
+      finally:
+        writer.close()
 
   def _sqlite_error(self, error) -> ResultsError:
     text = str(error)
@@ -377,9 +492,10 @@ class ResultStore:
       return StoreLockedError(f'{self.path} is locked by another process ({text})')
     return _damaged(self.path, text)
 
-  def _check_protocol(self, protocol) -> None:
+  def _check_protocol(self, protocol, connection=None) -> None:
+    """Raises `ProtocolChangedError` unless `protocol` is the store's (reads only)."""
     from debris_suite.evaluation.protocol import changes  # Readers need not import it.
-    connection = self._connection
+    connection = connection or self._connection
     meta = dict(connection.execute('SELECT key, value FROM meta'))
     fingerprint = protocol.fingerprint()
     description = protocol.description_for_fingerprint()
@@ -394,7 +510,7 @@ class ResultStore:
           raise ProtocolChangedError(
               f'{self.folder} holds episode {record["id"]}, which {protocol.path} '
               f'{"does not contain" if spec is None else "runs with other parameters"}; '
-              f'use another --out (or --new-folder) for this protocol')
+              f'nothing was changed. Use another --out (or --new-folder) for this protocol')
     elif stored is not None and stored != fingerprint:
       old = json.loads(meta.get('description', '{}'))
       lines = changes(old, description) or [
@@ -402,14 +518,22 @@ class ResultStore:
       raise ProtocolChangedError(
           f'{self.folder} holds results of another version of protocol '
           f'{old.get("name", "?")} ({meta.get("protocol_file", "?")}); changed: '
-          f'{"; ".join(lines)}. Use another --out (or --new-folder) for the changed protocol')
-    if stored is None:
-      with self._connection:
-        connection.execute('BEGIN IMMEDIATE')
-        for key, value in (('fingerprint', fingerprint),
-                           ('description', json.dumps(description, sort_keys=True)),
-                           ('protocol_file', str(protocol.path))):
-          connection.execute('INSERT OR REPLACE INTO meta VALUES (?, ?)', (key, value))
+          f'{"; ".join(lines)}; nothing was changed. Use another --out (or --new-folder) for '
+          f'the changed protocol')
+
+  def _store_fingerprint(self, protocol) -> None:
+    """Stores the protocol's fingerprint with the first run that gives one."""
+    connection = self._connection
+    meta = dict(connection.execute('SELECT key, value FROM meta'))
+    if meta.get('fingerprint') is not None:
+      return
+    with self._connection:
+      connection.execute('BEGIN IMMEDIATE')
+      for key, value in (('fingerprint', protocol.fingerprint()),
+                         ('description', json.dumps(protocol.description_for_fingerprint(),
+                                                    sort_keys=True)),
+                         ('protocol_file', str(protocol.path))):
+        connection.execute('INSERT OR REPLACE INTO meta VALUES (?, ?)', (key, value))
 
   def _check_still_there(self) -> None:
     try:
@@ -455,6 +579,16 @@ class ResultStore:
     for record in records:
       self.records.append(record)
       self.done_ids.add(record['id'])
+
+  def stored_ids(self) -> set:
+    """The ids committed to the database, read from it (what an interrupt leaves there, even
+    one that came between a commit and its bookkeeping here)."""
+    if self._connection is None:
+      return set(self.done_ids)
+    try:
+      return {row[0] for row in self._connection.execute('SELECT id FROM episodes')}
+    except sqlite3.Error:
+      return set(self.done_ids)
 
   def append(self, outcome) -> dict:
     """Commits one finished episode (a `runners.batch.EpisodeOutcome`); returns its record."""
@@ -519,48 +653,158 @@ def _protocol_text(protocol):
     return None
 
 
-def export(folder, path, fmt: str = 'jsonl') -> int:
+def check_new_file(path, force: bool = False, reading=(), flag: str = '--out') -> pathlib.Path:
+  """Raises `ResultsError` unless `path` may be written: not a results store's own file nor
+  an SQLite database (never, even with `force`), not a file being read (`reading`), not a
+  folder, and not an existing file unless `force`.
+  """
+  path = pathlib.Path(path)
+  if path.name in STORE_FILES:
+    raise ResultsError(f'{flag} {path}: {path.name} is a results store\'s own file; nothing '
+                       f'is ever written over it (not even with --force). Give another {flag}')
+  if path.is_dir():
+    raise ResultsError(f'{flag} {path} is a folder; give a file name')
+  if not path.exists():
+    return path
+  for source in reading:
+    try:
+      if pathlib.Path(source).exists() and path.samefile(source):
+        raise ResultsError(f'{flag} {path} is the file being read; nothing was written. '
+                           f'Give another {flag}')
+    except OSError:
+      pass
+  try:
+    with open(path, 'rb') as handle:
+      database = handle.read(len(SQLITE_HEADER)) == SQLITE_HEADER
+  except OSError:
+    database = False
+  if database:
+    raise ResultsError(f'{flag} {path} is an SQLite database (a results store?); nothing is '
+                       f'written over one (not even with --force). Give another {flag}')
+  if not force:
+    raise ResultsError(f'{flag} {path} exists; nothing was written. Give --force to replace '
+                       f'it, or another {flag}')
+  return path
+
+
+def write_file(path, write, force: bool = False, reading=(), flag: str = '--out',
+               mode: str = 'w') -> pathlib.Path:
+  """Writes a file through a temporary file beside it and a rename, never half a file.
+
+  `write(handle)` fills the temporary file; it is synced and then linked into place (which
+  fails if `path` appeared meanwhile: never replaced unless `force`) or, with `force`,
+  renamed over it. On any failure, an interrupt included, the temporary file is removed.
+
+  Raises:
+    ResultsError: As `check_new_file`, or when the file cannot be written.
+  """
+  path = check_new_file(path, force, reading, flag)
+  folder = path.parent if str(path.parent) else pathlib.Path('.')
+  try:
+    descriptor, partial = tempfile.mkstemp(prefix=f'.{path.name}.', suffix='.partial',
+                                           dir=folder)
+  except OSError as error:
+    raise ResultsError(f'cannot write {path}: {error.strerror or error}') from None
+  partial = pathlib.Path(partial)
+  try:
+    umask = os.umask(0)
+    os.umask(umask)
+    os.fchmod(descriptor, 0o666 & ~umask)  # mkstemp's 0600 would outlive the rename.
+    with open(descriptor, mode, **({} if 'b' in mode else dict(encoding='utf-8',
+                                                                newline=''))) as handle:
+      write(handle)
+      handle.flush()
+      os.fsync(handle.fileno())
+    if force:
+      os.replace(partial, path)
+    else:
+      try:
+        os.link(partial, path)
+      except FileExistsError:
+        raise ResultsError(f'{flag} {path} appeared while it was being written; nothing was '
+                           f'written over it. Give --force to replace it, or another '
+                           f'{flag}') from None
+      except OSError:  # A file system without hard links.
+        if path.exists():
+          raise
+        os.replace(partial, path)
+    _sync_folder(folder)
+  except OSError as error:
+    raise ResultsError(f'cannot write {path}: {error.strerror or error}') from None
+  finally:
+    try:
+      partial.unlink()
+    except OSError:
+      pass
+  return path
+
+
+def _sync_folder(folder) -> None:
+  try:
+    directory = os.open(folder, os.O_RDONLY)
+  except OSError:
+    return
+  try:
+    os.fsync(directory)
+  except OSError:
+    pass
+  finally:
+    os.close(directory)
+
+
+def export(folder, path, fmt: str = 'jsonl', force: bool = False) -> int:
   """Writes a folder's records as a flat table; returns their number.
 
   `jsonl`: one object per line with `COLUMNS` (params, settings, versions and metrics as
   objects), the format `read` accepts. `csv`: one row per episode, `params.NAME`,
   `versions.NAME` and `metrics.NAME` columns and the settings as one JSON column
-  (lists as JSON text). The file is written beside its destination and renamed into place.
+  (lists as JSON text). The file is written beside its destination and renamed into place
+  (`write_file`): an existing file is replaced only with `force`, and never a store's own
+  file, an SQLite database or the file the records are read from.
   """
   if fmt not in ('jsonl', 'csv'):
     raise ResultsError(f'format must be jsonl or csv, got {fmt!r}')
+  folder = pathlib.Path(folder)
+  check_new_file(path, force, reading=(folder / FILE_NAME,))
   records = read(folder)
   if not records:
-    raise ResultsError(f'no results in {folder} (expected {db_path(folder)})')
-  path = pathlib.Path(path)
-  partial = path.with_name(path.name + '.partial')
-  try:
-    with open(partial, 'w', encoding='utf-8', newline='') as handle:
-      if fmt == 'jsonl':
-        for record in records:
-          handle.write(json.dumps({key: record.get(key) for key in COLUMNS}) + '\n')
-      else:
-        flat = ('params', 'versions', 'metrics')  # One column per field; settings as JSON.
-        keys = {group: sorted({k for r in records for k in (r.get(group) or {})})
-                for group in flat}
-        writer = csv.writer(handle)
-        writer.writerow([c for c in COLUMNS if c not in _JSON_COLUMNS] + ['settings'] +
-                        [f'{group}.{k}' for group in flat for k in keys[group]])
-        for r in records:
-          writer.writerow([r.get(c) for c in COLUMNS if c not in _JSON_COLUMNS] +
-                          [_cell(r.get('settings'))] +
-                          [_cell((r.get(group) or {}).get(k)) for group in flat
-                           for k in keys[group]])
-      handle.flush()
-      os.fsync(handle.fileno())
-    os.replace(partial, path)
-  except OSError as error:
-    try:
-      partial.unlink()
-    except OSError:
-      pass
-    raise ResultsError(f'cannot write {path}: {error.strerror or error}') from None
+    raise ResultsError(no_results_message(folder))
+
+  def write(handle):
+    if fmt == 'jsonl':
+      for record in records:
+        handle.write(json.dumps({key: record.get(key) for key in COLUMNS}) + '\n')
+      return
+    flat = ('params', 'versions', 'metrics')  # One column per field; settings as JSON.
+    keys = {group: sorted({k for r in records for k in (r.get(group) or {})})
+            for group in flat}
+    writer = csv.writer(handle)
+    writer.writerow([c for c in COLUMNS if c not in _JSON_COLUMNS] + ['settings'] +
+                    [f'{group}.{k}' for group in flat for k in keys[group]])
+    for r in records:
+      writer.writerow([r.get(c) for c in COLUMNS if c not in _JSON_COLUMNS] +
+                      [_cell(r.get('settings'))] +
+                      [_cell((r.get(group) or {}).get(k)) for group in flat
+                       for k in keys[group]])
+
+  write_file(path, write, force, reading=(folder / FILE_NAME,))
   return len(records)
+
+
+def no_results_message(folder) -> str:
+  """Why a folder has no records to report or export, in words that fit what is there."""
+  folder = pathlib.Path(folder)
+  if not folder.exists():
+    return f'no results in {folder}: no such folder'
+  if not folder.is_dir():
+    return f'no results in {folder}: not a folder'
+  if db_path(folder).exists():
+    return (f'no results in {folder}: {db_path(folder)} holds no episodes yet (a run that '
+            f'stopped before its first episode finished); run evaluate into it first')
+  if (folder / FILE_NAME).exists():
+    return f'no results in {folder}: {folder / FILE_NAME} holds no episodes'
+  return (f'no results in {folder} (expected {db_path(folder)} or {folder / FILE_NAME}); '
+          f'give a results folder that evaluate wrote')
 
 
 def _cell(value):
