@@ -46,6 +46,29 @@ def next_free_folder(out) -> pathlib.Path:
   return candidate
 
 
+class Terminated(KeyboardInterrupt):
+  """SIGTERM, raised in the main thread by the command line's handler (as Ctrl-C raises
+  KeyboardInterrupt), so a terminated run ends as an interrupted one does."""
+
+
+class Interrupted(KeyboardInterrupt):
+  """An `evaluate` stopped by Ctrl-C (SIGINT) or SIGTERM; every finished episode is kept.
+
+  Attributes:
+    signal_name: 'SIGINT' or 'SIGTERM'.
+    out: The results folder.
+    kept: Episodes of this run's protocol (and agent) now in the folder.
+    total: Episodes of the protocol (distinct ones, with an agent).
+    new: Episodes this run committed.
+    removed: Whether the folder was removed again (nothing had finished in it).
+  """
+
+  def __init__(self, signal_name, out, kept, total, new, removed):
+    super().__init__(f'{signal_name}: {kept} of {total} episodes in {out}')
+    self.signal_name, self.out, self.kept, self.total = signal_name, out, kept, total
+    self.new, self.removed = new, removed
+
+
 def evaluate(protocol, out, backend: str = 'local', address: str | None = None,
              nsim: int = 32, nthread: int = 0, chunk_size: int = 16,
              progress: bool = True, agent=None) -> list:
@@ -57,20 +80,28 @@ def evaluate(protocol, out, backend: str = 'local', address: str | None = None,
     backend: 'local' (`runners.batch`), 'ray' (`runners.ray_backend`) or 'warp'
       (`runners.warp`, extra `gpu`).
     address: Ray cluster address (ray backend; None starts a local instance). It must
-      accept a connection within `limits.RAY_CONNECT_TIMEOUT_S`.
+      accept a connection within `limits.RAY_CONNECT_TIMEOUT_S` and answer as a Ray head.
     nsim: Simulations per batch.
     nthread: Batch threads for the local backend (0: all CPUs).
     chunk_size: Episodes per Ray task.
-    progress: Print a progress bar on stderr.
+    progress: Print a progress bar on stderr, and a line each for what was already done and
+      for the episodes an agent makes identical.
     agent: A user's agent instead of the built-in controllers: 'module:factory', a factory,
       or a `runners.user_agent.UserAgent` (see there for the two kinds). Its episodes get
       their own ids (naming the agent), so they can share a folder with the built-in
-      controllers' and `report` puts them side by side. Local backend only.
+      controllers' and `report` puts them side by side. Episodes that differ only in what the
+      agent replaces (the controller and its gains; the state machine too with
+      `guidance_mode='off'`) are one episode for it: each is run and stored once, under the
+      id of the first (`user_agent.distinct_episodes`). Local backend only.
+
+  A run that ends before its first episode (an error, an interrupt) leaves the folder as it
+  found it: a store it created is removed again (`ResultStore.discard`).
 
   Raises:
     ValueError: A bad option (named), before anything is created.
     results.StoreLockedError: Another process writes `out`.
     results.ProtocolChangedError: `out` holds results of a different protocol.
+    Interrupted: Ctrl-C or `Terminated` during the run (a KeyboardInterrupt).
   """
   check_options(backend, address, nsim, nthread, chunk_size)
   if agent is not None:
@@ -84,32 +115,57 @@ def evaluate(protocol, out, backend: str = 'local', address: str | None = None,
   if backend == 'warp':
     from debris_suite.runners import warp
     warp.check_available()
-  with ResultStore(out, protocol=protocol) as store:
-    specs = protocol.episodes()
-    if agent is not None:
-      specs = user_agent.with_agent(specs, agent)
+  specs = protocol.episodes()
+  if agent is not None:
+    specs, note = user_agent.distinct_episodes(protocol, user_agent.with_agent(specs, agent))
+    if note and progress:
+      print(f'{protocol.name}: {note}', file=sys.stderr)
+  store = ResultStore(out, protocol=protocol)
+  ids = {spec.id for spec in specs}
+  before = len(ids & store.done_ids)
+  done = 0
+  try:
     todo = [spec for spec in specs if spec.id not in store.done_ids]
+    if progress and len(todo) < len(specs):
+      print(f'{protocol.name}: {len(specs) - len(todo)} of {len(specs)} episodes already in '
+            f'{out}; running the other {len(todo)}', file=sys.stderr)
     bar = tqdm(total=len(todo), desc=protocol.name, unit='episode', file=sys.stderr,
                disable=not progress)
     if agent is not None and not agent.batched:
       outcomes = user_agent.run_composer(todo, agent)
     elif backend == 'local':
       outcomes = batch.run(todo, nsim=nsim, nthread=nthread,
-                           policy=agent.factory if agent is not None else None)
+                           policy=user_agent.checked_factory(agent) if agent is not None
+                           else None)
     elif backend == 'warp':  # nsim: worlds per MuJoCo Warp model.
       outcomes = warp.run(todo, nworld=nsim)
     else:
       outcomes = ray_backend.run(todo, address=address, chunk_size=chunk_size, nsim=nsim)
-    done = captures = 0
+    captures = 0
     start = time.perf_counter()
-    for outcome in outcomes:
-      store.append(outcome)
-      done += 1
-      captures += bool(outcome.metrics['captured'])
-      bar.set_postfix_str(f'captured {captures}', refresh=False)
-      bar.update(1)
-    bar.close()
+    try:
+      for outcome in outcomes:
+        store.append(outcome)
+        done += 1
+        captures += bool(outcome.metrics['captured'])
+        bar.set_postfix_str(f'captured {captures}', refresh=False)
+        bar.update(1)
+    finally:
+      close = getattr(outcomes, 'close', None)
+      if close is not None:  # The runner's own cleanup (its threads, Ray) before ours.
+        close()
+      bar.close()
     if todo and progress:
       print(f'{protocol.name}: {done} episodes in {time.perf_counter() - start:.1f} s',
             file=sys.stderr)
     return list(store.records)
+  except KeyboardInterrupt as error:
+    kept = len(ids & store.stored_ids())  # From the database: a commit may have just landed.
+    removed = store.discard()
+    raise Interrupted('SIGTERM' if isinstance(error, Terminated) else 'SIGINT', out, kept,
+                      len(specs), kept - before, removed) from error
+  except BaseException:
+    store.discard()
+    raise
+  finally:
+    store.close()

@@ -7,6 +7,7 @@ import what runs them.
 from __future__ import annotations
 
 import dataclasses
+import json
 
 from debris_suite.suite import registry
 
@@ -45,3 +46,20 @@ class EpisodeSpec:
 
   def settings(self):
     return registry.settings_for(self.task, dict(self.params))
+
+
+def replaced_settings(settings: dict) -> dict:
+  """A record's `settings` less what a user's agent replaces: the controller and every
+  tracker's gains (`task.controller`, `task.*_gains`), and with `guidance_mode` 'off' the
+  state machine (`task.state_machine`), which then does not run. Two episodes of one agent
+  with the same task, seed and these settings are one and the same episode."""
+  task = {key: value for key, value in settings['task'].items()
+          if key != 'controller' and not key.endswith('_gains')}
+  if task.get('guidance_mode') == 'off':
+    task.pop('state_machine', None)
+  return dict(settings, task=task)
+
+
+def episode_key(task: str, seed: int, agent: str, settings: dict) -> str:
+  """What identifies an agent's episode: equal keys, identical episodes."""
+  return json.dumps([task, seed, agent, replaced_settings(settings)], sort_keys=True)

@@ -21,6 +21,9 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import inspect
+import itertools
+import json
 from typing import Callable, Iterable, Iterator
 
 import numpy as np
@@ -28,7 +31,7 @@ import numpy as np
 from debris_suite.physics import health
 from debris_suite.runners.batch import EpisodeOutcome
 from debris_suite.runners.episode import run_episode
-from debris_suite.runners.spec import EpisodeSpec
+from debris_suite.runners.spec import EpisodeSpec, episode_key
 from debris_suite.suite import capture_task, registry
 
 # The observations a batched policy gets, each with a leading batch axis B (the composer
@@ -44,6 +47,18 @@ BATCH_OBSERVATIONS = {
     'net_in_contact': '(B, 1) 1.0 while the net touches the target',
     'phase': '(B, 1) int, 0 orienting, 1 approaching, 2 capturing',
 }
+
+
+class AgentError(ValueError):
+  """A user's agent failed: the message names it (`--agent NAME`), what it did and what was
+  expected, on one line; the agent's own exception is its `__cause__` (the command line
+  shows its traceback with `--debug`)."""
+
+
+def _said(error: BaseException) -> str:
+  """An exception as one line: its type and message."""
+  text = ' '.join(str(error).split())
+  return f'{type(error).__name__}: {text}' if text else type(error).__name__
 
 
 @dataclasses.dataclass(frozen=True)
@@ -72,7 +87,7 @@ def resolve(agent) -> UserAgent:
     return agent
   if callable(agent):
     name = f'{agent.__module__}:{getattr(agent, "__qualname__", type(agent).__name__)}'
-    return UserAgent(name, agent, bool(getattr(agent, 'batched', False)))
+    return _checked_signature(UserAgent(name, agent, bool(getattr(agent, 'batched', False))))
   if not isinstance(agent, str) or agent.count(':') != 1 or not all(agent.split(':')):
     raise ValueError(f"--agent must be 'module:factory' (e.g. "
                      f"'debris_suite.agents.examples:make_pd_agent'), got {agent!r}")
@@ -81,6 +96,8 @@ def resolve(agent) -> UserAgent:
     module = importlib.import_module(module_name)
   except ImportError as error:
     raise ValueError(f'--agent {agent}: cannot import {module_name}: {error}') from None
+  except Exception as error:  # pylint: disable=broad-except  (the user's module, named)
+    raise AgentError(f'--agent {agent}: importing {module_name} raised {_said(error)}') from error
   factory = module
   for part in attribute.split('.'):
     factory = getattr(factory, part, None)
@@ -88,23 +105,124 @@ def resolve(agent) -> UserAgent:
       raise ValueError(f'--agent {agent}: {module_name} has no attribute {attribute}')
   if not callable(factory):
     raise ValueError(f'--agent {agent}: {attribute} is not callable')
-  return UserAgent(agent, factory, bool(getattr(factory, 'batched', False)))
+  return _checked_signature(UserAgent(agent, factory, bool(getattr(factory, 'batched', False))))
+
+
+def _checked_signature(agent: UserAgent) -> UserAgent:
+  """`agent`, if its factory can be called as its kind calls it (where Python can tell).
+
+  Raises:
+    AgentError: A dm_env agent factory that cannot take `factory(env)`, or a batched one that
+      cannot take `factory()`, before any work starts.
+  """
+  try:
+    signature = inspect.signature(agent.factory)
+  except (TypeError, ValueError):  # Some built-ins do not say: found out at the first call.
+    return agent
+  try:
+    signature.bind() if agent.batched else signature.bind(None)
+  except TypeError as error:
+    function = agent.name.rpartition(':')[2]
+    if agent.batched:
+      expected = ('factory(): a batched policy factory (batched = True) takes no arguments')
+    else:
+      expected = ('factory(env): a dm_env agent factory takes the environment (a batched '
+                  'policy factory has batched = True and takes none)')
+    raise AgentError(f'--agent {agent.name}: {function}{signature} cannot be called as '
+                     f'{expected}; {error}') from None
+  return agent
+
+
+def _call_factory(agent: UserAgent, *args):
+  """The policy `agent.factory(*args)` returns, checked to be callable."""
+  try:
+    policy = agent.factory(*args)
+  except Exception as error:  # pylint: disable=broad-except  (the user's code, named)
+    raise AgentError(f'--agent {agent.name}: its factory raised {_said(error)}') from error
+  if not callable(policy):
+    what = ('an observations -> thrust callable' if agent.batched else
+            'a TimeStep -> action callable')
+    raise AgentError(f'--agent {agent.name}: its factory returned {type(policy).__name__}, '
+                     f'not {what}')
+  return policy
+
+
+def _thrust(agent: UserAgent, action, batch: int | None = None) -> np.ndarray:
+  """A policy's output as float thrust, checked: (4, 3) or 12 numbers (dm_env agents), or
+  (batch, 12) or (batch, 4, 3) (batched policies), finite.
+
+  Raises:
+    AgentError: Naming the agent, what it returned and the shape expected.
+  """
+  expected = ('thrust of shape (4, 3) or 12 numbers, N (satellite-major x, y, z)'
+              if batch is None else
+              f'thrust of shape ({batch}, 12) or ({batch}, 4, 3) N for a batch of {batch}')
+  try:
+    array = np.asarray(action, dtype=float)
+  except (TypeError, ValueError) as error:
+    raise AgentError(f'--agent {agent.name}: its policy returned {type(action).__name__} '
+                     f'that is not numbers ({_said(error)}); expected {expected}') from None
+  shapes = ((12,), (4, 3)) if batch is None else ((batch, 12), (batch, 4, 3))
+  if array.shape not in shapes:
+    raise AgentError(f'--agent {agent.name}: its policy returned {array.size} numbers of '
+                     f'shape {array.shape}; expected {expected}')
+  if not np.all(np.isfinite(array)):
+    raise AgentError(f'--agent {agent.name}: its policy returned non-finite thrust '
+                     f'({int(np.sum(~np.isfinite(array)))} of {array.size} numbers NaN or '
+                     f'infinite); expected finite {expected}')
+  return array
+
+
+class _CheckedBatchedPolicy:
+  """A batched policy whose calls name the agent when they fail or return a wrong shape."""
+
+  def __init__(self, agent: UserAgent, policy):
+    self._agent, self._policy = agent, policy
+    reset = getattr(policy, 'reset', None)
+    if reset is not None:
+      def checked_reset(rows):
+        try:
+          return reset(rows)
+        except Exception as error:  # pylint: disable=broad-except  (the user's code, named)
+          raise AgentError(f'--agent {agent.name}: its policy\'s reset(rows) raised '
+                           f'{_said(error)}') from error
+      self.reset = checked_reset
+
+  def __call__(self, observations):
+    batch = len(observations['phase'])
+    try:
+      thrust = self._policy(observations)
+    except Exception as error:  # pylint: disable=broad-except  (the user's code, named)
+      raise AgentError(f'--agent {self._agent.name}: its policy raised '
+                       f'{_said(error)}') from error
+    return _thrust(self._agent, thrust, batch)
+
+
+def checked_factory(agent: UserAgent) -> Callable:
+  """A batched policy factory for `runners.batch.run(policy=...)`: the agent's, each call
+  and result checked and any failure named (`AgentError`)."""
+  return lambda: _CheckedBatchedPolicy(agent, _call_factory(agent))
 
 
 def dm_env_agent(agent: UserAgent, env) -> Callable:
-  """A TimeStep -> action callable for `env`, of either kind.
+  """A TimeStep -> action callable for `env`, of either kind, its calls checked
+  (`AgentError` names the agent when its factory or policy fails or returns a wrong shape).
 
   A batched policy is given the composer observations with a batch axis of one, so the same
   policy can be watched, rendered or have its trajectory recorded in the composer
   environment.
   """
   if not agent.batched:
-    policy = agent.factory(env)
-    if not callable(policy):
-      raise ValueError(f'--agent {agent.name}: the factory returned {type(policy).__name__}, '
-                       'not a TimeStep -> action callable')
-    return policy
-  policy = agent.factory()
+    policy = _call_factory(agent, env)
+
+    def checked(timestep):
+      try:
+        action = policy(timestep)
+      except Exception as error:  # pylint: disable=broad-except  (the user's code, named)
+        raise AgentError(f'--agent {agent.name}: its policy raised {_said(error)}') from error
+      return _thrust(agent, action)
+    return checked
+  policy = checked_factory(agent)()
   reset = getattr(policy, 'reset', None)
 
   def act(timestep):
@@ -112,13 +230,64 @@ def dm_env_agent(agent: UserAgent, env) -> Callable:
       reset(np.ones(1, bool))
     observations = {name: np.asarray(timestep.observation[name])[None]
                     for name in BATCH_OBSERVATIONS}
-    return np.asarray(policy(observations), dtype=float).reshape(12)
+    return policy(observations).reshape(12)
   return act
 
 
 def with_agent(specs: Iterable[EpisodeSpec], agent: UserAgent) -> list:
   """The specs, each naming `agent` (its id and record then name it)."""
   return [dataclasses.replace(spec, agent=agent.name) for spec in specs]
+
+
+def distinct_episodes(protocol, specs: list) -> tuple:
+  """The specs of an agent's run less those that repeat an episode, and a line saying so.
+
+  A protocol's axes of what the agent replaces (`replaced_settings`: `controller`, `pid.*`,
+  `smc.*`, and `guidance` or `fsm.*` where they change nothing else) give one episode per
+  value; each is kept once, its first spec (in the protocol's order) giving its id, so none
+  is run, stored or counted twice.
+
+  Args:
+    protocol: The `Protocol` the specs come from (`protocol.episodes()`, in its order).
+    specs: Its episodes, each naming the agent (`with_agent`).
+
+  Returns:
+    (kept specs, note): the note is None when no episode repeats.
+  """
+  keys = [episode_key(spec.task, spec.seed, spec.agent,
+                      registry.resolved_settings(spec.task, dict(spec.params)))
+          for spec in specs]
+  first = {}
+  kept = []
+  for spec, key in zip(specs, keys):
+    if key not in first:
+      first[key] = spec
+      kept.append(spec)
+  if len(kept) == len(specs):
+    return specs, None
+  names = sorted(protocol.grid)
+  points = [dict(zip(names, values))
+            for values in itertools.product(*(protocol.grid[k] for k in names))]
+  axes = []
+  if len(points) == len(specs):
+    for axis in names:
+      if len(protocol.grid[axis]) < 2:
+        continue
+      cells = {}
+      for point, key in zip(points, keys):
+        rest = json.dumps({k: v for k, v in point.items() if k != axis}, sort_keys=True,
+                          default=str)
+        cells.setdefault(rest, set()).add(key)
+      if all(len(cell) == 1 for cell in cells.values()):
+        axes.append(axis)
+  replaces = ('the agent replaces the controller and its gains' +
+              (', and the state machine with guidance_mode off' if any(
+                  'state_machine' not in json.loads(key)[3]['task'] for key in keys) else ''))
+  what = (f'[grid].{", [grid].".join(axes)} of {protocol.path} '
+          f'{"changes" if len(axes) == 1 else "change"} nothing it runs ({replaces})' if axes
+          else f'some episodes differ only in what it replaces ({replaces})')
+  return kept, (f'--agent {specs[0].agent}: {what}; its {len(specs)} episodes are '
+                f'{len(kept)} distinct ones, each run and stored once')
 
 
 def run_composer(specs: Iterable[EpisodeSpec], agent: UserAgent) -> Iterator[EpisodeOutcome]:
@@ -139,11 +308,12 @@ def run_composer(specs: Iterable[EpisodeSpec], agent: UserAgent) -> Iterator[Epi
   for spec in specs:
     if env is None or not env.reuse_for(spec.task, spec.seed, dict(spec.params)):
       env = registry.load(spec.task, seed=spec.seed, **dict(spec.params))
-    policy = dm_env_agent(agent, env)
     n_sub = capture_task.physics_steps_per_control_step(
         env.control_timestep(), env.task.scene.settings.physics.timestep_s)
     try:
-      result = run_episode(env, policy)
+      result = run_episode(env, dm_env_agent(agent, env))
+    except AgentError as error:
+      raise AgentError(f'{error} (episode {spec.id})') from error.__cause__
     except health.SimulationDivergedError as error:
       steps = int(round(env.physics.data.time / env.task.scene.settings.physics.timestep_s))
       yield EpisodeOutcome(spec, 'diverged', env.task.metrics(), steps, str(error))
