@@ -15,7 +15,9 @@ the bound and (for the net) the estimated memory, before anything is built or co
 * Video: width and height even, in [`MIN_RENDER_PIXELS`, `MAX_RENDER_PIXELS`]; fps in
   [`MIN_FPS`, `MAX_FPS`].
 * Sweeps: at most `MAX_NSIM` simulations per batch.
-* Ray: a cluster address must accept a connection within `RAY_CONNECT_TIMEOUT_S`.
+* Ray: a cluster address must accept a connection within `RAY_CONNECT_TIMEOUT_S`, answer
+  as a gRPC server within `RAY_ANSWER_TIMEOUT_S` and let `ray.init` connect within
+  `RAY_HANDSHAKE_TIMEOUT_S` (27 s in all, `runners.ray_backend.check_available`).
 """
 
 from __future__ import annotations
@@ -34,6 +36,8 @@ MAX_RENDER_PIXELS = 4096
 MIN_FPS = 1.0
 MAX_FPS = 240.0
 RAY_CONNECT_TIMEOUT_S = 10.0
+RAY_ANSWER_TIMEOUT_S = 5.0
+RAY_HANDSHAKE_TIMEOUT_S = 12.0
 MAX_NSIM = 4096
 
 
