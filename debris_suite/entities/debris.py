@@ -9,10 +9,13 @@ torque and the body's position is simply its free joint's position.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import os
+import re
 from importlib import resources
 
+import mujoco
 import numpy as np
 from dm_control import composer, mjcf
 
@@ -70,6 +73,7 @@ class DebrisSettings:
       object.__setattr__(self, name, tuple(float(v) for v in getattr(self, name)))
     if self.mesh_path is not None:
       _require_mesh('debris.mesh_path', self.mesh_path)
+      _require_readable_mesh('debris.mesh_path', self.mesh_path, self.scale)
 
 
 def _require_mesh(name, path):
@@ -77,6 +81,41 @@ def _require_mesh(name, path):
     raise ValueError(f'{name} must name an existing OBJ or STL file, got {path!r}')
   if os.path.splitext(str(path))[1].lower() not in ('.obj', '.stl'):
     raise ValueError(f'{name} must end in .obj or .stl, got {path!r}')
+
+
+def _require_readable_mesh(name, path, scale: float) -> None:
+  """Raises ValueError naming `name` and the user's file if MuJoCo cannot compile the mesh
+  as the scene would (checked once per file version), before any scene is built."""
+  status = os.stat(path)
+  error = _mesh_error(os.path.realpath(path), status.st_mtime_ns, status.st_size, float(scale))
+  if error is not None:
+    raise ValueError(f'{name} {str(path)!r}: MuJoCo cannot read this mesh ({error}); give an '
+                     f'OBJ or STL file of at least 4 vertices, not all in one plane')
+
+
+@functools.lru_cache(maxsize=64)
+def _mesh_error(path: str, mtime_ns: int, size: int, scale: float) -> str | None:
+  """MuJoCo's compile error for a model holding only this mesh as `Debris` holds it, or None.
+
+  `mtime_ns` and `size` key the cache: an edited file is checked again."""
+  del mtime_ns, size
+  try:
+    with open(path, 'rb') as handle:
+      contents = handle.read()
+  except OSError as error:
+    return f'cannot read it: {error.strerror or error}'
+  name = 'shape' + os.path.splitext(path)[1].lower()
+  xml = (f'<mujoco><asset><mesh name="shape" file="{name}" scale="{scale!r} {scale!r} '
+         f'{scale!r}"/></asset><worldbody><body><freejoint/><inertial pos="0 0 0" mass="1" '
+         f'diaginertia="1 1 1"/><geom type="mesh" mesh="shape" mass="0"/></body>'
+         f'</worldbody></mujoco>')
+  try:
+    mujoco.MjModel.from_xml_string(xml, {name: contents})
+  except ValueError as error:
+    text = ' '.join(str(error).split())
+    text = re.sub(r'^Error: *', '', text)
+    return re.sub(r" *Element name '[^']*', id \d+, line \d+.*$", '', text) or text
+  return None
 
 
 def _require_inertia(name, inertia):

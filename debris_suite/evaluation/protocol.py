@@ -246,6 +246,8 @@ def load(path) -> Protocol:
   for table, value in (('fixed', fixed), ('grid', grid_table)):
     if not isinstance(value, dict):
       raise ProtocolError(f'{path}: [{table}] must be a table')
+  _refuse_tables(path, 'fixed', fixed)
+  _refuse_tables(path, 'grid', grid_table)
   both = sorted(set(fixed) & set(grid_table))
   if both:
     raise ProtocolError(f'{path}: {", ".join(both)} in both [fixed] and [grid]')
@@ -270,17 +272,61 @@ def load(path) -> Protocol:
     grid[key] = canonical
   protocol = Protocol(data['name'], task, data.get('description', ''), seed, fixed,
                       grid, str(path))
-  # Validate every value through the registry, naming the key: each grid value alone, then
-  # the first full combination.
-  for key, values in [(f'[fixed].{k}', (v,)) for k, v in fixed.items()] + \
-      [(f'[grid].{k}', v) for k, v in grid.items()]:
-    name = key.split('.', 1)[1]
+  # Validate every value through the registry, naming the key: [fixed] as a whole (an
+  # error blamed on the first key that fails alone, else on the keys together), then each
+  # grid value with it.
+  try:
+    registry.settings_for(protocol.task, fixed)
+  except ValueError as error:
+    for key, value in fixed.items():
+      try:
+        registry.settings_for(protocol.task, {key: value})
+      except ValueError as alone:
+        raise ProtocolError(f'{path}: [fixed].{key} = {value!r}: {alone}') from None
+    raise ProtocolError(f'{path}: [fixed] {", ".join(fixed)} together: {error}') from None
+  for key, values in grid.items():
     for value in values:
       try:
-        registry.settings_for(protocol.task, {**fixed, name: value})
+        registry.settings_for(protocol.task, {**fixed, key: value})
       except ValueError as error:
-        raise ProtocolError(f'{path}: {key} = {value!r}: {error}') from None
+        raise ProtocolError(f'{path}: [grid].{key} = {value!r}: {error}') from None
   return protocol
+
+
+def _refuse_tables(path, table: str, values: dict) -> None:
+  """Raises for a table inside [fixed] or [grid] (but a grid's range or linspace): TOML reads
+  an unquoted dotted key, `net.side_length_m = 14.0`, as a table `net` holding
+  `side_length_m`, while a dotted parameter is one key, quoted."""
+  for key, value in values.items():
+    if not isinstance(value, dict) or (table == 'grid' and set(value) <= {'range', 'linspace'}
+                                       and value):
+      continue
+    dotted = []
+
+    def flatten(prefix, item):
+      if isinstance(item, dict) and item:
+        for name, inner in item.items():
+          flatten(f'{prefix}.{name}', inner)
+      else:
+        dotted.append((prefix, item))
+    flatten(key, value)
+    name, example = dotted[0] if dotted else (key, value)
+    raise ProtocolError(
+        f'{path}: [{table}].{key} is a table ({_short(value)}): TOML reads an unquoted '
+        f'dotted key as a table. Quote a dotted parameter: "{name}" = {_toml(example)}')
+
+
+def _toml(value) -> str:
+  """A value as TOML writes it, for a hint."""
+  if isinstance(value, bool):
+    return 'true' if value else 'false'
+  if isinstance(value, str):
+    return json.dumps(value)
+  if isinstance(value, (list, tuple)):
+    return '[' + ', '.join(_toml(v) for v in value) + ']'
+  if isinstance(value, dict):
+    return '{ ' + ', '.join(f'{k} = {_toml(v)}' for k, v in value.items()) + ' }'
+  return repr(value)
 
 
 def _normalised(path, where, task, key, value):

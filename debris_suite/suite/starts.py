@@ -10,6 +10,7 @@ still touch Envisat is pushed further out along the ray until they do not (0.25 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import mujoco
 import numpy as np
@@ -28,6 +29,10 @@ SPIN_AXES = {'major': np.array([0.0, 0.0, 1.0]), 'long': np.array([1.0, 0.0, 0.0
 # from k: capture outcomes are chaotic, and replicates measure the spread a change must beat.
 REPLICATE_SHIFT_M = 1e-6
 _RANDOM_SET_SEED = 20261215
+# The lengths a `start_direction` may have (it is normalised): far past any number a user
+# means, well inside what its arithmetic keeps finite.
+MIN_DIRECTION_NORM = 1e-100
+MAX_DIRECTION_NORM = 1e100
 # Envisat's measured 2013 state (Kucharski et al. 2014, quoted by the paper): spin period
 # about 134.7 s about the major axis of inertia.
 ENVISAT_2013_SPIN_DEG_S = 360.0 / 134.7
@@ -100,8 +105,16 @@ class StaticStart:
                          f'got {self.start_index!r}')
     if self.start_direction is not None:
       validation.require_vector('start_direction', self.start_direction, 3)
-      if np.linalg.norm(self.start_direction) == 0:
+      # Only its direction counts; its length must leave the arithmetic finite (1e308 would
+      # overflow the norm into inf, and the start into NaN). Measured without overflow.
+      biggest = max(abs(float(v)) for v in self.start_direction)
+      if biggest == 0:
         raise ValueError('start_direction must be a non-zero vector')
+      norm = biggest * math.sqrt(sum((float(v) / biggest) ** 2 for v in self.start_direction))
+      if not MIN_DIRECTION_NORM <= norm <= MAX_DIRECTION_NORM:
+        raise ValueError(f'start_direction must be 3 numbers whose length lies in '
+                         f'[{MIN_DIRECTION_NORM:g}, {MAX_DIRECTION_NORM:g}] (only its '
+                         f'direction counts; e.g. [0, 0, 1]), got {list(self.start_direction)!r}')
     validation.require_positive('start_distance_m', self.distance_m)
     validation.require_choice('start_distance_mode', self.distance_mode, DISTANCE_MODES)
     validation.require_choice('start_set', self.start_set, START_SETS)
