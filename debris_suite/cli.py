@@ -11,13 +11,21 @@
   debris-suite compare results/B --base results/A [--replicate R]   two runs, cell by cell
   debris-suite reproduce results/P              rerun a sample of its episodes, bit for bit
 
-Bad input (a parameter, a path, an option) exits with status 2 and one line naming it.
+Bad input (a parameter, a path, an option) exits with status 2 and one line naming it;
+a failure of the user's own agent is named in one line too (status 2), any other error in
+one line with status 1, and an interrupted command says so in one line (status 130 for
+Ctrl-C, 143 for SIGTERM; `evaluate` says how many episodes are kept and how to resume).
+`--debug` shows the full traceback instead. Nothing is written over an existing file unless
+`--force` is given, and never over a results store's own files.
 """
 
 from __future__ import annotations
 
 import argparse
 import pathlib
+import re
+import shlex
+import signal
 import sys
 
 import numpy as np
@@ -35,11 +43,21 @@ from debris_suite.suite.scene import PhysicsSettings, SceneSettings
 def _scene_command(args) -> int:
   from debris_suite import limits
   limits.require_time_limit('--duration', args.duration)
-  settings = SceneSettings(
-      net=NetSettings(rows=args.nodes, columns=args.nodes, material=args.material,
-                      self_collision=not args.no_self_collision),
-      orbit=OrbitSettings(model=args.orbit),
-      physics=PhysicsSettings(timestep_s=args.timestep))
+  parts = {}
+  for flag, value, names, build in (
+      ('--nodes', args.nodes, ('net.rows', 'net.columns'), lambda: NetSettings(
+          rows=args.nodes, columns=args.nodes, material=args.material,
+          self_collision=not args.no_self_collision)),
+      ('--orbit', args.orbit, ('orbit.model',), lambda: OrbitSettings(model=args.orbit)),
+      ('--timestep', args.timestep, ('physics.timestep_s',),
+       lambda: PhysicsSettings(timestep_s=args.timestep))):
+    try:
+      parts[flag] = build()
+    except ValueError as error:  # Named by the flag typed, not the settings field.
+      text = _in_flags(str(error), {flag: names})
+      raise ValueError(text if flag in text else f'{flag} {_typed(value)}: {text}') from None
+  settings = SceneSettings(net=parts['--nodes'], orbit=parts['--orbit'],
+                           physics=parts['--timestep'])
   summary = open_loop.run(settings, duration_s=args.duration, pattern=args.pattern)
   contact = ('never' if summary.first_contact_s is None
              else f'at t = {summary.first_contact_s:.2f} s')
@@ -57,15 +75,76 @@ def _scene_command(args) -> int:
   return 0
 
 
-def _load(args):
-  """The environment and agent an episode command's arguments describe."""
-  import debris_suite  # The registry; imported here so `scene` stays light.
-  params = {key: value for key, value in dict(
+# The episode commands' flags and the parameters they set, with the names (of parameters
+# and settings fields) a parameter's errors may use for it.
+_EPISODE_FLAGS = {
+    'net': ('--net', ('net.material',)), 'nodes': ('--nodes', ('net.rows', 'net.columns')),
+    'controller': ('--controller', ('controller',)), 'orbit': ('--orbit', ('orbit.model',)),
+    'time_limit_s': ('--time-limit', ('time_limit_s',)), 'start': ('--start', ('start',)),
+    'spin_deg_s': ('--spin', ('spin_deg_s',)), 'alpha_deg': ('--alpha', ('alpha_deg',)),
+    'beta_deg': ('--beta', ('beta_deg',)), 'preset': ('--preset', ('preset',)),
+    'guidance': ('--guidance', ('guidance',)),
+    'guidance_mode': ('--guidance-mode', ('guidance_mode',)),
+    'reward': ('--reward', ('reward',)),
+}
+
+
+def _in_flags(text: str, names: dict) -> str:
+  """`text` with each parameter or field name replaced by the flag the user typed.
+
+  Args:
+    text: An error message.
+    names: Flag -> the names its parameter goes by in messages.
+  """
+  pairs = sorted(((name, flag) for flag, aliases in names.items() for name in aliases),
+                 key=lambda pair: -len(pair[0]))
+  for name, flag in pairs:
+    text = re.sub(rf'(?<![\w.\-]){re.escape(name)}(?![\w.])', flag, text)
+  return ' '.join(text.split())
+
+
+def _flag_params(args) -> dict:
+  """The parameters an episode command's flags give (those the user typed)."""
+  return {key: value for key, value in dict(
       net=args.net, nodes=args.nodes, controller=args.controller, orbit=args.orbit,
       time_limit_s=args.time_limit, start=args.start, spin_deg_s=args.spin,
       alpha_deg=args.alpha, beta_deg=args.beta, preset=args.preset,
       guidance=args.guidance, guidance_mode=args.guidance_mode, reward=args.reward).items()
-            if value is not None}
+          if value is not None}
+
+
+def check_flags(task: str, params: dict) -> None:
+  """Raises ValueError naming the flag (`--nodes`, `--spin`, ...) of the first bad value,
+  its bound, and for a flag the task does not take, the tasks that do."""
+  from debris_suite.suite import registry
+  for key, value in params.items():
+    flag, _ = _EPISODE_FLAGS[key]
+    if key not in registry.DEFAULTS['common'] and key not in registry.DEFAULTS[task]:
+      takers = [name for name in registry.ALL if key in registry.DEFAULTS[name]]
+      raise ValueError(f'{flag} is for {" and ".join(takers)}, not {task}; drop it'
+                       + (' (tumbling_capture takes --spin, --alpha, --beta and --preset)'
+                          if task == 'tumbling_capture' else ''))
+    try:
+      registry.settings_for(task, {key: value})
+    except ValueError as error:
+      text = _in_flags(str(error), {flag: _EPISODE_FLAGS[key][1]})
+      raise ValueError(text if flag in text else f'{flag} {_typed(value)}: {text}') from None
+  try:
+    registry.settings_for(task, params)
+  except ValueError as error:
+    raise ValueError(_in_flags(str(error), {_EPISODE_FLAGS[k][0]: _EPISODE_FLAGS[k][1]
+                                            for k in params})) from None
+
+
+def _typed(value) -> str:
+  return f'{value:g}' if isinstance(value, float) else str(value)
+
+
+def _load(args):
+  """The environment and agent an episode command's arguments describe."""
+  import debris_suite  # The registry; imported here so `scene` stays light.
+  params = _flag_params(args)
+  check_flags(args.task, params)  # Errors name the flags, before anything is built.
   env = debris_suite.load(args.task, seed=args.seed, **params)
   return env, debris_suite.make_agent(env), params
 
@@ -130,12 +209,12 @@ def _run_command(args) -> int:
 def _render_command(args) -> int:
   from debris_suite.render import video
   video.check_output(args.out, args.width, args.height, args.fps,  # Before any work.
-                     frame_stride=args.frame_stride)
+                     frame_stride=args.frame_stride, force=args.force)
   video.check_backend()
   env, agent, params = _load(args)
   result = video.render_episode(env, agent, args.out, width=args.width, height=args.height,
                                 fps=args.fps, camera=args.camera,
-                                frame_stride=args.frame_stride)
+                                frame_stride=args.frame_stride, force=args.force)
   _print_result(args, params, result, env)
   print(f'wrote {args.out} and its poster frame {pathlib.Path(args.out).with_suffix(".png")}')
   return 0
@@ -163,14 +242,54 @@ def _evaluate_command(args) -> int:
   if args.agent is not None:
     from debris_suite.runners import user_agent
     agent = user_agent.resolve(args.agent)  # Before any work: a bad name is one line.
-  records = sweep.evaluate(loaded, out, backend=args.backend, address=args.address,
-                           nsim=args.nsim, nthread=args.threads, chunk_size=args.chunk,
-                           agent=agent)
-  name = agent.name if agent is not None else None
-  _record_a_trajectory([r for r in records if r['params'].get('agent') == name], out, agent)
-  print(report.write_report(out))
+  resume = shlex.join(_resume_command(args, out))
+  try:
+    records = sweep.evaluate(loaded, out, backend=args.backend, address=args.address,
+                             nsim=args.nsim, nthread=args.threads, chunk_size=args.chunk,
+                             agent=agent)
+  except sweep.Interrupted as stop:
+    what = 'interrupted (Ctrl-C)' if stop.signal_name == 'SIGINT' else 'terminated (SIGTERM)'
+    if stop.kept:
+      line = (f'{what}: {stop.kept} of {stop.total} episodes are kept in {out} '
+              f'({stop.new} from this run), each complete; resume with: {resume}')
+    else:
+      line = (f'{what} before any episode finished: nothing was kept' +
+              (f' ({out} removed again)' if stop.removed else '') + f'; run again with: {resume}')
+    print(f'debris-suite: {line}', file=sys.stderr)
+    return 130 if stop.signal_name == 'SIGINT' else 143
+  except KeyboardInterrupt as error:  # Before the run began: expanding it, opening the store.
+    terminated = isinstance(error, sweep.Terminated)
+    print(f'debris-suite: {"terminated (SIGTERM)" if terminated else "interrupted (Ctrl-C)"} '
+          f'before the run began: it wrote nothing; run again with: {resume}',
+          file=sys.stderr)
+    return 143 if terminated else 130
+  try:
+    name = agent.name if agent is not None else None
+    _record_a_trajectory([r for r in records if r['params'].get('agent') == name], out, agent)
+    print(report.write_report(out))
+  except KeyboardInterrupt as error:
+    what = ('terminated (SIGTERM)' if isinstance(error, sweep.Terminated) else
+            'interrupted (Ctrl-C)')
+    print(f'debris-suite: {what} after the run: all {len(records)} episodes are in {out}; '
+          f'report them with: {shlex.join(["debris-suite", "report", str(out)])}',
+          file=sys.stderr)
+    return 143 if isinstance(error, sweep.Terminated) else 130
   print(f'results and figures in {out}')
   return 0
+
+
+def _resume_command(args, out) -> list:
+  """The evaluate command that goes on where this one stops (the folder made explicit)."""
+  command = ['debris-suite', 'evaluate', str(args.protocol), '--out', str(out)]
+  for flag, value, default in (('--guidance', args.guidance, None),
+                               ('--agent', args.agent, None),
+                               ('--backend', args.backend, 'local'),
+                               ('--address', args.address, None),
+                               ('--nsim', args.nsim, 32), ('--threads', args.threads, 0),
+                               ('--chunk', args.chunk, 16)):
+    if value != default:
+      command += [flag, str(value)]
+  return command
 
 
 def _record_a_trajectory(records, out, agent=None, tries: int = 3) -> None:
@@ -200,7 +319,7 @@ def _record_a_trajectory(records, out, agent=None, tries: int = 3) -> None:
 def _export_command(args) -> int:
   from debris_suite.evaluation import results
   path = pathlib.Path(args.out or pathlib.Path(args.folder) / f'episodes.{args.format}')
-  count = results.export(args.folder, path, args.format)
+  count = results.export(args.folder, path, args.format, force=args.force)
   print(f'wrote {count} episodes to {path}')
   return 0
 
@@ -238,22 +357,33 @@ def _reproduce_command(args) -> int:
 
 def _compare_command(args) -> int:
   from debris_suite.evaluation import compare
+  from debris_suite.evaluation import results
+  if args.out:  # Before the work: a file it may not write is refused at once.
+    results.check_new_file(args.out, args.force)
   text = compare.compare(args.other, args.base, args.replicate, show_unchanged=args.unchanged)
   print(text)
   if args.out:
-    pathlib.Path(args.out).write_text(text + '\n')
+    results.write_file(args.out, lambda handle: handle.write(text + '\n'), args.force)
   return 0
 
 
 def _report_command(args) -> int:
   from debris_suite.evaluation import report
-  print(report.write_report(args.folder))
+  text, notes = report.write(args.folder, args.out)
+  print(text)
+  for note in notes:
+    print(f'debris-suite: {note}', file=sys.stderr)
+  if notes:
+    return 0
   folder = pathlib.Path(args.folder)
+  written = pathlib.Path(args.out) if args.out else folder
   if (folder / 'trajectory.npz').exists():
-    print(f'rebuilt {folder / "trajectory.png"} from {folder / "trajectory.npz"}')
-  elif (folder / 'trajectory.png').exists():
+    print(f'rebuilt {written / "trajectory.png"} from {folder / "trajectory.npz"}')
+  elif (folder / 'trajectory.png').exists() and not args.out:
     print(f'{folder / "trajectory.png"} kept as it is: no trajectory.npz to rebuild it from '
           f'(evaluate records one)')
+  if args.out:
+    print(f'summary.md and figures in {written}')
   return 0
 
 
@@ -314,6 +444,8 @@ class _Parser(argparse.ArgumentParser):
 
 def main(argv=None) -> int:
   parser = _Parser(prog='debris-suite', description=__doc__, formatter_class=_Formatter)
+  parser.add_argument('--debug', action='store_true',
+                      help='show the full traceback of an error instead of its one line')
   commands = parser.add_subparsers(dest='command', required=True, metavar='COMMAND',
                                    title='commands', parser_class=_Parser)
   add = commands.add_parser
@@ -343,6 +475,8 @@ def main(argv=None) -> int:
                            'real time); rendering runs about 31 steps/s at 640x480 here')
   render.add_argument('--camera', default='overview',
                       help='overview, follow_net or approach')
+  render.add_argument('--force', action='store_true',
+                      help='replace an existing video (and its poster .png)')
   render.set_defaults(handler=_render_command)
   view = commands.add_parser('view', help="watch an episode in MuJoCo's interactive viewer")
   _add_episode_arguments(view)
@@ -369,11 +503,16 @@ def main(argv=None) -> int:
   evaluate.set_defaults(handler=_evaluate_command)
   report = commands.add_parser('report', help='rebuild table and figures from results')
   report.add_argument('folder')
+  report.add_argument('--out', help='write summary.md and the figures to this folder instead '
+                                    '(default: the results folder; a read-only one is '
+                                    'reported without them)')
   report.set_defaults(handler=_report_command)
   export = commands.add_parser('export', help='write a results store as a flat JSONL or CSV')
   export.add_argument('folder')
   export.add_argument('--format', choices=('jsonl', 'csv'), default='jsonl')
-  export.add_argument('--out', help='file to write (default FOLDER/episodes.FORMAT)')
+  export.add_argument('--out', help='file to write (default FOLDER/episodes.FORMAT); never '
+                                    'a store\'s own file')
+  export.add_argument('--force', action='store_true', help='replace an existing --out file')
   export.set_defaults(handler=_export_command)
   importer = commands.add_parser('import', help='move an episodes.jsonl into the SQLite store')
   importer.add_argument('folder')
@@ -399,28 +538,65 @@ def main(argv=None) -> int:
   comparer.add_argument('--base', required=True, help='the base run (folder or episodes.jsonl)')
   comparer.add_argument('--replicate', help='the base run moved by a replicate shift')
   comparer.add_argument('--out', help='also write the table to this file')
+  comparer.add_argument('--force', action='store_true', help='replace an existing --out file')
   comparer.add_argument('--unchanged', action='store_true',
                         help='add how many paired episodes have identical metrics')
   comparer.set_defaults(handler=_compare_command)
   for sub in commands.choices.values():  # An option without help still shows its default.
+    sub.add_argument('--debug', action='store_true', default=argparse.SUPPRESS,
+                     help='show the full traceback of an error instead of its one line')
     for action in sub._actions:  # pylint: disable=protected-access
       if action.help is None and not any(action.default is skip
                                          for skip in (None, False, argparse.SUPPRESS)):
         action.help = '(default: %(default)s)'
   args = parser.parse_args(argv)
+  from debris_suite.evaluation import sweep  # Its Terminated: what SIGTERM raises here.
+  previous = _on_sigterm(sweep.Terminated)
   try:
     return args.handler(args)
-  except ValueError as error:
-    parser.exit(2, f'debris-suite: error: {_one_line(error)}\n')
-  except OSError as error:  # A path that cannot be read or written.
+  except BaseException as error:  # pylint: disable=broad-except  (each kind in one line)
+    if args.debug or isinstance(error, SystemExit):
+      raise
+    code, line = _said(error, sweep.Terminated)
+    parser.exit(code, line + '\n')
+  finally:
+    if previous is not None:
+      signal.signal(signal.SIGTERM, previous)
+
+
+def _on_sigterm(terminated):
+  """Makes SIGTERM raise `terminated` (a KeyboardInterrupt) in the main thread, as Ctrl-C
+  raises KeyboardInterrupt; returns the handler it replaced (None off the main thread)."""
+  def handler(signum, frame):
+    del signum, frame
+    raise terminated()
+  try:
+    return signal.signal(signal.SIGTERM, handler)
+  except ValueError:  # Not the main thread: signals are not ours to take.
+    return None
+
+
+def _said(error: BaseException, terminated) -> tuple:
+  """(exit status, one line) for an error that reached the command line."""
+  if isinstance(error, KeyboardInterrupt):
+    if isinstance(error, terminated):
+      return 143, 'debris-suite: terminated (SIGTERM)'
+    return 130, 'debris-suite: interrupted (Ctrl-C)'
+  if isinstance(error, ValueError):  # Bad input, named; a user's agent's failure, named.
+    hint = (' (run again with --debug for its traceback)'
+            if type(error).__name__ == 'AgentError' and error.__cause__ is not None else '')
+    return 2, f'debris-suite: error: {_one_line(error)}{hint}'
+  if isinstance(error, OSError):  # A path that cannot be read or written.
     where = f'{error.filename}: ' if error.filename else ''
-    parser.exit(2, f'debris-suite: error: {where}{error.strerror or error}\n')
-  except _rendering_unavailable() as error:  # Unusable MUJOCO_GL: a setup problem, like bad input.
-    parser.exit(2, f'debris-suite: error: {_one_line(error)}\n')
-  except health.SimulationDivergedError as error:
-    parser.exit(3, f'debris-suite: {_one_line(error)}\n')
-  except RuntimeError as error:  # Rendering unavailable, or the render extra missing.
-    parser.exit(4, f'debris-suite: error: {_one_line(error)}\n')
+    return 2, f'debris-suite: error: {where}{error.strerror or error}'
+  if isinstance(error, _rendering_unavailable()):  # Unusable MUJOCO_GL: a setup problem.
+    return 2, f'debris-suite: error: {_one_line(error)}'
+  if isinstance(error, health.SimulationDivergedError):
+    return 3, f'debris-suite: {_one_line(error)}'
+  if isinstance(error, RuntimeError):  # Rendering unavailable, or an extra missing.
+    return 4, f'debris-suite: error: {_one_line(error)}'
+  return 1, (f'debris-suite: error: {type(error).__name__}: {_one_line(error)} (run again '
+             f'with --debug for the traceback)')
 
 
 def _rendering_unavailable():
@@ -429,8 +605,14 @@ def _rendering_unavailable():
   return video.RenderingUnavailableError if video else ()
 
 
+# Advice in others' messages that does not apply here (dm_control's PyMJCF names a flag of
+# its own, which the command line does not have).
+_FOREIGN_ADVICE = re.compile(r';? *run again with --pymjcf_debug for additional debug '
+                             r'information\.?', re.I)
+
+
 def _one_line(error) -> str:
-  return ' '.join(str(error).split())
+  return ' '.join(_FOREIGN_ADVICE.sub('.', str(error)).split())
 
 
 if __name__ == '__main__':

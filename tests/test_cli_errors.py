@@ -98,7 +98,7 @@ def test_bad_render_options_before_any_work(tmp_path, capsys, monkeypatch, optio
     (['run', 'static_capture', '--nodes', '10000'], 'net of 10000 x 10000 nodes'),
     (['run', 'static_capture', '--seed', 'a'], "argument --seed: invalid int value: 'a'"),
     (['run', 'juggle'], "argument task: invalid choice: 'juggle'"),
-    (['scene', '--timestep', '1e-300'], 'physics.timestep_s must be'),
+    (['scene', '--timestep', '1e-300'], '--timestep must be a finite number >= 0.0001 s'),
     (['scene', '--duration', 'inf'], '--duration must be a number'),
     (['report', 'no/such/folder'], 'no results in no/such/folder'),
     (['export', 'no/such/folder'], 'no results in no/such/folder'),

@@ -112,8 +112,13 @@ def render_frame(env, camera: str = 'overview', width: int = 640,
 
 def render_episode(env, agent, out_path, width: int = 640, height: int = 480,
                    fps: float = 25.0, camera: str = 'overview',
-                   progress: bool = True, frame_stride: int | None = None) -> EpisodeResult:
+                   progress: bool = True, frame_stride: int | None = None,
+                   force: bool = False) -> EpisodeResult:
   """Runs one episode and writes it to `out_path` (.mp4), plus a poster frame (.png).
+
+  Both are written to hidden temporary files beside them and renamed into place once the
+  video is complete: a failed or interrupted render leaves nothing, and an existing video
+  (or poster) is replaced only with `force`, and only by a complete one.
 
   Args:
     env: A capture environment (`debris_suite.load`).
@@ -127,11 +132,12 @@ def render_episode(env, agent, out_path, width: int = 640, height: int = 480,
       1 / fps simulated seconds: a faster preview (the video then plays faster than real
       time). Rendering, not physics, sets the pace: about `RENDER_STEPS_PER_S` control
       steps/s at 640x480 and a frame every second step on the development machine.
+    force: Replace an existing video and poster (else refused before any work).
 
   Returns:
     The episode's `EpisodeResult` (the same as without rendering).
   """
-  check_output(out_path, width, height, fps, frame_stride)
+  check_output(out_path, width, height, fps, frame_stride, force=force)
   try:
     import imageio.v2 as imageio  # The optional `render` extra.
   except ImportError as error:
@@ -139,6 +145,7 @@ def render_episode(env, agent, out_path, width: int = 640, height: int = 480,
                        '(from a checkout of debris_suite)') from error
   out_path = pathlib.Path(out_path)
   out_path.parent.mkdir(parents=True, exist_ok=True)
+  partial = out_path.with_name(f'.{out_path.stem}.partial{out_path.suffix}')
   control_step = env.control_timestep()
   total_steps = int(round(env.task.settings.time_limit_s / control_step))
   every = frame_stride or max(1, int(round(1.0 / (fps * control_step))))
@@ -146,21 +153,25 @@ def render_episode(env, agent, out_path, width: int = 640, height: int = 480,
              desc=f'rendering {out_path.name} (~{RENDER_STEPS_PER_S} steps/s at 640x480, '
                   '~16 min per 600 s; --frame-stride N is faster)')
   try:
-    writer = imageio.get_writer(out_path, fps=fps, codec='libx264', quality=7,
+    writer = imageio.get_writer(partial, fps=fps, codec='libx264', quality=7,
                                 macro_block_size=1)
   except OSError as error:
     raise ValueError(f'cannot write {out_path}: {error.strerror or error}') from None
-  recorder = VideoRecorder(writer, imageio, out_path, camera, width, height,
+  recorder = VideoRecorder(writer, imageio, partial, camera, width, height,
                            every=every, bar=bar)
   try:
     with writer:
       result = run_episode(env, agent, observers=(recorder,))
+    if partial.with_suffix('.png').exists():
+      os.replace(partial.with_suffix('.png'), out_path.with_suffix('.png'))
+    os.replace(partial, out_path)
   except BaseException:
     bar.close()
-    try:
-      out_path.unlink()  # No empty or half-written video is left behind.
-    except OSError:
-      pass
+    for path in (partial, partial.with_suffix('.png')):
+      try:
+        path.unlink()  # No empty or half-written video is left behind.
+      except OSError:
+        pass
     raise
   bar.close()
   return result
@@ -208,8 +219,10 @@ class VideoRecorder(Observer):
       self._imageio.imwrite(self._out_path.with_suffix('.png'), self._poster)
 
 
-def check_output(out_path, width, height, fps, frame_stride: int | None = None) -> None:
-  """Raises ValueError for a bad output path, frame size, rate or stride, before anything runs."""
+def check_output(out_path, width, height, fps, frame_stride: int | None = None,
+                 force: bool = False) -> None:
+  """Raises ValueError for a bad output path, frame size, rate or stride, or a video (or its
+  poster) that exists already (unless `force`), before anything runs."""
   if frame_stride is not None and (isinstance(frame_stride, bool) or
                                    not isinstance(frame_stride, int) or frame_stride < 1):
     raise ValueError(f'--frame-stride must be a whole number of control steps >= 1, got '
@@ -227,3 +240,8 @@ def check_output(out_path, width, height, fps, frame_stride: int | None = None) 
     folder = folder.parent
   if not os.access(folder, os.W_OK | os.X_OK):
     raise ValueError(f'cannot write {out_path}: {folder} is not writable')
+  existing = [str(path) for path in (out_path, out_path.with_suffix('.png')) if path.exists()]
+  if existing and not force:
+    raise ValueError(f'--out {out_path}: {" and ".join(existing)} already '
+                     f'{"exists" if len(existing) == 1 else "exist"}; nothing was rendered. '
+                     f'Give --force to replace the video and its poster, or another --out')
