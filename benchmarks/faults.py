@@ -1,8 +1,9 @@
-"""Fault injection for the results store: what was tried, what was lost.
+"""Fault injection for the results store and the command line: what was tried, what was lost.
 
 Run: `python benchmarks/faults.py` (writes `benchmarks/results/faults.md`; `--kills N` and
-`--damage N` set the number of tries). `tests/evaluation/test_faults.py` runs the same faults
-with fewer tries and requires 0 records lost or duplicated and a clear message for each.
+`--damage N` set the number of tries). `tests/evaluation/test_faults.py` and the catalogue in
+`tests/faults/` run the same faults with fewer tries and require 0 records lost or
+duplicated and a clear message for each.
 
 The faults are injected into `debris-suite evaluate`'s own code path (`sweep.evaluate` and
 the SQLite store) run in a child process, with the batch runner replaced by one that yields a
@@ -11,17 +12,25 @@ without minutes of simulation. (`tests/evaluation/test_sweep.py` kills a real si
 `evaluate` too.) After each fault the run is repeated without it and the folder checked: every
 episode of the protocol there exactly once, and every record committed before the fault
 unchanged.
+
+The last three rows are what a user does at the command line (`--cli`: `debris-suite` itself,
+with the same stand-in runner): Ctrl-C or SIGTERM at a random moment; commands that must be
+refused without changing a byte of the store (export over its own files, a changed protocol,
+a 0-byte store); and runs that fail before their first episode, which must leave the folder as
+they found it.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import os
 import pathlib
 import random
 import resource
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
@@ -386,6 +395,254 @@ def damaged_jsonl(tmp, tries: int = 40, rng=None) -> dict:
               f'database' if at_boundary else 'nothing is read from a file with a bad line')
 
 
+# --- The command line's own faults: what a user does (issue 24) ----------------------------
+
+FAULTY_AGENTS = '''"""Agents that fail, for benchmarks/faults.py."""
+import numpy as np
+
+
+def raises(env):
+  raise RuntimeError('this factory fails')
+
+
+def five_numbers(env):
+  return lambda timestep: np.zeros(5)
+
+
+def policy_raises(env):
+  def act(timestep):
+    raise ZeroDivisionError('division by zero')
+  return act
+'''
+
+
+def _cli_child(argv) -> int:
+  """`python benchmarks/faults.py --cli SLEEP ARG...`: `debris-suite ARG...` with the stand-in
+  runner (one made-up outcome every SLEEP s; -1: the runner fails before its first)."""
+  sleep_s = float(argv[0])
+  if sleep_s < 0:
+    def failing(specs, **_):
+      raise RuntimeError('the runner failed before its first episode')
+      yield  # pylint: disable=unreachable
+    batch.run = failing
+  else:
+    batch.run = fake_run(sleep_s)
+  from debris_suite import cli
+  return cli.main(argv[1:])
+
+
+def spawn_cli(argv, sleep_s: float = 0.0, env=None, cwd=None):
+  """`debris-suite ARGV` in a child process with the stand-in runner (`_cli_child`)."""
+  command = [sys.executable, str(pathlib.Path(__file__).resolve()), '--cli', str(sleep_s),
+             *map(str, argv)]
+  return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                          cwd=cwd or ROOT, env=env)
+
+
+def one_line(err: str) -> str:
+  """The last line of a command's stderr (a progress bar's carriage returns dropped)."""
+  lines = [line.rsplit('\r', 1)[-1] for line in err.strip().splitlines()]
+  return lines[-1] if lines else ''
+
+
+def folder_state(folder) -> dict:
+  """Every file under `folder` (a folder included) with its bytes' digest."""
+  folder = pathlib.Path(folder)
+  if not folder.exists():
+    return {}
+  out = {'.': 'folder'}
+  for path in sorted(folder.rglob('*')):
+    out[str(path.relative_to(folder))] = ('folder' if path.is_dir() else
+                                          hashlib.sha256(path.read_bytes()).hexdigest())
+  return out
+
+
+def store_state(folder) -> dict:
+  """The store's own files and their bytes: the database, its WAL and its lock file (SQLite's
+  shared-memory index, `-shm`, is a cache it rebuilds, and not compared)."""
+  return {name: digest for name, digest in folder_state(folder).items()
+          if not name.endswith('-shm')}
+
+
+def signals(tmp, tries: int = 6, rng=None) -> dict:
+  """SIGINT (Ctrl-C) or SIGTERM of `debris-suite evaluate` at a random moment of a run."""
+  rng = rng or random.Random(3)
+  tmp = pathlib.Path(tmp).resolve()  # The children run in the repository root.
+  protocol_path = write_protocol(tmp)
+  lost = duplicated = 0
+  right = before_first = after_run = finished = 0
+  message, wrong = '', []
+  for k in range(tries):
+    sig, code = (signal.SIGINT, 130) if k % 2 == 0 else (signal.SIGTERM, 143)
+    out = pathlib.Path(tmp) / f'signal{k}'
+    child = spawn_cli(['evaluate', protocol_path, '--out', out], 0.03)
+    while child.poll() is None and not (out / results.LOCK_NAME).exists():
+      time.sleep(0.005)
+    # The first lands before any episode, the second after the run (while the report is
+    # written), the others anywhere in the run.
+    time.sleep(0.0 if k == 0 else 2.0 if k == 1 else rng.uniform(0.05, 1.1))
+    child.send_signal(sig)
+    _, err = child.communicate()
+    line = one_line(err)
+    committed = results.read(out) if results.db_path(out).exists() else []
+    if (child.returncode == code and 'Traceback' not in err and
+        (f'{len(committed)} of {EPISODES} episodes are kept in {out}' in line or
+         (not committed and ('before any episode finished' in line or
+                             'before the run began' in line) and not out.exists()) or
+         (f'after the run: all {EPISODES} episodes are in' in line))):
+      right += 1
+      message = line
+    elif child.returncode == 0:
+      finished += 1  # The run and its report were done before the signal came.
+    else:
+      wrong.append(f'exit {child.returncode}: {line}')
+    before_first += not committed
+    after_run += 'after the run' in line
+    final = check_final(protocol_path, out, committed)
+    lost += final['lost']
+    duplicated += final['duplicated']
+  return _row('SIGINT or SIGTERM of evaluate at a random moment', tries, lost, duplicated,
+              f'{right} of {tries} ended in one line with exit 130 / 143 and the number of '
+              f'episodes kept: `{_short(message, 140)}`',
+              f'{before_first} landed before the first episode (nothing left behind), '
+              f'{after_run} after the run (while the report was written); each run resumed to '
+              f'{EPISODES}' + (f'; {finished} came after the command had finished' if finished
+                               else '') +
+              ''.join(f'; NOT RIGHT: `{_short(w, 150)}`' for w in wrong))
+
+
+def refusals(tmp) -> dict:
+  """Commands that must be refused and leave the store's bytes as they were."""
+  tmp = pathlib.Path(tmp).resolve()  # The children run in the repository root.
+  protocol_path = write_protocol(tmp)
+  clean = pathlib.Path(tmp) / 'store'
+  evaluate_fake(protocol_path, clean)
+  killed = pathlib.Path(tmp) / 'killed'
+  child = spawn(protocol_path, killed, 0.02)
+  while _count(killed) < 5 and child.poll() is None:
+    time.sleep(0.01)
+  child.send_signal(signal.SIGKILL)
+  child.wait()
+  empty = pathlib.Path(tmp) / 'empty'
+  empty.mkdir()
+  results.db_path(empty).write_bytes(b'')
+  (pathlib.Path(tmp) / 'changed').mkdir()
+  changed = write_protocol(pathlib.Path(tmp) / 'changed', time_limit_s=2.0)
+  existing = pathlib.Path(tmp) / 'existing.jsonl'
+  existing.write_text('kept\n')
+  other_db = pathlib.Path(tmp) / 'other.db'
+  other_db.write_bytes(results.db_path(clean).read_bytes())
+  cases = [(['export', clean, '--out', clean / name] + force, clean)
+           for name in (results.DB_NAME, results.DB_NAME + '-wal', results.DB_NAME + '-shm',
+                        results.LOCK_NAME) for force in ([], ['--force'])]
+  cases += [(['export', clean, '--out', existing], existing),
+            (['export', clean, '--out', other_db, '--force'], other_db),
+            (['evaluate', changed, '--out', clean], clean),
+            (['evaluate', changed, '--out', killed], killed),
+            (['evaluate', protocol_path, '--out', empty], empty),
+            (['report', empty], empty),
+            (['export', empty, '--out', pathlib.Path(tmp) / 'e.jsonl'], empty)]
+  refused = unchanged = 0
+  messages = []
+  for argv, watched in cases:
+    before = store_state(watched) if watched.is_dir() else watched.read_bytes()
+    child = spawn_cli(argv)
+    _, err = child.communicate()
+    refused += (child.returncode == 2 and 'Traceback' not in err and
+                len(err.strip().splitlines()) == 1)
+    unchanged += before == (store_state(watched) if watched.is_dir() else watched.read_bytes())
+    messages.append(one_line(err))
+  recover = sum('.recover' in m for m in messages[-3:])
+  return _row('refused commands: export over a store\'s own files (with and without --force), '
+              'over an existing file or another database; evaluate of a changed protocol '
+              '(clean store and killed writer); a 0-byte store', len(cases),
+              len(cases) - unchanged, 0,
+              f'{refused} of {len(cases)} refused in one line with exit 2, {unchanged} left the '
+              f'store (or file) byte for byte as it was: `{_short(messages[0], 120)}`',
+              f'the 0-byte store is called empty, never sent to `.recover` ({recover} of 3 '
+              f'mention it); the changed protocol: `{_short(messages[10], 150)}`')
+
+
+def _ray_http_server():
+  """A local HTTP server (the fake Ray head) and its port; the caller terminates it."""
+  with socket.socket() as probe:
+    probe.bind(('127.0.0.1', 0))
+    port = probe.getsockname()[1]
+  server = subprocess.Popen([sys.executable, '-m', 'http.server', str(port), '--bind',
+                             '127.0.0.1'], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+  deadline = time.time() + 20
+  while time.time() < deadline:
+    try:
+      socket.create_connection(('127.0.0.1', port), timeout=1).close()
+      break
+    except OSError:
+      time.sleep(0.05)
+  return server, port
+
+
+def early_failures(tmp) -> dict:
+  """Runs that fail before their first episode: the folder is left as it was found."""
+  tmp = pathlib.Path(tmp).resolve()  # The children run in the repository root.
+  protocol_path = write_protocol(tmp, episodes=2)
+  (tmp / 'faulty_agents.py').write_text(FAULTY_AGENTS)
+  (tmp / 'bad.obj').write_text('v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n')
+  for name, extra in (('mesh.toml', f'"debris.mesh_path" = "{tmp / "bad.obj"}"\n'),
+                      ('direction.toml', 'start_direction = [1e308, 1e308, 1e308]\n')):
+    (tmp / name).write_text(protocol_path.read_text().replace('[grid]', extra + '[grid]'))
+  env = dict(os.environ, PYTHONPATH=str(tmp) + os.pathsep + os.environ.get('PYTHONPATH', ''))
+  try:
+    import ray  # noqa: F401  (the cluster extra)
+    server, port = _ray_http_server()
+  except ImportError:
+    server = port = None
+  cases = [('a factory that raises', ['--agent', 'faulty_agents:raises'], protocol_path, 0.0),
+           ('a factory of the wrong signature', ['--agent', 'os:getcwd'], protocol_path, 0.0),
+           ('a policy returning 5 numbers', ['--agent', 'faulty_agents:five_numbers'],
+            protocol_path, 0.0),
+           ('a policy that raises', ['--agent', 'faulty_agents:policy_raises'], protocol_path,
+            0.0),
+           ('a mesh MuJoCo cannot read', [], tmp / 'mesh.toml', 0.0),
+           ('start_direction 1e308', [], tmp / 'direction.toml', 0.0),
+           ('a runner that fails at once', [], protocol_path, -1)]
+  if port is not None:
+    cases.append(('a Ray address that is an HTTP server',
+                  ['--backend', 'ray', '--address', f'127.0.0.1:{port}'], protocol_path, 0.0))
+  tries = clean = one = 0
+  slowest = ray_s = 0.0
+  try:
+    for k, (what, options, path, sleep_s) in enumerate(cases):
+      for state in ('absent', 'empty', 'other file') if k in (0, 4) else ('absent',):
+        out = tmp / f'early{k}_{state.replace(" ", "_")}' / 'results'
+        if state != 'absent':
+          out.mkdir(parents=True)
+          if state == 'other file':
+            (out / 'notes.txt').write_text('mine\n')
+        before = folder_state(out.parent)
+        start = time.perf_counter()
+        child = spawn_cli(['evaluate', path, '--out', out, *options], sleep_s, env=env)
+        _, err = child.communicate(timeout=120)
+        slowest = max(slowest, time.perf_counter() - start)
+        if '--backend' in options:
+          ray_s = time.perf_counter() - start
+        tries += 1
+        clean += folder_state(out.parent) == before
+        one += (child.returncode in (1, 2, 4) and 'Traceback' not in err and
+                one_line(err).startswith('debris-suite: error:'))
+  finally:
+    if server is not None:
+      server.terminate()
+      server.wait()
+  return _row('a run that fails before its first episode (a failing agent factory or policy, '
+              'one of the wrong signature, an unreadable mesh, start_direction 1e308, a failing '
+              'runner, a Ray address that is an HTTP server)', tries, tries - clean, 0,
+              f'{clean} of {tries} left the folder as found (absent, empty or holding another '
+              f'file), {one} of {tries} said why in one line; slowest {slowest:.1f} s',
+              f'the Ray address (an HTTP server, which accepts TCP) was refused in '
+              f'{ray_s:.1f} s, the command included; every network wait is bounded (27 s at '
+              f'most)' if port is not None else
+              'Ray not installed: the Ray address case was not run')
+
+
 def _short(text, width: int = 150) -> str:
   text = ' '.join(str(text).split()).replace('|', '/')
   return text if len(text) <= width else text[:width - 3] + '...'
@@ -395,7 +652,7 @@ def run_all(tmp, kills: int = 20, damage: int = 40) -> list:
   tmp = pathlib.Path(tmp)
   faults = [lambda d: sigkill(d, kills), two_writers, reader_while_writing, folder_deleted,
             disk_full, read_only, lambda d: damaged_database(d, damage),
-            lambda d: damaged_jsonl(d, damage)]
+            lambda d: damaged_jsonl(d, damage), signals, refusals, early_failures]
   rows = []
   for k, fault in enumerate(faults):
     folder = tmp / f'fault{k}'
@@ -403,18 +660,20 @@ def run_all(tmp, kills: int = 20, damage: int = 40) -> list:
     start = time.perf_counter()
     row = fault(folder)
     row['wall_s'] = time.perf_counter() - start
-    row['ended'] = row['ended'].replace(str(folder), 'TMP')  # Stable across runs.
+    for key in ('ended', 'notes'):  # Stable across runs.
+      row[key] = row[key].replace(str(folder.resolve()), 'TMP').replace(str(folder), 'TMP')
     rows.append(row)
   return rows
 
 
 def markdown(rows, command: str) -> str:
-  lines = ['# Fault injection: the results store', '',
+  lines = ['# Fault injection: the results store and the command line', '',
            f'Regenerate: `{command}` (tests: `python -m pytest -q tests/evaluation/'
-           f'test_faults.py`). A "record lost" is an episode of the protocol missing after '
-           f'the run is repeated without the fault, or a record committed before the fault '
-           f'that changed; for the damage rows, a wrong record returned or a damaged file '
-           f'written to.', '',
+           f'test_faults.py tests/faults`). A "record lost" is an episode of the protocol '
+           f'missing after the run is repeated without the fault, or a record committed '
+           f'before the fault that changed; for the damage rows, a wrong record returned or a '
+           f'damaged file written to; for the refused commands, a store (or file) changed; '
+           f'for the runs that fail before their first episode, anything left behind.', '',
            '| fault | tries | records lost | duplicated | how it ended | wall s |',
            '|---|---|---|---|---|---|']
   for row in rows:
@@ -431,6 +690,8 @@ def markdown(rows, command: str) -> str:
 def main() -> int:
   if len(sys.argv) > 1 and sys.argv[1] == '--child':
     return _child(sys.argv[2:])
+  if len(sys.argv) > 1 and sys.argv[1] == '--cli':
+    return _cli_child(sys.argv[2:])
   parser = argparse.ArgumentParser(description=__doc__)
   parser.add_argument('--kills', type=int, default=20)
   parser.add_argument('--damage', type=int, default=40)
