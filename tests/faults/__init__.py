@@ -1,0 +1,1 @@
+"""The fault catalogue as tests (see conftest.py)."""
