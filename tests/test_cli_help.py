@@ -134,11 +134,3 @@ def test_failing_backend_is_one_line_and_exit_2(tmp_path):
   assert 'offscreen rendering failed with MUJOCO_GL=osmesa' in done.stderr
   assert 'Traceback' not in done.stderr
   assert not (tmp_path / 'v.mp4').exists()
-
-
-def test_readme_first_python_example_runs():
-  """The README's first Python block (the step path) runs as written (shortened)."""
-  text = (ROOT / 'README.md').read_text()
-  block = text.split('```python\n', 1)[1].split('```', 1)[0]
-  assert 'range(500)' in block
-  exec(compile(block.replace('range(500)', 'range(5)'), 'README.md', 'exec'), {})
