@@ -267,11 +267,17 @@ def test_phase_sequence_orient_approach_capture():
   assert result.metrics['first_contact_s'] > 0
 
 
+# The first reading (`legacy`, no longer a preset): a retry on 2 s without contact alone.
+FIRST_READING = {'fsm.envelop_spread_m': None, 'fsm.envelop_speed_m_s': None,
+                 'fsm.loss_distance_m': None, 'fsm.anchor_orienting': False,
+                 'pid.anti_windup': False, 'capture.contact_distance_m': None}
+
+
 @pytest.mark.slow
 def test_a_lost_contact_is_retried():
   """From 5 m above, the edges net bounces off the bus once and comes back (a retry)."""
   env = debris_suite.load('static_capture', net='edges', controller='pid',
-                          start_direction=(0.0, 0.0, 1.0), seed=0)
+                          start_direction=(0.0, 0.0, 1.0), seed=0, **FIRST_READING)
   result = run_episode(env, debris_suite.make_agent(env), record_phases=True)
   changes = [b for a, b in zip(result.phases, result.phases[1:]) if a != b]
   assert changes.count(fsm.CAPTURING) >= 2  # Captured, lost, captured again.
