@@ -1,0 +1,31 @@
+"""The tumbling screens' table is what the committed screens give, and the readings file
+quotes only verdicts that table contains."""
+
+import importlib.util
+import pathlib
+import re
+
+ROOT = pathlib.Path(__file__).parents[2]
+STUDY = ROOT / 'studies' / 'tumbling'
+
+
+def _screens():
+  spec = importlib.util.spec_from_file_location('screens', STUDY / 'screens.py')
+  module = importlib.util.module_from_spec(spec)
+  spec.loader.exec_module(module)
+  return module
+
+
+def test_screens_md_is_generated_from_the_committed_screens():
+  text = _screens().text()
+  assert (STUDY / 'screens.md').read_text() == text + '\n'
+  assert 'not run yet' not in text
+
+
+def test_every_verdict_the_readings_quote_is_in_the_table():
+  table = (STUDY / 'screens.md').read_text()
+  findings = (STUDY / 'READINGS.md').read_text().split('## What the screens measured')[1]
+  quoted = re.findall(r'`(\d+/24 against \d+/24)`', findings)
+  assert len(quoted) >= 8
+  for verdict in quoted:
+    assert verdict in table, verdict
