@@ -25,10 +25,9 @@ def spec_of(record):
   if agent:
     raise ValueError(f'episode {record["id"]} was run by the user agent {agent!r}; rerun it '
                      f'with `evaluate --agent {agent}`')
-  spec = EpisodeSpec.make(record['task'], seed=record['seed'],
+  return EpisodeSpec.make(record['task'], seed=record['seed'],
                           protocol=record.get('protocol', ''),
                           **registry.canonical_params(record['task'], params))
-  return dataclasses.replace(spec, agent=agent)
 
 
 def check_settings(record) -> list:
@@ -111,11 +110,12 @@ def rerun(records, nsim: int = 16, nthread: int = 0):
   """Reruns records on the batch runner; yields a `Rerun` for each, as each finishes."""
   from debris_suite.evaluation.results import jsonable
   from debris_suite.runners import batch
-  by_id = {}
-  for record in records:
-    by_id[spec_of(record).id] = record
-  specs = [spec_of(record) for record in by_id.values()]
-  for outcome in batch.run(specs, nsim=nsim, nthread=nthread):
+  specs = {}
+  for record in records:  # One spec per distinct episode.
+    spec = spec_of(record)
+    specs.setdefault(spec.id, (spec, record))
+  by_id = {spec_id: record for spec_id, (_, record) in specs.items()}
+  for outcome in batch.run([spec for spec, _ in specs.values()], nsim=nsim, nthread=nthread):
     yield Rerun(by_id[outcome.spec.id], outcome.status, int(outcome.steps),
                 jsonable(outcome.metrics))
 
