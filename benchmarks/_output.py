@@ -2,6 +2,8 @@
 
 import pathlib
 
+from debris_suite.evaluation import report
+
 RESULTS = pathlib.Path(__file__).parent / 'results'
 
 
@@ -11,9 +13,5 @@ def default_path(name: str) -> str:
 
 
 def publish(lines, path) -> None:
-  """Prints the lines and writes them, as one markdown file, to `path`."""
-  text = '\n'.join(lines) + '\n'
-  print(text)
-  out = pathlib.Path(path)
-  out.parent.mkdir(parents=True, exist_ok=True)
-  out.write_text(text)
+  """Prints the lines and writes them, as one markdown file, to `path` (`report.publish`)."""
+  report.publish('\n'.join(lines) + '\n', path)

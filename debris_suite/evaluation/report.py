@@ -357,6 +357,15 @@ def versions_table(records) -> str:
   return '\n'.join(lines)
 
 
+def publish(text: str, path) -> None:
+  """Prints `text` and writes it to `path` (a markdown table file), folders made as needed:
+  how the benches and studies publish what they measured."""
+  print(text)
+  out = pathlib.Path(path)
+  out.parent.mkdir(parents=True, exist_ok=True)
+  out.write_text(text)
+
+
 def summary_text(records) -> str:
   """The report's text for a run's records: the table (beside the paper's for the static
   sphere), each distinct episode once where copies exist, agents side by side, and the

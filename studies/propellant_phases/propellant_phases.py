@@ -23,6 +23,7 @@ import pathlib
 import numpy as np
 
 import debris_suite
+from debris_suite.evaluation import report
 from debris_suite.agents import fsm
 from debris_suite.runners import episode as episode_loop
 
@@ -108,10 +109,7 @@ def main():
                    + (f'{thrust:.1f} |' if steps else '- |'))
     lines.append('')
   text = '\n'.join(lines) + '\n'
-  print(text)
-  out = pathlib.Path(args.out)
-  out.parent.mkdir(parents=True, exist_ok=True)
-  out.write_text(text)
+  report.publish(text, args.out)
 
 
 if __name__ == '__main__':

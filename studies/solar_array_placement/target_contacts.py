@@ -22,6 +22,7 @@ import argparse
 import pathlib
 
 import debris_suite
+from debris_suite.evaluation import report
 from debris_suite.entities import debris
 from debris_suite.runners import episode as episode_loop
 
@@ -97,10 +98,7 @@ def main():
       summary.append(f'| {offset:g} | {controller.upper()} | {len(rows)} | {on_array} | '
                      f'{sum(r["captured"] for r in rows)} | {array_only} |')
   text = '\n'.join(intro + summary + [''] + lines) + '\n'
-  print(text)
-  out = pathlib.Path(args.out)
-  out.parent.mkdir(parents=True, exist_ok=True)
-  out.write_text(text)
+  report.publish(text, args.out)
 
 
 if __name__ == '__main__':

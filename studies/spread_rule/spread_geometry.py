@@ -27,6 +27,7 @@ import pathlib
 
 import numpy as np
 
+from debris_suite.evaluation import report
 from debris_suite import geometry
 from debris_suite.entities import debris
 
@@ -128,10 +129,7 @@ def main():
   if any(side <= 0 for side in args.sides):
     parser.error('--sides must be positive')
   text = '\n'.join(['# The 8 m rule against the net\'s side', '', table(args.sides)]) + '\n'
-  print(text)
-  out = pathlib.Path(args.out)
-  out.parent.mkdir(parents=True, exist_ok=True)
-  out.write_text(text)
+  report.publish(text, args.out)
 
 
 if __name__ == '__main__':
