@@ -563,7 +563,7 @@ def refusals(tmp) -> dict:
               f'mention it); the changed protocol: `{_short(messages[10], 150)}`')
 
 
-def _ray_http_server():
+def ray_http_server():
   """A local HTTP server (the fake Ray head) and its port; the caller terminates it."""
   with socket.socket() as probe:
     probe.bind(('127.0.0.1', 0))
@@ -592,7 +592,7 @@ def early_failures(tmp) -> dict:
   env = dict(os.environ, PYTHONPATH=str(tmp) + os.pathsep + os.environ.get('PYTHONPATH', ''))
   try:
     import ray  # noqa: F401  (the cluster extra)
-    server, port = _ray_http_server()
+    server, port = ray_http_server()
   except ImportError:
     server = port = None
   cases = [('a factory that raises', ['--agent', 'faulty_agents:raises'], protocol_path, 0.0),

@@ -3,6 +3,8 @@ within 30 s, in one line naming the address and what answered, before a results 
 exists. Only 127.0.0.1 is used: local servers stand in for a wrong Ray head."""
 
 import contextlib
+import importlib.util
+import pathlib
 import socket
 import subprocess
 import sys
@@ -12,6 +14,11 @@ import time
 import pytest
 
 from debris_suite import limits
+
+_SPEC = importlib.util.spec_from_file_location(
+    'faults', pathlib.Path(__file__).parents[2] / 'benchmarks' / 'faults.py')
+faults = importlib.util.module_from_spec(_SPEC)
+_SPEC.loader.exec_module(faults)
 
 ray_backend = pytest.importorskip('debris_suite.runners.ray_backend')
 pytest.importorskip('ray')
@@ -96,20 +103,8 @@ def test_a_closed_port_is_refused_within_its_bound():
 
 
 def test_an_http_server_as_the_ray_head_fails_in_one_line_and_leaves_no_folder(tmp_path):
-  with socket.socket() as probe:
-    probe.bind(('127.0.0.1', 0))
-    port = probe.getsockname()[1]
-  server = subprocess.Popen([sys.executable, '-m', 'http.server', str(port), '--bind',
-                             '127.0.0.1'], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            cwd=tmp_path)
+  server, port = faults.ray_http_server()  # The faults bench's fake Ray head.
   try:
-    deadline = time.time() + 20
-    while time.time() < deadline:
-      try:
-        socket.create_connection(('127.0.0.1', port), timeout=1).close()
-        break
-      except OSError:
-        time.sleep(0.05)
     out = tmp_path / 'r'
     start = time.perf_counter()
     done = subprocess.run([sys.executable, '-m', 'debris_suite', 'evaluate', 'tasks/smoke.toml',
