@@ -70,6 +70,12 @@ def require_timestep(name: str, value) -> None:
     raise ValueError(f'{name} must be a finite number >= {MIN_TIMESTEP_S} s, got {value!r}')
 
 
+def whole_steps(seconds: float, timestep_s: float) -> int:
+  """`seconds` as whole steps of `timestep_s`, round(seconds / timestep_s), at least 1: how
+  a time threshold given in seconds (`fsm.contact_loss_s`, `capture.hold_s`) is counted."""
+  return max(1, round(seconds / timestep_s))
+
+
 def require_time_limit(name: str, value) -> None:
   """Raises ValueError unless 0 < value <= MAX_TIME_LIMIT_S."""
   if (not isinstance(value, (int, float)) or isinstance(value, bool) or

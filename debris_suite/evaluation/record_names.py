@@ -7,12 +7,18 @@ with; new ones are written with today's names.
 
 from __future__ import annotations
 
+from debris_suite.suite.capture import CaptureCriteria
+
 # The one translation of names and values records were written with before they changed,
 # applied when a record is read back for a rerun or a settings check (committed records
 # keep what they were written with; new ones are written with today's names):
 # * Times in control steps became seconds (steps x control_timestep_s; the machine counts
 #   round(s / control_timestep_s) steps): `fsm.contact_loss_steps` -> `fsm.contact_loss_s`,
-#   `fsm.closing_timeout_steps` -> `fsm.closing_timeout_s`.
+#   `fsm.closing_timeout_steps` -> `fsm.closing_timeout_s`; the capture test's hold in
+#   physics steps became seconds (steps x physics_timestep_s; counted round(s / physics
+#   step)): `capture.hold_steps` -> `capture.hold_s` (`task.criteria.hold_s`). A record
+#   that left it at its old default of 200 steps held 200 physics steps, 4 s only at 20 ms:
+#   at another step its params gain the `capture.hold_s` it ran with.
 # * The printed SMC law became its own controller: `smc.printed_law = True` with
 #   `controller = 'smc'` -> `controller = 'smc_printed'` (the same `SmcGains`, its `smc.`
 #   overrides as `smc_printed.`); `smc.printed_law = False` is the 'smc' law itself.
@@ -22,6 +28,7 @@ STEPS_TO_SECONDS = {'contact_loss_steps': 'contact_loss_s',
                     'closing_timeout_steps': 'closing_timeout_s'}
 PRINTED_LAW = ('smc', 'printed_law', 'smc_printed')  # Old controller, flag, new controller.
 OLD_GAINS = {'pid': 'pid_gains', 'smc': 'smc_gains'}  # Controller -> its old field.
+PHYSICS_STEPS_TO_SECONDS = {'hold_steps': 'hold_s'}  # Capture criteria, physics steps.
 
 
 def _in_seconds(steps, control_timestep_s):
@@ -33,30 +40,47 @@ def translated(record: dict) -> dict:
   written with today's names comes back equal."""
   params = dict(record['params'])
   old, flag, new = PRINTED_LAW
-  task = (record.get('settings') or {}).get('task')
+  settings = record.get('settings') or {}
+  task = settings.get('task')
   dt = params.get('control_timestep_s', task and task['control_timestep_s'])  # Times' step.
+  physics_dt = params.get('physics_timestep_s',
+                          settings and settings['scene']['physics']['timestep_s'])
   printed = params.pop(f'{old}.{flag}', False)
   if printed and params.get('controller') == old:
     params = {(f'{new}.{key[len(old) + 1:]}' if key.startswith(f'{old}.') else key): value
               for key, value in params.items()}
     params['controller'] = new
-  for steps, seconds in STEPS_TO_SECONDS.items():
-    if f'fsm.{steps}' in params:
-      params[f'fsm.{seconds}'] = _in_seconds(params.pop(f'fsm.{steps}'), dt)
+  params = _in_seconds_of(params, STEPS_TO_SECONDS, dt, 'fsm.')
+  params = _in_seconds_of(params, PHYSICS_STEPS_TO_SECONDS, physics_dt, 'capture.')
+  held = task and task['criteria'].get('hold_steps')  # Stored in steps: an old record.
+  if held is not None and 'capture.hold_s' not in params and (
+      held * physics_dt != CaptureCriteria().hold_s):
+    params['capture.hold_s'] = held * physics_dt  # The old default, at another step.
   out = dict(record, params=params)
-  if task is not None and 'controller_gains' not in task:
-    out['settings'] = dict(record['settings'], task=_translated_task(task))
+  if task is not None:
+    out['settings'] = dict(settings, task=_translated_task(
+        task, settings['scene']['physics']['timestep_s']))
   return out
 
 
-def _translated_task(task: dict) -> dict:
+def _in_seconds_of(group: dict, table: dict, timestep_s: float, prefix: str = '') -> dict:
+  """`group` with each `prefix` + field of `table` (a time in steps of `timestep_s`)
+  renamed to its field in seconds."""
+  group = dict(group)
+  for steps, seconds in table.items():
+    if prefix + steps in group:
+      group[prefix + seconds] = _in_seconds(group.pop(prefix + steps), timestep_s)
+  return group
+
+
+def _translated_task(task: dict, physics_timestep_s: float) -> dict:
   task = dict(task)
-  dt = task['control_timestep_s']
-  machine = dict(task['state_machine'])
-  for steps, seconds in STEPS_TO_SECONDS.items():
-    if steps in machine:
-      machine[seconds] = _in_seconds(machine.pop(steps), dt)
-  task['state_machine'] = machine
+  task['state_machine'] = _in_seconds_of(task['state_machine'], STEPS_TO_SECONDS,
+                                         task['control_timestep_s'])
+  task['criteria'] = _in_seconds_of(task['criteria'], PHYSICS_STEPS_TO_SECONDS,
+                                    physics_timestep_s)
+  if 'controller_gains' in task:
+    return task  # Written after the gains were the running controller's.
   old, flag, new = PRINTED_LAW
   gains = {name: dict(task.pop(key)) for name, key in OLD_GAINS.items() if key in task}
   if gains.get(old, {}).pop(flag, False) and task['controller'] == old:

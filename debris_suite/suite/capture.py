@@ -2,7 +2,7 @@
 
 Capture (paper, "Experimental protocol"): contact between the net and the debris, the four
 satellites within 8 m of each other, and the net's barycentre velocity within 0.1 m/s of the
-debris's, all held for 200 consecutive physics steps.
+debris's, all held for 200 consecutive physics steps (`CaptureCriteria.hold_s`: 4 s at the paper's 20 ms).
 """
 
 from __future__ import annotations
@@ -27,7 +27,9 @@ class CaptureCriteria:
   Attributes:
     max_satellite_spread_m: Largest allowed spread of the satellites, m, measured by `spread`.
     max_relative_speed_m_s: Largest allowed |v_net - v_debris|, m/s.
-    hold_steps: Consecutive steps the conditions must hold.
+    hold_s: How long the conditions must hold, s, counted in whole consecutive physics
+      steps (round(hold_s / physics step), `limits.whole_steps`: 200 at the paper's 20 ms
+      step, 800 at 5 ms).
     barycentre: Whose barycentre velocity is compared with the debris's: 'system' (the net's
       nodes with the satellites they carry, mass-weighted: 1400 of its 1410 kg are the
       satellites) or 'net' (the net's nodes alone, each of equal mass). The paper says "the
@@ -52,7 +54,7 @@ class CaptureCriteria:
 
   max_satellite_spread_m: float = 8.0
   max_relative_speed_m_s: float = 0.1
-  hold_steps: int = 200
+  hold_s: float = 4.0
   barycentre: str = 'system'
   spread: str = 'pairwise'
   contact_distance_m: float | None = None
@@ -61,7 +63,7 @@ class CaptureCriteria:
   def __post_init__(self):
     validation.require_positive('capture.max_satellite_spread_m', self.max_satellite_spread_m)
     validation.require_positive('capture.max_relative_speed_m_s', self.max_relative_speed_m_s)
-    validation.require_int_at_least('capture.hold_steps', self.hold_steps, 1)
+    validation.require_positive('capture.hold_s', self.hold_s)
     validation.require_choice('capture.barycentre', self.barycentre, BARYCENTRES)
     validation.require_choice('capture.spread', self.spread, geometry.SPREAD_MEASURES)
     validation.require_positive_or_none('capture.contact_distance_m', self.contact_distance_m)

@@ -13,7 +13,7 @@ import dataclasses
 
 import numpy as np
 
-from debris_suite import batch_state, geometry
+from debris_suite import batch_state, geometry, limits
 from debris_suite.agents import fsm
 from debris_suite.suite import capture
 from debris_suite.suite.metrics import EpisodeMetrics
@@ -79,7 +79,10 @@ class CaptureLogic:
     self._guidance_on = task_settings.guidance_mode == 'on'
     self._side_length_m = side_length_m
     self._contact_addresses = np.asarray(contact_addresses)
-    self._hold_time_s = self._criteria.hold_steps * spacecraft.timestep_s
+    # The hold, counted in physics steps, and the time it spans (the start of the hold is
+    # the capture time).
+    self._hold_steps = limits.whole_steps(self._criteria.hold_s, spacecraft.timestep_s)
+    self._hold_time_s = self._hold_steps * spacecraft.timestep_s
     self.batch = batch
     self.machine = fsm.MachineState.initial(batch)
     self.state = CaptureState.initial(batch)
@@ -259,16 +262,16 @@ class CaptureLogic:
                      thrust_n) -> None:
     state.in_contact = self.net_contacts(sensordata) > 0
     corners = self.corners(qpos)
-    first = state.in_contact & np.isnan(state.first_contact_s)
-    if first.any():
-      positions = self._spacecraft.index.positions(qpos)
-      state.first_contact_s = np.where(first, time_s, state.first_contact_s)
-      area = capture.effective_area(corners, positions[:, 1:].mean(axis=1), positions[:, 0])
-      state.effective_area_m2 = np.where(first, area, state.effective_area_m2)
+    first = np.flatnonzero(state.in_contact & np.isnan(state.first_contact_s))
+    if len(first):  # Only the rows touching for the first time (each row's own arithmetic).
+      positions = self._spacecraft.index.positions(qpos[first])
+      state.first_contact_s[first] = np.asarray(time_s)[first]
+      state.effective_area_m2[first] = capture.effective_area(
+          corners[first], positions[:, 1:].mean(axis=1), positions[:, 0])
     met = self._met(state.in_contact, qpos, qvel, body_mass, corners)
     state.hold = capture.update_hold(state.hold, met)
     state.peak_thrust_n = np.maximum(state.peak_thrust_n, geometry.norm(thrust_n).max(axis=-1))
-    done = ~state.captured & (state.hold >= self._criteria.hold_steps)
+    done = ~state.captured & (state.hold >= self._hold_steps)
     state.time_to_capture_s = np.where(done, time_s - self._hold_time_s, state.time_to_capture_s)
     state.captured = state.captured | done
 

@@ -48,7 +48,10 @@ _STIFF = {'physics.disable_flags': ['refsafe'], 'net.edge_impedance_min': 0.999,
 SETTINGS = {
     'default': {},
     'stiff_20ms': {**_STIFF, 'net.edge_timeconst_s': 0.0005},
-    'stiff_5ms': {**_STIFF, 'net.edge_timeconst_s': 0.001, 'physics_timestep_s': 0.005},
+    # Run with the capture hold of 200 physics steps it had then (1 s at 5 ms), as the
+    # edges_stiff_5ms protocol it is checked against.
+    'stiff_5ms': {**_STIFF, 'net.edge_timeconst_s': 0.001, 'physics_timestep_s': 0.005,
+                  'capture.hold_s': 1.0},
 }
 THRESHOLDS = (0.001, 0.01)  # Strains whose share of steps the table reports: 0.1 %, 1 %.
 

@@ -60,6 +60,13 @@ def test_old_names_are_read_through_one_translation():
   improved = results.read(ROOT / 'studies/improved_guidance/results/static_sphere_improved')[0]
   machine = reproduce.translated(improved)['settings']['task']['state_machine']
   assert machine['closing_timeout_s'] == 60.0 and 'closing_timeout_steps' not in machine
+  stretch = ROOT / 'studies/net_stretch/results'
+  held = reproduce.translated(results.read(stretch / 'edges_stiff_5ms_hold4s')[0])
+  assert held['params']['capture.hold_s'] == 4.0 and 'capture.hold_steps' not in held['params']
+  assert held['settings']['task']['criteria']['hold_s'] == 4.0  # 800 steps of 5 ms.
+  short = reproduce.translated(results.read(stretch / 'edges_stiff_5ms')[0])
+  assert short['params']['capture.hold_s'] == 1.0  # The old default: 200 steps of 5 ms.
+  assert 'capture.hold_s' not in reproduce.translated(improved)['params']  # 4 s at 20 ms.
   new = {'params': now['params'], 'settings': now['settings']}
   assert reproduce.translated(new) == new  # Today's names come back as they are.
 

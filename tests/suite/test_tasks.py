@@ -306,7 +306,7 @@ def test_the_traced_capture_conditions_are_the_ones_the_hold_counts():
                           time_limit_s=20.0, **{'capture.contact_distance_m': None,  # MuJoCo's.
                                                'capture.max_satellite_spread_m': 30.0,
                                                'capture.max_relative_speed_m_s': 1.0,
-                                               'capture.hold_steps': 1000})
+                                               'capture.hold_s': 20.0})
   agent, timestep = debris_suite.make_agent(env), env.reset()
   logic, physics, hold, seen = env.task.logic, env.physics, 0, set()
   while not timestep.last():
