@@ -83,9 +83,14 @@ def distance_to_boxes(points_m: np.ndarray, centres_m: np.ndarray, half_sizes_m:
 
 
 def max_pairwise_distance(points_m: np.ndarray) -> np.ndarray:
-  """Largest distance between any two of K points, (..., K, 3) -> (...,) m."""
-  difference = points_m[..., :, None, :] - points_m[..., None, :, :]
-  return norm(difference).max(axis=(-1, -2))
+  """Largest distance between any two of K points, (..., K, 3) -> (...,) m: each pair once
+  (|p_i - p_j| and |p_j - p_i| have the same bits; a point's own distance is 0)."""
+  count = points_m.shape[-2]
+  if count < 2:
+    return np.zeros(points_m.shape[:-2])
+  first, second = np.triu_indices(count, 1)
+  difference = points_m.take(first, axis=-2) - points_m.take(second, axis=-2)
+  return norm(difference).max(axis=-1)
 
 
 def max_side_length(points_m: np.ndarray) -> np.ndarray:

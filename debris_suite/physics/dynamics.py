@@ -30,32 +30,44 @@ ROW_BLOCK = 256  # Rows per block of the orbital force: its arrays stay in the c
 
 def external_forces(index: PointMassIndex, orbit_settings: orbit.OrbitSettings,
                     qpos: np.ndarray, qvel: np.ndarray, body_mass: np.ndarray,
-                    time_s, reference: orbit.ReferenceTable | None = None) -> np.ndarray:
+                    time_s, reference: orbit.ReferenceTable | None = None,
+                    out: np.ndarray | None = None) -> np.ndarray:
   """Orbital force m a(x, v, t) on every point mass, (B, P, 3) N, from (B, nq), (B, nv).
 
   `reference`, a table of the reference orbit at the step's times (B,) s, spares solving
   Kepler's equation at every step; the force is the same with or without it. More than
   2 `ROW_BLOCK` rows are computed a block of rows at a time (each row's arithmetic is its
-  own, so the bits are the same).
+  own, so the bits are the same). `out` (B, P, 3): written and returned instead of a new
+  array.
   """
+  shape = qpos.shape[:-1] + (len(index.body_ids), 3)
+  forces = np.empty(shape) if out is None else out
   if orbit_settings.model == 'none':
-    return np.zeros(qpos.shape[:-1] + (len(index.body_ids), 3))
+    forces[...] = 0.0
+    return forces
   if qpos.ndim == 2 and len(qpos) > 2 * ROW_BLOCK:
-    forces = np.empty((len(qpos), len(index.body_ids), 3))
     time_s = np.asarray(time_s)
+    known = _reference_at(orbit_settings, reference, time_s)
     for start in range(0, len(qpos), ROW_BLOCK):
       rows = slice(start, start + ROW_BLOCK)
-      forces[rows] = _orbital_forces(index, orbit_settings, qpos[rows], qvel[rows],
-                                     body_mass[rows], time_s[rows], reference)
+      _orbital_forces(index, orbit_settings, qpos[rows], qvel[rows], body_mass[rows],
+                      time_s[rows], None if known is None else known.rows(rows), forces[rows])
     return forces
-  return _orbital_forces(index, orbit_settings, qpos, qvel, body_mass, time_s, reference)
+  return _orbital_forces(index, orbit_settings, qpos, qvel, body_mass, time_s,
+                         _reference_at(orbit_settings, reference, time_s), forces)
 
 
-def _orbital_forces(index, orbit_settings, qpos, qvel, body_mass, time_s, reference):
-  known = None if reference is None or orbit_settings.model == 'cw' else reference.at(time_s)
+def _reference_at(orbit_settings, reference, time_s):
+  """The reference orbit at `time_s` from the table, or None (cw, or no table)."""
+  if reference is None or orbit_settings.model in ('cw', 'none'):
+    return None
+  return reference.at(time_s)
+
+
+def _orbital_forces(index, orbit_settings, qpos, qvel, body_mass, time_s, known, out):
   acceleration = orbit.acceleration(orbit_settings, index.positions(qpos),
                                     index.velocities(qvel), time_s, known)
-  return np.multiply(acceleration, index.masses(body_mass)[..., None], out=acceleration)
+  return np.multiply(acceleration, index.masses(body_mass)[..., None], out=out)
 
 
 class SpacecraftModel:
@@ -98,12 +110,32 @@ class SpacecraftModel:
     return propulsion.clip_thrust(command_n, self.satellite.thrust_limit_n, propellant_kg,
                                   self.satellite.specific_impulse_s, self.timestep_s)
 
-  def forces(self, qpos, qvel, body_mass, time_s, thrust_n):
-    """(total force, orbital force) on every point mass, both (B, P, 3) N."""
-    orbital = external_forces(self.index, self.orbit, qpos, qvel, body_mass, time_s,
-                              self.reference)
-    total = orbital.copy()
-    total[:, self.corner_rows] += thrust_n
+  def forces(self, qpos, qvel, body_mass, time_s, thrust_n, out=None, xfrc_applied=None):
+    """(total force, orbital force) on every point mass, both (B, P, 3) N.
+
+    Args:
+      qpos, qvel, body_mass, time_s: The state, (B, nq), (B, nv), (B, nbody) kg, (B,) s.
+      thrust_n: Thrust of the corners, (B, 4, 3) N.
+      out: (total, orbital) arrays (B, P, 3) to write and return instead of new ones.
+      xfrc_applied: (B, nbody, 6): the total force also written there (`write_forces`).
+        A block of `ROW_BLOCK` rows at a time: each row's arithmetic is its own (the same
+        bits), and a block's arrays stay in the caches from the force to the write.
+    """
+    if out is None:
+      shape = (len(qpos), len(self.index.body_ids), 3)
+      out = np.empty(shape), np.empty(shape)
+    total, orbital = out
+    time_s = np.asarray(time_s)
+    step = ROW_BLOCK if len(qpos) > 2 * ROW_BLOCK else max(len(qpos), 1)
+    for start in range(0, len(qpos), step):
+      rows = slice(start, start + step)
+      external_forces(self.index, self.orbit, qpos[rows], qvel[rows], body_mass[rows],
+                      time_s[rows], self.reference, out=orbital[rows])
+      block = total[rows]
+      np.copyto(block, orbital[rows])
+      block[:, self.corner_rows] += thrust_n[rows]
+      if xfrc_applied is not None:
+        self.index.write_forces(xfrc_applied[rows], block)
     return total, orbital
 
   def spend(self, propellant_kg: np.ndarray, thrust_n: np.ndarray) -> np.ndarray:
@@ -114,7 +146,7 @@ class SpacecraftModel:
   # The step path (module docstring): before mj_step, then after it.
 
   def apply_forces(self, command_n, propellant_kg, qpos, qvel, body_mass, time_s,
-                   xfrc_applied, rows=None):
+                   xfrc_applied, rows=None, out=None):
     """Before `mj_step`: clips the command and writes thrust and orbital force.
 
     Args:
@@ -127,6 +159,7 @@ class SpacecraftModel:
       xfrc_applied: (B, nbody, 6), written in place (forces of the point masses' bodies).
       rows: Boolean mask (B,) of the simulations that step; the others get no thrust.
         None for all.
+      out: (total, orbital) (B, P, 3) arrays to reuse (`forces`), or None for new ones.
 
     Returns:
       (thrust delivered (B, 4, 3) N, orbital force (B, P, 3) N, total force (B, P, 3) N).
@@ -134,8 +167,8 @@ class SpacecraftModel:
     thrust = self.clip(command_n, propellant_kg)
     if rows is not None and not rows.all():  # All rows: the mask would change nothing.
       thrust = np.where(rows[:, None, None], thrust, 0.0)
-    total, orbital = self.forces(qpos, qvel, body_mass, time_s, thrust)
-    self.index.write_forces(xfrc_applied, total)
+    total, orbital = self.forces(qpos, qvel, body_mass, time_s, thrust, out,
+                                 xfrc_applied)
     return thrust, orbital, total
 
   def spend_propellant(self, propellant_kg, thrust_n, body_mass, body_inertia, rows=None):
@@ -242,12 +275,18 @@ class HostPropulsion:
 
   def __init__(self, spacecraft: SpacecraftModel):
     self.spacecraft = spacecraft
+    self._buffers = None  # (total, orbital) (B, P, 3) N, reused from step to step.
 
   def before(self, stepper, command_n, propellant_kg, time_s, rows=None):
     """Before the step: (thrust (B, 4, 3) N, orbital force (B, P, 3) N, total (B, P, 3) N),
-    written into `stepper.xfrc`."""
+    written into `stepper.xfrc`. The two force arrays are this object's, rewritten at the
+    next call (`PhysicsStep` keeps only the last)."""
+    shape = (len(stepper.qpos), len(self.spacecraft.index.body_ids), 3)
+    if self._buffers is None or self._buffers[0].shape != shape:
+      self._buffers = np.empty(shape), np.empty(shape)
     return self.spacecraft.apply_forces(command_n, propellant_kg, stepper.qpos, stepper.qvel,
-                                        stepper.body_mass, time_s, stepper.xfrc, rows=rows)
+                                        stepper.body_mass, time_s, stepper.xfrc, rows=rows,
+                                        out=self._buffers)
 
   def after(self, stepper, propellant_kg, thrust_n, total_n, rows=None):
     """After the step: (propellant left (B, 4) kg, thrust, total force), masses written."""
@@ -318,7 +357,9 @@ class PhysicsStep:
       reasons[row] = (reason, float(before[row]))
     self.propellant, self.thrust, self.total = self.propulsion.after(
         stepper, self.propellant, self.thrust, self.total, rows)
-    causes = health.step_causes(stepper.qpos, stepper.qvel, stepper.time, before,
+    # A device propulsion may check the step on its device (the same rules, `step_causes`).
+    step_causes = getattr(self.propulsion, 'step_causes', health.step_causes)
+    causes = step_causes(stepper.qpos, stepper.qvel, stepper.time, before,
                                 self.spacecraft.timestep_s, self.total, self._warnings_before,
                                 stepper.warnings())
     bad = ~failed & (causes != '')

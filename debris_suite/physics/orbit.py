@@ -86,6 +86,11 @@ class ReferenceState:
   anomaly_rate_rad_s: np.ndarray
   anomaly_accel_rad_s2: np.ndarray
 
+  def rows(self, rows) -> 'ReferenceState':
+    """The state at the times `rows` (an index or slice of the leading axis) picks."""
+    return ReferenceState(self.radius_m[rows], self.anomaly_rate_rad_s[rows],
+                          self.anomaly_accel_rad_s2[rows])
+
 
 KEPLER_ITERATIONS = 12  # Newton steps; a fixed count keeps every batch row bit-identical.
 
@@ -131,7 +136,8 @@ class ReferenceTable:
   in one `reference_state` call; the arithmetic is elementwise, so every value has the bits a
   call at that time alone gives, and a time off the grid is simply computed when it comes.
   Looking times up is a Python loop over the rows, so more than `max_rows` rows (a large
-  batch, where the vectorised solution costs little per row) are computed directly.
+  batch, where the vectorised solution costs little per row) are computed directly, each
+  distinct time once.
 
   Args:
     settings: The reference orbit.
@@ -165,7 +171,12 @@ class ReferenceTable:
     """The reference orbit at times (B,) s, as `reference_state(settings, time_s)`."""
     time_s = np.asarray(time_s, dtype=float)
     if len(time_s) > self._max_rows:
-      return reference_state(self._settings, time_s)
+      # Many rows share a time (episodes started together): each distinct time solved
+      # once; elementwise, so the same bits as solving every row.
+      times, inverse = np.unique(time_s, return_inverse=True)
+      if 2 * len(times) > len(time_s):
+        return reference_state(self._settings, time_s)
+      return reference_state(self._settings, times).rows(inverse)
     rows = []
     for time in time_s.tolist():
       state = self._states.get(time)
