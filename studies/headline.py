@@ -18,8 +18,14 @@ STATIC = {
     'paper, 1 um replicate': ROOT / 'paper_fidelity/results/static_sphere_paper_r1',
     'improved': ROOT / 'improved_guidance/results/static_sphere_improved',
 }
-TUMBLING = ROOT / 'tumbling/results/tumbling_paper'
-TEN_METRES = ROOT / 'ten_metres/results/static_sphere_10m_all_cells'
+TUMBLING = {
+    'paper': ROOT / 'tumbling/results/tumbling_paper',
+    'improved': ROOT / 'tumbling/results/tumbling_improved',
+}
+TEN_METRES = {
+    'paper': ROOT / 'ten_metres/results/static_sphere_10m_all_cells',
+    'improved': ROOT / 'ten_metres/results/static_sphere_10m_improved',
+}
 
 
 def _rows(folder) -> dict:
@@ -44,29 +50,44 @@ def static_table() -> str:
   return '\n'.join(lines)
 
 
-def tumbling_table() -> str:
-  """The paper reading over the tumbling grid, each distinct episode once."""
-  records = report.distinct(results.read(TUMBLING))
-  lines = ['| controller | net | distinct episodes | captured % [95 %], kg per capture |',
-           '|---|---|---|---|']
-  for row in report.summary(records):
-    lines.append(f'| {row["controller"].upper()} | {row["net"]} | {row["episodes"]} | '
-                 f'{_cell(row)} |')
+def _runs_table(runs: dict, distinct: bool = False) -> str:
+  """Per cell, one column per run: captured % [95 %], kg per capture (episodes in the header).
+
+  Args:
+    runs: Column name -> results folder; folders that hold no records yet are left out.
+    distinct: Count each distinct episode once (the tumbling grid's alpha-0 copies).
+  """
+  read = {name: results.read(folder) for name, folder in runs.items()
+          if (pathlib.Path(folder) / 'episodes.jsonl').exists()}
+  rows = {name: {(row['controller'], row['net']): row
+                 for row in report.summary(report.distinct(records) if distinct else records)}
+          for name, records in read.items()}
+  first = next(iter(rows.values()))
+  lines = ['| controller | net | ' + ' | '.join(
+               f'`{name}` ({next(iter(cells.values()))["episodes"]} per cell)'
+               for name, cells in rows.items()) + ' |',
+           '|---|---|' + '---|' * len(rows)]
+  for key in first:
+    lines.append(f'| {key[0].upper()} | {key[1]} | ' +
+                 ' | '.join(_cell(cells[key]) if key in cells else '-' for cells in rows.values()) +
+                 ' |')
   return '\n'.join(lines)
+
+
+def tumbling_table() -> str:
+  """The tumbling grid under each reading, each distinct episode once."""
+  return _runs_table(TUMBLING, distinct=True)
 
 
 def ten_metre_table() -> str:
-  lines = ['| controller | net | episodes | captured % [95 %], kg per capture |',
-           '|---|---|---|---|']
-  for row in report.summary(results.read(TEN_METRES)):
-    lines.append(f'| {row["controller"].upper()} | {row["net"]} | {row["episodes"]} | '
-                 f'{_cell(row)} |')
-  return '\n'.join(lines)
+  """The 10 m starts under each reading."""
+  return _runs_table(TEN_METRES)
 
 
 def versions_line() -> str:
-  labels = sorted({provenance.label(r['versions']) for folder in (*STATIC.values(), TUMBLING,
-                                                                   TEN_METRES)
+  folders = (*STATIC.values(), *TUMBLING.values(), *TEN_METRES.values())
+  labels = sorted({provenance.label(r['versions']) for folder in folders
+                   if (pathlib.Path(folder) / 'episodes.jsonl').exists()
                    for r in results.read(folder)})
   plain = sorted({label.split(', commit')[0] for label in labels})
   return f'Made on {"; ".join(plain)} (`constraints.txt` pins them).'
@@ -76,9 +97,10 @@ def text() -> str:
   return '\n'.join([
       '**Static sphere, 5 m** (200 starts x 3 nets x 2 controllers; `paper`: our faithful '
       'reading, the default; `improved`: ours, beyond the paper):', '', static_table(), '',
-      '**Tumbling** (`paper` reading; spin 0-3 deg/s x alpha 0-90 deg x 4 beta):', '',
+      '**Tumbling** (spin 0-3 deg/s x alpha 0-90 deg x 4 beta; each distinct episode once):',
+      '',
       tumbling_table(), '',
-      '**10 m start** (`paper` reading; the 200 starts at 10 m x 3 nets x 2 controllers; '
+      '**10 m start** (the 200 starts at 10 m x 3 nets x 2 controllers; '
       'the paper: "the success rate drops to 93.5 %", no cell named; 5 m against 10 m per '
       'cell: `studies/ten_metres/distance.md`):', '',
       ten_metre_table(), '', versions_line()])
