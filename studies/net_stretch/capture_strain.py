@@ -15,6 +15,8 @@ Run (each setting a resumable JSONL under results/, then the table):
   python studies/net_stretch/capture_strain.py run default
   python studies/net_stretch/capture_strain.py run stiff_20ms
   python studies/net_stretch/capture_strain.py run stiff_5ms
+  python studies/net_stretch/capture_strain.py run stiff_2p5ms   # the step halved again
+  python studies/net_stretch/capture_strain.py run default_5ms   # the default constraint at 5 ms
   python studies/net_stretch/capture_strain.py report
 
 `report` writes `results/capture_strain.md` from the JSONL files (never typed).
@@ -52,6 +54,10 @@ SETTINGS = {
     # edges_stiff_5ms protocol it is checked against.
     'stiff_5ms': {**_STIFF, 'net.edge_timeconst_s': 0.001, 'physics_timestep_s': 0.005,
                   'capture.hold_s': 1.0},
+    # What the step does and what the constraint does, apart (the paper's 4 s hold): the
+    # stiff constraint of stiff_5ms at half its step, and the default constraint at 5 ms.
+    'stiff_2p5ms': {**_STIFF, 'net.edge_timeconst_s': 0.001, 'physics_timestep_s': 0.0025},
+    'default_5ms': {'physics_timestep_s': 0.005},
 }
 THRESHOLDS = (0.001, 0.01)  # Strains whose share of steps the table reports: 0.1 %, 1 %.
 
