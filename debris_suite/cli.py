@@ -84,7 +84,7 @@ _EPISODE_FLAGS = {
     'spin_deg_s': ('--spin', ('spin_deg_s',)), 'alpha_deg': ('--alpha', ('alpha_deg',)),
     'beta_deg': ('--beta', ('beta_deg',)), 'preset': ('--preset', ('preset',)),
     'guidance': ('--guidance', ('guidance',)),
-    'guidance_mode': ('--guidance-mode', ('guidance_mode',)),
+    'run_state_machine': ('--no-state-machine', ('run_state_machine',)),
     'reward': ('--reward', ('reward',)),
 }
 
@@ -109,7 +109,8 @@ def _flag_params(args) -> dict:
       net=args.net, nodes=args.nodes, controller=args.controller, orbit=args.orbit,
       time_limit_s=args.time_limit, start=args.start, spin_deg_s=args.spin,
       alpha_deg=args.alpha, beta_deg=args.beta, preset=args.preset,
-      guidance=args.guidance, guidance_mode=args.guidance_mode, reward=args.reward).items()
+      guidance=args.guidance, run_state_machine=args.run_state_machine,
+      reward=args.reward).items()
           if value is not None}
 
 
@@ -413,9 +414,9 @@ def _add_episode_arguments(parser) -> None:
   parser.add_argument('--guidance', choices=tuple(GUIDANCE_PRESETS),
                       help=f'the reading of the paper\'s controller (default: {DEFAULT_GUIDANCE}; '
                            'improved: ours, beyond the paper)')
-  parser.add_argument('--guidance-mode', choices=('on', 'off'),
-                      help="'off': no state machine; the agent does the whole job "
-                           f"(default: {common['guidance_mode']})")
+  parser.add_argument('--no-state-machine', dest='run_state_machine', action='store_const',
+                      const=False, help='run no state machine: the agent does the whole job '
+                      f"(run_state_machine, default: {common['run_state_machine']})")
   parser.add_argument('--reward', choices=('sparse', 'shaped'),
                       help=f"the paper's sparse reward or a shaped one (default: "
                            f"{common['reward']})")

@@ -19,6 +19,8 @@ from debris_suite.suite.capture import CaptureCriteria
 #   step)): `capture.hold_steps` -> `capture.hold_s` (`task.criteria.hold_s`). A record
 #   that left it at its old default of 200 steps held 200 physics steps, 4 s only at 20 ms:
 #   at another step its params gain the `capture.hold_s` it ran with.
+# * Strings for on and off became a boolean: `guidance_mode` 'on' / 'off' (a parameter and
+#   `task.guidance_mode`) -> `run_state_machine` True / False.
 # * The printed SMC law became its own controller: `smc.printed_law = True` with
 #   `controller = 'smc'` -> `controller = 'smc_printed'` (the same `SmcGains`, its `smc.`
 #   overrides as `smc_printed.`); `smc.printed_law = False` is the 'smc' law itself.
@@ -29,6 +31,7 @@ STEPS_TO_SECONDS = {'contact_loss_steps': 'contact_loss_s',
 PRINTED_LAW = ('smc', 'printed_law', 'smc_printed')  # Old controller, flag, new controller.
 OLD_GAINS = {'pid': 'pid_gains', 'smc': 'smc_gains'}  # Controller -> its old field.
 PHYSICS_STEPS_TO_SECONDS = {'hold_steps': 'hold_s'}  # Capture criteria, physics steps.
+ON_OFF = {'guidance_mode': 'run_state_machine'}  # Old name -> today's boolean.
 
 
 def _in_seconds(steps, control_timestep_s):
@@ -52,6 +55,7 @@ def translated(record: dict) -> dict:
     params['controller'] = new
   params = _in_seconds_of(params, STEPS_TO_SECONDS, dt, 'fsm.')
   params = _in_seconds_of(params, PHYSICS_STEPS_TO_SECONDS, physics_dt, 'capture.')
+  params = _booleans(params)
   held = task and task['criteria'].get('hold_steps')  # Stored in steps: an old record.
   if held is not None and 'capture.hold_s' not in params and (
       held * physics_dt != CaptureCriteria().hold_s):
@@ -73,8 +77,14 @@ def _in_seconds_of(group: dict, table: dict, timestep_s: float, prefix: str = ''
   return group
 
 
+def _booleans(group: dict) -> dict:
+  """`group` with each field of `ON_OFF` ('on' / 'off') renamed to its boolean."""
+  return {ON_OFF.get(key, key): (value == 'on' if key in ON_OFF else value)
+          for key, value in group.items()}
+
+
 def _translated_task(task: dict, physics_timestep_s: float) -> dict:
-  task = dict(task)
+  task = _booleans(task)
   task['state_machine'] = _in_seconds_of(task['state_machine'], STEPS_TO_SECONDS,
                                          task['control_timestep_s'])
   task['criteria'] = _in_seconds_of(task['criteria'], PHYSICS_STEPS_TO_SECONDS,

@@ -23,7 +23,7 @@ import tempfile
 
 import numpy as np
 
-from debris_suite.evaluation import provenance, stats
+from debris_suite.evaluation import provenance, record_names, stats
 from debris_suite.evaluation.results import no_results_message, read, write_file
 from debris_suite.runners.episode import Observer, run_episode
 from debris_suite.suite.metrics import EpisodeMetrics
@@ -90,8 +90,8 @@ def distinct(records: list, vertical: bool = True, agents: bool = True) -> list:
   * with the spin axis vertical (alpha 0 or 180 deg) beta turns nothing, so every beta runs
     one and the same episode (the committed tumbling runs: every alpha-0 group of four is
     identical); the lowest beta's is kept (`vertical`);
-  * a user's agent replaces the controller and its gains (and with guidance_mode 'off' the
-    state machine), so its episodes that differ only in those are one
+  * a user's agent replaces the controller and its gains (and with run_state_machine False
+    the state machine), so its episodes that differ only in those are one
     (`runners.spec.episode_key`; `agents`): `evaluate` runs each once, older runs may
     hold them twice.
 
@@ -114,7 +114,7 @@ def distinct(records: list, vertical: bool = True, agents: bool = True) -> list:
 def _agent_key(record) -> str:
   from debris_suite.runners.spec import episode_key  # Only for agents' records.
   return episode_key(record['task'], record['seed'], record['params']['agent'],
-                     record['settings'])
+                     record_names.translated(record)['settings'])  # Today's names.
 
 
 def summary(records) -> list:
@@ -348,7 +348,7 @@ def _with_defaults(record) -> dict:
   """The record with every parameter's default filled in (older stores kept only the given
   ones), a preset's spin rate included, so figures can group by any parameter."""
   from debris_suite.suite import registry, starts
-  given = dict(record['params'])
+  given = dict(record_names.translated(record)['params'])  # Today's names.
   agent = given.pop('agent', None)
   try:
     params = registry.full_params(record['task'], given)

@@ -502,11 +502,12 @@ class ResultStore:
     stored = meta.get('fingerprint')
     if stored is None and self.records:
       expected = {spec.id: spec for spec in protocol.episodes()}
+      from debris_suite.evaluation import record_names
       from debris_suite.suite import registry
       for record in self.records:
         spec = expected.get(record['id'])
-        if spec is None or jsonable(registry.full_params(
-            spec.task, dict(spec.params))) != record['params']:
+        if spec is None or jsonable(registry.full_params(spec.task, dict(
+            spec.params))) != record_names.translated(record)['params']:  # Today's names.
           raise ProtocolChangedError(
               f'{self.folder} holds episode {record["id"]}, which {protocol.path} '
               f'{"does not contain" if spec is None else "runs with other parameters"}; '

@@ -191,7 +191,7 @@ def evaluate(protocol, out, backend: str = 'local', address: str | None = None,
       their own ids (naming the agent), so they can share a folder with the built-in
       controllers' and `report` puts them side by side. Episodes that differ only in what the
       agent replaces (the controller and its gains; the state machine too with
-      `guidance_mode='off'`) are one episode for it: each is run and stored once, under the
+      `run_state_machine=False`) are one episode for it: each is run and stored once, under the
       id of the first (`user_agent.distinct_episodes`). A dm_env agent runs in the composer
       environment; a batched policy on every backend whose `BACKEND_TABLE` entry says
       `batched_agents` (local, warp).

@@ -1,8 +1,8 @@
 """`CaptureEnv`: a capture task as a Gymnasium environment (a thin adapter, no Shimmy).
 
 `gymnasium.make('debris_suite/StaticCapture-v0', **params)` builds one: `params` are the
-task's parameters as `debris_suite.load` takes them (`net`, `start`, `guidance_mode`,
-`reward`, `time_limit_s`, any dotted scene field, ...), plus the adapter's own `flatten`,
+task's parameters as `debris_suite.load` takes them (`net`, `start`,
+`run_state_machine`, `reward`, `time_limit_s`, any dotted scene field, ...), plus the adapter's own `flatten`,
 `render_mode` and `render_camera` / `render_width` / `render_height`. Underneath is the
 composer environment `load` builds (`CaptureEnv.dm_env`), so an episode is the one a dm_env
 agent gets:

@@ -47,7 +47,7 @@ def settings_group_key(scene_settings, task_settings):
   """Episodes that can share one compiled model and one tracker law."""
   return (scene_settings, task_settings.controller, task_settings.gains,
           task_settings.control_timestep_s, task_settings.criteria, task_settings.state_machine,
-          task_settings.guidance_mode)
+          task_settings.run_state_machine)
 
 
 def group_key(spec: EpisodeSpec):

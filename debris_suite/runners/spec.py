@@ -50,12 +50,12 @@ class EpisodeSpec:
 
 def replaced_settings(settings: dict) -> dict:
   """A record's `settings` less what a user's agent replaces: the controller and every
-  tracker's gains (`task.controller`, `task.*_gains`), and with `guidance_mode` 'off' the
-  state machine (`task.state_machine`), which then does not run. Two episodes of one agent
+  tracker's gains (`task.controller`, `task.*_gains`), and with `run_state_machine` False
+  the state machine (`task.state_machine`), which then does not run. Two episodes of one agent
   with the same task, seed and these settings are one and the same episode."""
   task = {key: value for key, value in settings['task'].items()
           if key != 'controller' and not key.endswith('_gains')}
-  if task.get('guidance_mode') == 'off':
+  if task.get('run_state_machine') is False:
     task.pop('state_machine', None)
   return dict(settings, task=task)
 

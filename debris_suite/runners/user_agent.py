@@ -267,7 +267,7 @@ def distinct_episodes(protocol, specs: list) -> tuple:
       if all(len(cell) == 1 for cell in cells.values()):
         axes.append(axis)
   replaces = ('the agent replaces the controller and its gains' +
-              (', and the state machine with guidance_mode off' if any(
+              (', and the state machine with run_state_machine false' if any(
                   'state_machine' not in json.loads(key)[3]['task'] for key in keys) else ''))
   what = (f'[grid].{", [grid].".join(axes)} of {protocol.path} '
           f'{"changes" if len(axes) == 1 else "change"} nothing it runs ({replaces})' if axes

@@ -76,7 +76,7 @@ class CaptureLogic:
     self._spacecraft = spacecraft
     self._criteria = task_settings.criteria
     self._machine_settings = task_settings.state_machine
-    self._guidance_on = task_settings.guidance_mode == 'on'
+    self._run_state_machine = task_settings.run_state_machine
     self._side_length_m = side_length_m
     self._contact_addresses = np.asarray(contact_addresses)
     # The hold, counted in physics steps, and the time it spans (the start of the hold is
@@ -287,7 +287,7 @@ class CaptureLogic:
     if rows is not None:
       before, machine_before = self.state.copy(), self.machine.copy()
     few = self._target_and_corners(qpos)  # The machine reads no other node.
-    if not self._guidance_on:  # guidance_mode='off': the agent does the whole job.
+    if not self._run_state_machine:  # The agent does the whole job.
       self.state.targets = few[:, 1:].copy()
       if rows is not None:
         self.state.keep(rows, before)

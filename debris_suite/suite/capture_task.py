@@ -12,7 +12,7 @@ Reward (`reward`): 'sparse' (the paper's, the default): 1 on the step capture is
 the distance, m, from the nearest net node to the target's surface. Either way the episode
 then ends with discount 0; the time limit (600 s by default) is the environment's.
 
-Guidance (`guidance_mode`): 'on' (the default) runs the state machine as above. 'off' does not
+The state machine (`run_state_machine`): True (the default) runs it as above. False does not
 run it: the phase stays 0 (orienting), `corner_targets` are the corners themselves (updated
 each control step), there are no retries, and the agent does the whole job from the
 observations; the capture test and the metrics are the same.
@@ -36,7 +36,6 @@ from debris_suite.suite.capture_logic import CaptureLogic
 from debris_suite.suite.metrics import EpisodeMetrics
 from debris_suite.suite.scene import Scene
 
-GUIDANCE_MODES = ('on', 'off')
 REWARDS = ('sparse', 'shaped')
 SHAPED_CONTACT_REWARD = 1e-2  # Per control step while the net touches the target.
 SHAPED_DISTANCE_PER_M = 1e-3  # Per control step per metre, net to target surface.
@@ -59,8 +58,8 @@ class TaskSettings:
     controller_gains: The gains of `controller`, an instance of its registered gains class
       (`tracking.CONTROLLERS[controller].gains`); None: that class's defaults. Every
       controller, registered here or by a user, receives its gains this one way.
-    guidance_mode: 'on': the paper's state machine runs inside the task and publishes
-      corner targets; 'off': it does not (see the module docstring).
+    run_state_machine: True: the paper's state machine runs inside the task and publishes
+      corner targets; False: it does not (see the module docstring).
     reward: 'sparse' (the paper's) or 'shaped' (see the module docstring).
   """
 
@@ -71,7 +70,7 @@ class TaskSettings:
   criteria: capture.CaptureCriteria = capture.CaptureCriteria()
   state_machine: fsm.StateMachineSettings = fsm.StateMachineSettings()
   controller_gains: object = None
-  guidance_mode: str = 'on'
+  run_state_machine: bool = True
   reward: str = 'sparse'
 
   @property
@@ -95,7 +94,7 @@ class TaskSettings:
       # The machine counts its times in this task's control step (also after a replace).
       object.__setattr__(self, 'state_machine', dataclasses.replace(
           self.state_machine, control_timestep_s=self.control_timestep_s))
-    validation.require_choice('guidance_mode', self.guidance_mode, GUIDANCE_MODES)
+    validation.require_bool('run_state_machine', self.run_state_machine)
     validation.require_choice('reward', self.reward, REWARDS)
 
 

@@ -62,7 +62,7 @@ OBSERVATIONS = {
             view.stepper.qvel)[:, view.control.spacecraft.corner_rows]),
     'corner_targets': Observation(
         "(B, 4, 3) m, the state machine's targets (the corners themselves with "
-        "guidance_mode='off')", lambda view: view.control.logic.targets.copy()),
+        "run_state_machine=False)", lambda view: view.control.logic.targets.copy()),
     'node_positions': Observation(
         '(B, P - 1, 3) m, every net node', lambda view: view.control.spacecraft.index.positions(
             view.stepper.qpos)[:, 1:]),

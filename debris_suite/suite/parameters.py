@@ -53,7 +53,7 @@ from debris_suite.suite.scene import SceneSettings
 
 _COMMON = {'net', 'nodes', 'controller', 'orbit', 'time_limit_s', 'control_timestep_s',
            'physics_timestep_s', 'start_distance_m', 'start_distance_mode', 'guidance',
-           'replicate', 'replicate_shift_m', 'guidance_mode', 'reward'}
+           'replicate', 'replicate_shift_m', 'run_state_machine', 'reward'}
 _SCENE = SceneSettings()
 # The scene's settings groups: any of their fields is a dotted parameter ('net.side_length_m',
 # 'physics.iterations', 'satellite.propellant_kg', ...), resolved by dataclasses.replace.
@@ -93,7 +93,7 @@ DEFAULTS = {
         'start_distance_m': _STATIC.distance_m, 'start_distance_mode': _STATIC.distance_mode,
         'guidance': guidance_presets.DEFAULT, 'replicate': _STATIC.replicate,
         'replicate_shift_m': _STATIC.replicate_shift_m,
-        'guidance_mode': _TASK_DEFAULTS.guidance_mode, 'reward': _TASK_DEFAULTS.reward,
+        'run_state_machine': _TASK_DEFAULTS.run_state_machine, 'reward': _TASK_DEFAULTS.reward,
         **{alias: _scene_default(target) for alias, target in SCENE_ALIASES.items()}},
     # Each task's own parameters are added by `register` (its `StartKind.defaults`).
 }
@@ -157,7 +157,8 @@ _PARAMETER_FIELDS = {
     'nodes': (NetSettings, 'rows'), 'controller': (TaskSettings, 'controller'),
     'time_limit_s': (TaskSettings, 'time_limit_s'),
     'control_timestep_s': (TaskSettings, 'control_timestep_s'),
-    'guidance_mode': (TaskSettings, 'guidance_mode'), 'reward': (TaskSettings, 'reward'),
+    'run_state_machine': (TaskSettings, 'run_state_machine'),
+    'reward': (TaskSettings, 'reward'),
     'start_distance_m': (starts.StaticStart, 'distance_m'),
     'start_distance_mode': (starts.StaticStart, 'distance_mode'),
     'replicate': (starts.StaticStart, 'replicate'),
@@ -418,7 +419,8 @@ def _task_settings(name: str, full: dict, given: set, guidance) -> TaskSettings:
                       time_limit_s=full['time_limit_s'], criteria=guidance.capture,
                       state_machine=guidance.fsm,
                       controller_gains=guidance.gains.get(controller),  # None: defaults.
-                      guidance_mode=full['guidance_mode'], reward=full['reward'])
+                      run_state_machine=full['run_state_machine'],
+                      reward=full['reward'])
 
 
 def full_params(name: str, params: dict) -> dict:

@@ -26,7 +26,7 @@ import numpy as np
 import debris_suite
 from debris_suite import geometry
 from debris_suite.entities import debris
-from debris_suite.evaluation import compare
+from debris_suite.evaluation import compare, record_names
 from debris_suite.evaluation.report import distinct
 
 CAPTURING = 2  # fsm phase index.
@@ -86,7 +86,8 @@ def _net_centre_on_bus(observation) -> tuple[float, str]:
 
 def trace(record) -> dict:
   """The capture-phase summary of one stored episode, rerun."""
-  env = debris_suite.load(record['task'], seed=record['seed'], **record['params'])
+  params = record_names.translated(record)['params']  # Stored with older names.
+  env = debris_suite.load(record['task'], seed=record['seed'], **params)
   agent = debris_suite.make_agent(env)
   task, timestep = env.task, env.reset()
   samples = []

@@ -7,8 +7,8 @@ minutes. The built-in controller is compared on the same starts with guidance on
 """
 
 GYM_ID = 'debris_suite/StaticCapture-v0'
-PARAMS = dict(guidance_mode='off', reward='shaped', start_distance_m=1.0, time_limit_s=20.0,
-              control_timestep_s=0.1, nodes=5, controller='pid')
-BUILT_IN = dict(PARAMS, guidance_mode='on')  # The state machine and PID on the same starts.
+PARAMS = dict(run_state_machine=False, reward='shaped', start_distance_m=1.0,
+              time_limit_s=20.0, control_timestep_s=0.1, nodes=5, controller='pid')
+BUILT_IN = dict(PARAMS, run_state_machine=True)  # The state machine and PID on the same starts.
 EVAL_SEEDS = tuple(range(1000, 1040))  # 40 starts no training episode is seeded with.
 TRAIN_SEED = 0

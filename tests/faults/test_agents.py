@@ -197,7 +197,7 @@ def test_the_controller_axis_collapses_under_an_agent(tmp_path):
 
 @pytest.mark.parametrize('grid, fixed, collapsed', [
     ('"pid.kp" = [0.01, 0.02]\n"smc.slope" = [0.01, 0.02]\nstart = [0]\n', '', 4),
-    ('"fsm.retreat_m" = [0.0, 3.0]\nstart = [0]\n', 'guidance_mode = "off"\n', 2),
+    ('"fsm.retreat_m" = [0.0, 3.0]\nstart = [0]\n', 'run_state_machine = false\n', 2),
     ('"fsm.retreat_m" = [0.0, 3.0]\nstart = [0]\n', '', 1),       # The state machine runs.
     ('guidance = ["paper", "improved"]\nstart = [0]\n', '', 1),   # Another state machine.
     ('net = ["edges", "shell"]\nstart = [0, 1]\n', '', 1),        # Nothing an agent replaces.

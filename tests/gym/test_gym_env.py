@@ -74,7 +74,7 @@ def test_an_episode_is_the_composer_one_and_capture_terminates():
 
 
 def test_time_limit_truncates_and_step_after_the_end_raises():
-  env = gym.make(IDS[0], time_limit_s=0.1, guidance_mode='off', reward='shaped')
+  env = gym.make(IDS[0], time_limit_s=0.1, run_state_machine=False, reward='shaped')
   env.reset(seed=1)
   for _ in range(4):
     _, reward, terminated, truncated, _ = env.step(np.zeros(12))
@@ -86,5 +86,5 @@ def test_time_limit_truncates_and_step_after_the_end_raises():
 
 
 def test_a_bad_parameter_names_itself():
-  with pytest.raises(ValueError, match='guidance_mode'):
-    gym.make(IDS[0], guidance_mode='maybe')
+  with pytest.raises(ValueError, match='run_state_machine'):
+    gym.make(IDS[0], run_state_machine='off')

@@ -24,7 +24,7 @@ def _assert_same(vector_obs, single_obs):
 
 @pytest.mark.parametrize('gym_id, n, params', [
     ('debris_suite/StaticCapture-v0', 8, dict(reward='shaped', time_limit_s=0.5)),
-    ('debris_suite/TumblingCapture-v0', 16, dict(reward='shaped', guidance_mode='off',
+    ('debris_suite/TumblingCapture-v0', 16, dict(reward='shaped', run_state_machine=False,
                                                  spin_deg_s=2.0, time_limit_s=0.4)),
 ])
 def test_vector_is_n_single_environments(gym_id, n, params):

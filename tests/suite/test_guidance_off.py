@@ -1,4 +1,4 @@
-"""Guidance on or off (`guidance_mode`) and the reward (`reward`): 'off' runs no state
+"""The state machine on or off (`run_state_machine`) and the reward (`reward`): off runs no state
 machine (the agent does the whole job), the capture test and metrics unchanged; the sparse
 reward stays the default, the shaped one is documented and checked here; ids and stored
 parameters of runs at the defaults are unchanged."""
@@ -16,20 +16,21 @@ from debris_suite.suite.metrics import KEYS
 
 
 def test_defaults_leave_ids_unchanged_and_are_stored_in_full():
-  explicit = registry.canonical_params('static_capture', dict(guidance_mode='on',
+  explicit = registry.canonical_params('static_capture', dict(run_state_machine=True,
                                                               reward='sparse', start=3))
   assert explicit == {'start': 3}
   full = registry.full_params('static_capture', {'start': 3})
-  assert full['guidance_mode'] == 'on' and full['reward'] == 'sparse'  # No shim: all stored.
-  assert registry.canonical_params('static_capture', dict(guidance_mode='off')) == {
-      'guidance_mode': 'off'}
-  for key, bad in (('guidance_mode', 'of'), ('reward', 'dense')):
-    with pytest.raises(ValueError, match=f'{key} must be one of'):
+  assert full['run_state_machine'] is True and full['reward'] == 'sparse'  # No shim: all stored.
+  assert registry.canonical_params('static_capture', dict(run_state_machine=False)) == {
+      'run_state_machine': False}
+  for key, bad, message in (('run_state_machine', 'off', 'must be true or false'),
+                            ('reward', 'dense', 'must be one of')):
+    with pytest.raises(ValueError, match=f'{key} {message}'):
       debris_suite.load('static_capture', **{key: bad})
 
 
-def test_guidance_off_runs_no_state_machine():
-  env = debris_suite.load('static_capture', guidance_mode='off', start=0, time_limit_s=2.0,
+def test_without_the_state_machine_the_agent_does_the_whole_job():
+  env = debris_suite.load('static_capture', run_state_machine=False, start=0, time_limit_s=2.0,
                           controller='pid', net='edges')
   timestep = env.reset()
   agent = examples.make_pd_agent(env)
@@ -45,9 +46,9 @@ def test_guidance_off_runs_no_state_machine():
   assert steps == 100
 
 
-def test_guidance_off_is_bit_identical_on_both_runners():
+def test_without_the_state_machine_both_runners_are_bit_identical():
   """A batched policy on the batch runner and the same law in the composer environment."""
-  params = dict(guidance_mode='off', start=0, time_limit_s=3.0, net='edges', controller='pid')
+  params = dict(run_state_machine=False, start=0, time_limit_s=3.0, net='edges', controller='pid')
   spec = EpisodeSpec.make('static_capture', seed=0, **params)
   (outcome,) = batch.run([spec], nsim=1, nthread=1, policy=examples.PdPolicy)
   env = debris_suite.load('static_capture', seed=0, **params)
