@@ -19,10 +19,11 @@ task (B = 1) and a batch runner (B = hundreds).
 from __future__ import annotations
 
 import dataclasses
+from typing import NamedTuple
 
 import numpy as np
 
-from debris_suite import batch_state, geometry, validation
+from debris_suite import batch_state, geometry, limits, validation
 
 ORIENTING, APPROACHING, CAPTURING = 0, 1, 2
 PHASE_NAMES = ('orienting', 'approaching', 'capturing')
@@ -40,7 +41,7 @@ class StateMachineSettings:
     min_area_fraction: Projected area, as a fraction of the fully stretched one, needed to
       approach (paper: 0.8).
     contact_loss_s: Time without contact before a capture attempt can count as lost, s
-      (counted in whole control steps: `control_steps`). The paper reacts to "the absence
+      (counted in whole control steps of the step `step` is given, `limits.whole_steps`). The paper reacts to "the absence
       of external contact"; contacts flicker from step to step while the net slides and
       closes, so we wait 2 s (100 steps at 20 ms).
     capture_target: Where the corners go while capturing: 'centroid' (the corners' mean
@@ -80,9 +81,6 @@ class StateMachineSettings:
       the target's centre of mass that keep their direction in the Hill frame: the default)
       or 'target' (offsets fixed in the target's body frame, so the held corners turn with a
       spinning target; `studies/tumbling/READINGS.md`, R1). Alike for a target at rest.
-    control_timestep_s: The control step the machine runs at, s, in which its times are
-      counted (`control_steps`); None until the task sets it to its own
-      (`capture_task.TaskSettings` does), and `step` needs it set.
   """
 
   max_alignment_deg: float = 36.0
@@ -98,7 +96,6 @@ class StateMachineSettings:
   closing_timeout_s: float | None = None
   retreat_m: float = 0.0
   hold_frame: str = 'hill'
-  control_timestep_s: float | None = None
 
   def __post_init__(self):
     validation.require_choice('fsm.capture_target', self.capture_target, CAPTURE_TARGETS)
@@ -114,18 +111,6 @@ class StateMachineSettings:
     validation.require_positive_or_none('fsm.closing_timeout_s', self.closing_timeout_s)
     validation.require_non_negative('fsm.retreat_m', self.retreat_m)
     validation.require_choice('fsm.hold_frame', self.hold_frame, HOLD_FRAMES)
-    validation.require_positive_or_none('fsm.control_timestep_s', self.control_timestep_s)
-
-  def control_steps(self, seconds: float) -> int:
-    """`seconds` as whole control steps, round(seconds / control_timestep_s) (>= 1).
-
-    Raises:
-      ValueError: When `control_timestep_s` is not set.
-    """
-    if self.control_timestep_s is None:
-      raise ValueError('fsm.control_timestep_s is not set: the state machine counts its times '
-                       'in control steps (TaskSettings sets it to its control_timestep_s)')
-    return max(1, round(seconds / self.control_timestep_s))
 
 
 @dataclasses.dataclass
@@ -262,20 +247,33 @@ def _require_inputs(settings, off_target, corner_velocities_m_s, target_rotation
     raise ValueError("target_rotation is needed when fsm.hold_frame is 'target'")
 
 
-def _lost_attempts(settings, state, off_target) -> np.ndarray:
+class _Steps(NamedTuple):
+  """The machine's times in whole control steps (`limits.whole_steps`)."""
+
+  contact_loss: int  # `contact_loss_s`.
+  closing_timeout: int | None  # `closing_timeout_s` (None: never).
+
+  @classmethod
+  def of(cls, settings: StateMachineSettings, control_timestep_s: float) -> '_Steps':
+    timeout = settings.closing_timeout_s
+    return cls(limits.whole_steps(settings.contact_loss_s, control_timestep_s),
+               None if timeout is None else limits.whole_steps(timeout, control_timestep_s))
+
+
+def _lost_attempts(settings, state, off_target, steps: _Steps) -> np.ndarray:
   """(B,) capture attempts lost this step: contact gone for `contact_loss_s` (and the net
   off the target with `loss_distance_m`), or not closed after `closing_timeout_s` (which
   starts backing off)."""
-  loss_steps = settings.control_steps(settings.contact_loss_s)
+  loss_steps = steps.contact_loss
   lost = (state.phase == CAPTURING) & (state.steps_without_contact >= loss_steps)
   if off_target is not None and settings.loss_distance_m is not None:
     if callable(off_target):  # Computed only for the rows it can decide.
       lost &= off_target(lost) if lost.any() else False
     else:
       lost &= np.asarray(off_target, dtype=bool)
-  if settings.closing_timeout_s is not None:
+  if steps.closing_timeout is not None:
     stalled = (state.phase == CAPTURING) & ~state.enveloped & (
-        state.capturing_steps >= settings.control_steps(settings.closing_timeout_s))
+        state.capturing_steps >= steps.closing_timeout)
     lost |= stalled
     state.backing_off = (state.backing_off | stalled) & (
         state.steps_without_contact < loss_steps)
@@ -317,7 +315,7 @@ def _free_targets(settings, state, phase, corners_m, target_m, centroid, stretch
 
 
 def _update_hold(settings, state, capturing, in_contact, corners_m, target_m, centroid,
-                 spread_measure, corner_velocities_m_s, target_rotation) -> None:
+                 spread_measure, corner_velocities_m_s, target_rotation, steps) -> None:
   """`envelop_spread_m`: freezes the corner targets (relative to the target) where the net
   envelops it, and releases them after `contact_loss_s` without contact."""
   now = capturing & ~state.enveloped & in_contact & (
@@ -334,7 +332,7 @@ def _update_hold(settings, state, capturing, in_contact, corners_m, target_m, ce
   state.hold_offsets_m = np.where(now[:, None, None], held, state.hold_offsets_m)
   # Contact gone for `contact_loss_s` while the net still lies on the target: the hold is
   # released and the corners close again, until contact comes back.
-  released = state.steps_without_contact >= settings.control_steps(settings.contact_loss_s)
+  released = state.steps_without_contact >= steps.contact_loss
   state.enveloped = (state.enveloped | now) & capturing & ~released
 
 
@@ -351,18 +349,20 @@ def _closing_targets(settings, state, centroid, target_m, target_rotation) -> np
 
 def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndarray,
          target_m: np.ndarray, in_contact: np.ndarray, stretched_side_m: float,
-         off_target: np.ndarray | None = None,
+         control_timestep_s: float, off_target: np.ndarray | None = None,
          corner_velocities_m_s: np.ndarray | None = None, spread_measure: str = 'pairwise',
          target_rotation: np.ndarray | None = None):
   """Advances the machine one control step and returns the corner targets.
 
   Args:
-    settings: Thresholds, with `control_timestep_s` set.
+    settings: Thresholds and readings.
     state: Per-episode state, updated in place.
     corners_m: Corner (satellite) positions, (B, 4, 3) m, in order around the net.
     target_m: Target (debris) centre of mass, (B, 3) m.
     in_contact: Net touching the target this step, (B,) bool.
     stretched_side_m: Side of the fully stretched net, m (the corner square's side).
+    control_timestep_s: The step the machine runs at, s (the task's control step): its
+      times (`contact_loss_s`, `closing_timeout_s`) are counted in whole steps of it.
     off_target: No net node within `settings.loss_distance_m` of the target, (B,) bool, or
       a function of a (B,) mask giving it for the rows of the mask (called only when some
       attempt may be lost, with those rows); needed when that setting is on.
@@ -381,7 +381,8 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
   centroid = _mean_of_corners(corners_m)
   previous_phase = state.phase
   state.steps_without_contact = np.where(in_contact, 0, state.steps_without_contact + 1)
-  lost = _lost_attempts(settings, state, off_target)
+  steps = _Steps.of(settings, control_timestep_s)
+  lost = _lost_attempts(settings, state, off_target, steps)
   state.retries = state.retries + lost
   phase = np.where(lost, ORIENTING, state.phase)
   phase = np.where(in_contact & ~state.backing_off, CAPTURING, phase)
@@ -403,6 +404,6 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
                                      state.closing_point_m)
   if settings.envelop_spread_m is not None:
     _update_hold(settings, state, capturing, in_contact, corners_m, target_m, centroid,
-                 spread_measure, corner_velocities_m_s, target_rotation)
+                 spread_measure, corner_velocities_m_s, target_rotation, steps)
   closing = _closing_targets(settings, state, centroid, target_m, target_rotation)
   return np.where(capturing[:, None, None], closing, free_targets)

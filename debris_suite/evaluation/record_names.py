@@ -19,6 +19,8 @@ from debris_suite.suite.capture import CaptureCriteria
 #   step)): `capture.hold_steps` -> `capture.hold_s` (`task.criteria.hold_s`). A record
 #   that left it at its old default of 200 steps held 200 physics steps, 4 s only at 20 ms:
 #   at another step its params gain the `capture.hold_s` it ran with.
+# * `task.state_machine.control_timestep_s`, a copy of `task.control_timestep_s` that the
+#   task always overwrote, was removed (the machine is given the task's control step).
 # * Strings for on and off became a boolean: `guidance_mode` 'on' / 'off' (a parameter and
 #   `task.guidance_mode`) -> `run_state_machine` True / False.
 # * The printed SMC law became its own controller: `smc.printed_law = True` with
@@ -32,6 +34,7 @@ PRINTED_LAW = ('smc', 'printed_law', 'smc_printed')  # Old controller, flag, new
 OLD_GAINS = {'pid': 'pid_gains', 'smc': 'smc_gains'}  # Controller -> its old field.
 PHYSICS_STEPS_TO_SECONDS = {'hold_steps': 'hold_s'}  # Capture criteria, physics steps.
 ON_OFF = {'guidance_mode': 'run_state_machine'}  # Old name -> today's boolean.
+REMOVED = {'state_machine': ('control_timestep_s',)}  # Task settings group -> its old copies.
 
 
 def _in_seconds(steps, control_timestep_s):
@@ -89,6 +92,8 @@ def _translated_task(task: dict, physics_timestep_s: float) -> dict:
                                          task['control_timestep_s'])
   task['criteria'] = _in_seconds_of(task['criteria'], PHYSICS_STEPS_TO_SECONDS,
                                     physics_timestep_s)
+  for group, fields in REMOVED.items():
+    task[group] = {key: value for key, value in task[group].items() if key not in fields}
   if 'controller_gains' in task:
     return task  # Written after the gains were the running controller's.
   old, flag, new = PRINTED_LAW

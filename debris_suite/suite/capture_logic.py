@@ -76,6 +76,7 @@ class CaptureLogic:
     self._spacecraft = spacecraft
     self._criteria = task_settings.criteria
     self._machine_settings = task_settings.state_machine
+    self._control_timestep_s = task_settings.control_timestep_s  # The machine's step.
     self._run_state_machine = task_settings.run_state_machine
     self._side_length_m = side_length_m
     self._contact_addresses = np.asarray(contact_addresses)
@@ -302,7 +303,8 @@ class CaptureLogic:
                 if self._machine_settings.hold_frame == 'target' else None)
     self.state.targets = fsm.step(self._machine_settings, self.machine,
                                   few[:, 1:], few[:, 0], self.state.in_contact,
-                                  self._side_length_m, off_target, relative_velocities,
+                                  self._side_length_m, self._control_timestep_s,
+                                  off_target, relative_velocities,
                                   spread_measure=self._criteria.spread,
                                   target_rotation=rotation)
     if rows is not None:

@@ -54,7 +54,7 @@ class TaskSettings:
     time_limit_s: Episode length, s (paper: 600).
     criteria: Capture thresholds.
     state_machine: State machine thresholds; its times count in this task's control step
-      (`state_machine.control_timestep_s` is set to `control_timestep_s`).
+      (`CaptureLogic` gives the machine `control_timestep_s`).
     controller_gains: The gains of `controller`, an instance of its registered gains class
       (`tracking.CONTROLLERS[controller].gains`); None: that class's defaults. Every
       controller, registered here or by a user, receives its gains this one way.
@@ -90,10 +90,6 @@ class TaskSettings:
                        f'{gains_class.__name__}, got {self.controller_gains!r}')
     limits.require_timestep('control_timestep_s', self.control_timestep_s)
     limits.require_time_limit('time_limit_s', self.time_limit_s)
-    if self.state_machine.control_timestep_s != self.control_timestep_s:
-      # The machine counts its times in this task's control step (also after a replace).
-      object.__setattr__(self, 'state_machine', dataclasses.replace(
-          self.state_machine, control_timestep_s=self.control_timestep_s))
     validation.require_bool('run_state_machine', self.run_state_machine)
     validation.require_choice('reward', self.reward, REWARDS)
 

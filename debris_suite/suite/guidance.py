@@ -75,8 +75,6 @@ PRESETS = {
         capture=_PAPER_CAPTURE),
 }
 DEFAULT = 'paper'
-# Set by the task, not by a reading: the machine counts its times in the task's control step.
-_TASK_FIELDS = {'fsm.control_timestep_s': 'control_timestep_s'}
 
 
 def groups() -> tuple:
@@ -123,15 +121,12 @@ def dotted_field(key: str) -> dataclasses.Field:
   """The dataclass field a dotted guidance parameter names ('pid.kd' -> PidGains.kd).
 
   Raises:
-    ValueError: For an unknown group or field (the message lists the allowed ones), or a
-      field the task sets.
+    ValueError: For an unknown group or field (the message lists the allowed ones).
   """
   group, _, name = key.partition('.')
   if group not in groups() or not name:
     raise ValueError(f'unknown parameter {key!r}: dotted guidance parameters start with '
                      f'{", ".join(g + "." for g in groups())}')
-  if key in _TASK_FIELDS:
-    raise ValueError(f'{key!r} is set by the task: give {_TASK_FIELDS[key]!r}')
   fields = {f.name: f for f in dataclasses.fields(group_settings(Guidance(), group))}
   if name not in fields:
     raise ValueError(f'unknown parameter {key!r}; {group}. fields: {", ".join(sorted(fields))}')

@@ -14,7 +14,7 @@ DT = 0.02  # The control step, s, the machine counts its times in.
 
 def _machine(**fields):
   """State machine settings at a 20 ms control step."""
-  return fsm.StateMachineSettings(control_timestep_s=DT, **fields)
+  return fsm.StateMachineSettings(**fields)
 
 
 def _square(centre, normal_tilt_deg=0.0, side=SIDE):
@@ -37,7 +37,7 @@ def test_orienting_targets_face_the_target_and_stretch():
   corners = _square([0, 0, 10], 60, side=8.0)[None]  # Tilted and half-closed.
   state = fsm.MachineState.initial(1)
   targets = fsm.step(_machine(), state, corners, np.zeros((1, 3)),
-                     np.array([False]), SIDE)
+                     np.array([False]), SIDE, DT)
   assert state.phase[0] == fsm.ORIENTING
   theta, _, _ = fsm.alignment(targets, np.zeros((1, 3)))
   assert theta[0] < 1e-9
@@ -50,25 +50,25 @@ def test_phase_transitions_and_retry():
   state = fsm.MachineState.initial(2)
   aligned = np.stack([_square([0, 0, 10]), _square([0, 0, 10], 80)])  # Second: 80 deg off.
   target = np.zeros((2, 3))
-  targets = fsm.step(settings, state, aligned, target, np.array([False, False]), SIDE)
+  targets = fsm.step(settings, state, aligned, target, np.array([False, False]), SIDE, DT)
   np.testing.assert_array_equal(state.phase, [fsm.APPROACHING, fsm.ORIENTING])
   # Approaching adds the net -> target vector.
   np.testing.assert_allclose(targets[0].mean(0), [0, 0, 0], atol=1e-9)
-  targets = fsm.step(settings, state, aligned, target, np.array([True, False]), SIDE)
+  targets = fsm.step(settings, state, aligned, target, np.array([True, False]), SIDE, DT)
   np.testing.assert_array_equal(state.phase, [fsm.CAPTURING, fsm.ORIENTING])
   np.testing.assert_allclose(targets[0], np.zeros((4, 3)))  # Close on the debris.
   for _ in range(2):  # Contact flickers off for fewer than 3 steps: still capturing.
-    fsm.step(settings, state, aligned, target, np.array([False, False]), SIDE)
+    fsm.step(settings, state, aligned, target, np.array([False, False]), SIDE, DT)
   assert state.phase[0] == fsm.CAPTURING and state.retries[0] == 0
   fsm.step(settings, state, _square([0, 0, 10], 80)[None].repeat(2, 0), target,
-           np.array([False, False]), SIDE)
+           np.array([False, False]), SIDE, DT)
   assert state.retries[0] == 1 and state.phase[0] == fsm.ORIENTING
 
 
 def test_half_closed_net_does_not_approach():
   state = fsm.MachineState.initial(1)
   fsm.step(_machine(), state, _square([0, 0, 10], side=8.0)[None],
-           np.zeros((1, 3)), np.array([False]), SIDE)
+           np.zeros((1, 3)), np.array([False]), SIDE, DT)
   assert state.phase[0] == fsm.ORIENTING  # Aligned, but 44 % of the stretched area.
 
 

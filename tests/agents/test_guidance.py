@@ -4,7 +4,7 @@ anchored orienting, gain units, and the guidance presets with dotted overrides."
 import numpy as np
 import pytest
 
-from debris_suite import geometry
+from debris_suite import geometry, limits
 from debris_suite.agents import fsm, tracking
 from debris_suite.suite import guidance
 
@@ -14,7 +14,7 @@ DT = 0.02  # The control step, s, the machine counts its times in.
 
 def _machine(**fields):
   """State machine settings at a 20 ms control step."""
-  return fsm.StateMachineSettings(control_timestep_s=DT, **fields)
+  return fsm.StateMachineSettings(**fields)
 
 
 def _square(centre, side=SIDE):
@@ -26,7 +26,7 @@ def _square(centre, side=SIDE):
 def _capturing(settings, corners, target, off_target=None):
   """A machine of one episode brought into CAPTURING by a contact."""
   state = fsm.MachineState.initial(1)
-  fsm.step(settings, state, corners, target, np.array([True]), SIDE, off_target)
+  fsm.step(settings, state, corners, target, np.array([True]), SIDE, DT, off_target)
   assert state.phase[0] == fsm.CAPTURING
   return state
 
@@ -36,11 +36,11 @@ def test_corner_targets_freeze_once_the_net_envelops_the_target_so_thrust_falls_
   target = np.zeros((1, 3))
   wide = _square([0, 0, 1])[None]
   state = _capturing(settings, wide, target)
-  targets = fsm.step(settings, state, wide, target, np.array([True]), SIDE)
+  targets = fsm.step(settings, state, wide, target, np.array([True]), SIDE, DT)
   assert not state.enveloped[0]
   np.testing.assert_allclose(targets[0], np.zeros((4, 3)))  # Still closing on the debris.
   closed = _square([0, 0, -1], side=5.0)[None]  # Spread 7.07 m <= 7.5 m.
-  targets = fsm.step(settings, state, closed, target, np.array([True]), SIDE)
+  targets = fsm.step(settings, state, closed, target, np.array([True]), SIDE, DT)
   assert state.enveloped[0]
   np.testing.assert_allclose(targets, closed)  # Targets where the corners are.
   pid = tracking.make_tracker('pid', tracking.PidGains(ki=0.0))
@@ -48,7 +48,7 @@ def test_corner_targets_freeze_once_the_net_envelops_the_target_so_thrust_falls_
   np.testing.assert_allclose(thrust, 0.0, atol=1e-12)
   # The hold moves with the target, and ends when the attempt is lost.
   moved = target + [[0.0, 0.5, 0.0]]
-  targets = fsm.step(settings, state, closed, moved, np.array([True]), SIDE)
+  targets = fsm.step(settings, state, closed, moved, np.array([True]), SIDE, DT)
   np.testing.assert_allclose(targets, closed + [0.0, 0.5, 0.0])
 
 
@@ -64,15 +64,15 @@ def test_the_hold_turns_with_the_target_only_in_the_target_frame(frame):
   lead_in = _machine(envelop_spread_m=7.5)  # Nothing is held before contact.
   state = _capturing(lead_in, _square([0, 0, 1])[None], target)
   rotation = _about_z(30.0)
-  fsm.step(settings, state, closed, target, np.array([True]), SIDE, target_rotation=rotation)
+  fsm.step(settings, state, closed, target, np.array([True]), SIDE, DT, target_rotation=rotation)
   assert state.enveloped[0]
-  turned = fsm.step(settings, state, closed, target, np.array([True]), SIDE,
+  turned = fsm.step(settings, state, closed, target, np.array([True]), SIDE, DT,
                     target_rotation=_about_z(120.0))  # The target turned 90 deg about z.
   expected = closed @ _about_z(90.0)[0].T if frame == 'target' else closed
   np.testing.assert_allclose(turned, expected, atol=1e-12)
   if frame == 'target':
     with pytest.raises(ValueError, match='target_rotation'):
-      fsm.step(settings, state, closed, target, np.array([True]), SIDE)
+      fsm.step(settings, state, closed, target, np.array([True]), SIDE, DT)
 
 
 def test_the_envelop_rule_measures_the_spread_as_the_capture_test_does():
@@ -81,7 +81,7 @@ def test_the_envelop_rule_measures_the_spread_as_the_capture_test_does():
   corners = _square([0, 0, -1], side=7.0)[None]  # Sides 7 m, diagonals 9.9 m.
   for measure, enveloped in (('pairwise', False), ('adjacent', True)):
     state = _capturing(settings, corners, target)
-    fsm.step(settings, state, corners, target, np.array([True]), SIDE,
+    fsm.step(settings, state, corners, target, np.array([True]), SIDE, DT,
              spread_measure=measure)
     assert state.enveloped[0] == enveloped, measure
 
@@ -90,7 +90,7 @@ def test_without_the_envelop_rule_the_corners_keep_pressing_on_the_target():
   settings = _machine()
   closed = _square([0, 0, -1], side=5.0)[None]
   state = _capturing(settings, closed, np.zeros((1, 3)))
-  targets = fsm.step(settings, state, closed, np.zeros((1, 3)), np.array([True]), SIDE)
+  targets = fsm.step(settings, state, closed, np.zeros((1, 3)), np.array([True]), SIDE, DT)
   np.testing.assert_allclose(targets[0], np.zeros((4, 3)))
 
 
@@ -100,12 +100,12 @@ def test_a_retry_needs_the_net_off_the_target_not_just_contact_flicker():
   target = np.zeros((1, 3))
   state = _capturing(settings, corners, target, np.array([False]))
   for _ in range(5):  # No contact, but the net still lies on the target.
-    fsm.step(settings, state, corners, target, np.array([False]), SIDE, np.array([False]))
+    fsm.step(settings, state, corners, target, np.array([False]), SIDE, DT, np.array([False]))
   assert state.phase[0] == fsm.CAPTURING and state.retries[0] == 0
-  fsm.step(settings, state, corners, target, np.array([False]), SIDE, np.array([True]))
+  fsm.step(settings, state, corners, target, np.array([False]), SIDE, DT, np.array([True]))
   assert state.retries[0] == 1 and state.phase[0] != fsm.CAPTURING
   with pytest.raises(ValueError, match='off_target'):
-    fsm.step(settings, state, corners, target, np.array([False]), SIDE)
+    fsm.step(settings, state, corners, target, np.array([False]), SIDE, DT)
 
 
 def test_anchored_orienting_holds_its_centre_while_the_net_drifts():
@@ -113,15 +113,15 @@ def test_anchored_orienting_holds_its_centre_while_the_net_drifts():
   tilted = _square([0, 0, 0])[:, [0, 2, 1]]  # Standing in the xz plane: 90 deg off.
   target = np.array([[0.0, 0.0, -20.0]])
   state = fsm.MachineState.initial(1)
-  first = fsm.step(settings, state, tilted[None], target, np.array([False]), SIDE)
+  first = fsm.step(settings, state, tilted[None], target, np.array([False]), SIDE, DT)
   assert state.phase[0] == fsm.ORIENTING
   drifted = tilted + [3.0, 0.0, 0.0]
-  second = fsm.step(settings, state, drifted[None], target, np.array([False]), SIDE)
+  second = fsm.step(settings, state, drifted[None], target, np.array([False]), SIDE, DT)
   np.testing.assert_allclose(second[0].mean(0), first[0].mean(0), atol=1e-9)
   free = fsm.MachineState.initial(1)
-  fsm.step(_machine(), free, tilted[None], target, np.array([False]), SIDE)
+  fsm.step(_machine(), free, tilted[None], target, np.array([False]), SIDE, DT)
   unanchored = fsm.step(_machine(), free, drifted[None], target,
-                        np.array([False]), SIDE)
+                        np.array([False]), SIDE, DT)
   np.testing.assert_allclose(unanchored[0].mean(0), drifted.mean(0), atol=1e-9)
 
 
@@ -134,7 +134,7 @@ def test_closing_points(capture_target, expected):
   corners = _square([0, 0, 1])[None]
   state = _capturing(settings, corners, np.zeros((1, 3)))
   targets = fsm.step(settings, state, corners + [0, 0, -0.5], np.zeros((1, 3)),
-                     np.array([True]), SIDE)
+                     np.array([True]), SIDE, DT)
   np.testing.assert_allclose(targets[0], np.tile(expected, (4, 1)), atol=1e-12)
 
 
@@ -184,7 +184,7 @@ def test_guidance_presets_and_dotted_overrides():
   assert guidance.resolve('improved').fsm.closing_timeout_s == 60.0
   for bad, match in (({'pid.kx': 1}, 'pid.kx'), ({'gains.kp': 1}, 'gains.kp'),
                      ({'fsm.loss_distance_m': -1.0}, 'loss_distance_m'),
-                     ({'fsm.control_timestep_s': 0.04}, 'set by the task')):
+                     ({'fsm.control_timestep_s': 0.04}, "unknown parameter 'fsm.control")):
     with pytest.raises(ValueError, match=match):
       guidance.resolve('paper', bad)
   with pytest.raises(ValueError, match='guidance'):
@@ -213,10 +213,10 @@ def test_the_hold_is_released_when_contact_is_gone_and_the_corners_close_again()
   closed = _square([0, 0, -1], side=5.0)[None]
   on_target = np.array([False])
   state = _capturing(settings, closed, target, on_target)
-  fsm.step(settings, state, closed, target, np.array([True]), SIDE, on_target)
+  fsm.step(settings, state, closed, target, np.array([True]), SIDE, DT, on_target)
   assert state.enveloped[0]
   for _ in range(2):  # Resting on the target without touching it: no retry, hold released.
-    targets = fsm.step(settings, state, closed, target, np.array([False]), SIDE, on_target)
+    targets = fsm.step(settings, state, closed, target, np.array([False]), SIDE, DT, on_target)
   assert state.phase[0] == fsm.CAPTURING and not state.enveloped[0]
   np.testing.assert_allclose(targets[0], np.zeros((4, 3)))  # Closing on the target again.
 
@@ -245,14 +245,14 @@ def test_a_capture_that_cannot_close_is_abandoned_and_the_net_backs_off():
   on_target = np.array([False])
   state = _capturing(settings, wide, target, on_target)
   for _ in range(4):
-    fsm.step(settings, state, wide, target, np.array([True]), SIDE, on_target)
+    fsm.step(settings, state, wide, target, np.array([True]), SIDE, DT, on_target)
   # Abandoned although still touching: orienting about a centre 2 m farther out.
   assert state.retries[0] == 1 and state.phase[0] == fsm.ORIENTING and state.backing_off[0]
   np.testing.assert_allclose(state.anchor_m[0], [0.0, 0.0, 3.0])  # 1 m out, plus 2 m.
-  fsm.step(settings, state, wide, target, np.array([True]), SIDE, on_target)
+  fsm.step(settings, state, wide, target, np.array([True]), SIDE, DT, on_target)
   assert state.phase[0] == fsm.ORIENTING  # Contact does not restart capturing yet ...
-  for _ in range(settings.control_steps(settings.contact_loss_s)):
-    fsm.step(settings, state, wide + [0, 0, 3], target, np.array([False]), SIDE, on_target)
+  for _ in range(limits.whole_steps(settings.contact_loss_s, DT)):
+    fsm.step(settings, state, wide + [0, 0, 3], target, np.array([False]), SIDE, DT, on_target)
   assert not state.backing_off[0]  # ... until the net has been clear of the target.
-  fsm.step(settings, state, wide, target, np.array([True]), SIDE, on_target)
+  fsm.step(settings, state, wide, target, np.array([True]), SIDE, DT, on_target)
   assert state.phase[0] == fsm.CAPTURING
