@@ -28,19 +28,19 @@ def test_cross_and_norm_are_numpys_to_the_bit(shape):
 
 
 @pytest.mark.parametrize('batch', [1, 2, 9])
-def test_projected_area_and_alignment_keep_their_formulas(batch):
+def test_projected_area_and_plane_normal_keep_their_formulas(batch):
   rng = np.random.default_rng(batch)
   corners = _vectors(rng, (batch, 4, 3)) + 5.0
   direction = geometry.unit(_vectors(rng, (batch, 3)))
   rolled = np.cross(corners, np.roll(corners, -1, axis=-2)).sum(axis=-2)
   old_area = 0.5 * np.abs(np.sum(rolled * direction, axis=-1))
   assert geometry.projected_area(corners, direction).tobytes() == old_area.tobytes()
-  target = _vectors(rng, (batch, 3))
-  theta, normal, towards = fsm.alignment(corners, target)
   centroid = corners.mean(axis=-2)
-  assert (fsm.alignment(corners, target, centroid)[0].tobytes() == theta.tobytes())
-  assert fsm.plane_normal(corners).tobytes() == fsm.plane_normal(corners, centroid).tobytes()
-  assert np.all(np.abs(np.sum(normal * towards, -1) - np.cos(theta)) < 1e-12)
+  normal = fsm.plane_normal(corners)
+  assert normal.tobytes() == fsm.plane_normal(corners, centroid).tobytes()
+  np.testing.assert_allclose(np.linalg.norm(normal, axis=-1), 1.0)
+  _, _, vt = np.linalg.svd(corners - centroid[:, None])  # The smallest principal axis.
+  np.testing.assert_allclose(np.abs(np.sum(normal * vt[:, -1], axis=-1)), 1.0, atol=1e-9)
 
 
 def test_spread_is_over_every_pair_or_between_neighbours_along_the_loop():

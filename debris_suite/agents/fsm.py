@@ -188,7 +188,8 @@ def _rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _facing(corners_m: np.ndarray, target_m: np.ndarray, centroid_m: np.ndarray):
-  """(target-facing normal (B, 3), unit net -> target vector (B, 3)) of `alignment`."""
+  """(the corners' plane normal facing the target (B, 3), unit net -> target vector (B, 3)):
+  theta, the angle orienting turns to zero, is the angle between them (`_angle`)."""
   towards = geometry.unit(target_m - centroid_m)
   normal = plane_normal(corners_m, centroid_m)
   normal = np.where(np.add.reduce(normal * towards, axis=-1, keepdims=True) < 0, -normal,
@@ -200,19 +201,6 @@ def _angle(normal: np.ndarray, towards: np.ndarray) -> np.ndarray:
   """theta, rad (B,), between unit vectors (B, 3)."""
   cosine = np.add.reduce(normal * towards, axis=-1)
   return np.arccos(np.minimum(np.maximum(cosine, -1.0), 1.0))  # np.clip's arithmetic.
-
-
-def alignment(corners_m: np.ndarray, target_m: np.ndarray, centroid_m: np.ndarray | None = None):
-  """(theta rad (B,), target-facing normal (B, 3), unit net -> target vector (B, 3)).
-
-  Args:
-    corners_m: (B, 4, 3) m.
-    target_m: (B, 3) m.
-    centroid_m: The corners' mean, (B, 3) m, if already known.
-  """
-  centroid = _mean_of_corners(corners_m) if centroid_m is None else centroid_m
-  normal, towards = _facing(corners_m, target_m, centroid)
-  return _angle(normal, towards), normal, towards
 
 
 # Where the corners close while capturing, by `capture_target`: (settings, state, centroid

@@ -58,11 +58,6 @@ class PidGains:
     validation.require_bool('pid.per_unit_mass', self.per_unit_mass)
     validation.require_bool('pid.anti_windup', self.anti_windup)
 
-  @property
-  def damping_ratio(self) -> float:
-    """Kd / (2 sqrt(Kp)) of the per-unit-mass loop (the paper's gains: 0.005)."""
-    return self.kd / (2.0 * np.sqrt(self.kp)) if self.kp > 0 else float('inf')
-
 
 @dataclasses.dataclass(frozen=True)
 class SmcGains:

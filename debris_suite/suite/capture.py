@@ -145,12 +145,6 @@ def conditions(criteria: CaptureCriteria, touching: np.ndarray, corners_m: np.nd
                     speed <= criteria.max_relative_speed_m_s)
 
 
-def conditions_met(criteria: CaptureCriteria, in_contact: np.ndarray, corners_m: np.ndarray,
-                   net_velocity_m_s: np.ndarray, debris_velocity_m_s: np.ndarray) -> np.ndarray:
-  """Whether all three capture conditions hold this step, (...,) bool."""
-  return conditions(criteria, in_contact, corners_m, net_velocity_m_s, debris_velocity_m_s).met
-
-
 def update_hold(hold_steps: np.ndarray, met: np.ndarray) -> np.ndarray:
   """The consecutive-steps counter: +1 while the conditions hold, back to 0 otherwise."""
   return np.where(met, hold_steps + 1, 0)

@@ -26,11 +26,19 @@ def _square(centre, normal_tilt_deg=0.0, side=SIDE):
   return corners @ rotation.T + centre
 
 
-def test_alignment_angle_of_a_tilted_net():
+def _theta(corners, target):
+  """The angle, rad (B,), between the corners' plane and the net -> target direction's
+  normal plane: what orienting turns to zero."""
+  towards = target - corners.mean(axis=-2)
+  towards /= np.linalg.norm(towards, axis=-1, keepdims=True)
+  cosine = np.abs(np.sum(fsm.plane_normal(corners) * towards, axis=-1))
+  return np.arccos(np.minimum(cosine, 1.0))
+
+
+def test_plane_normal_of_a_tilted_net():
   corners = np.stack([_square([0, 0, 10], 0), _square([0, 0, 10], 50)])
-  theta, normal, towards = fsm.alignment(corners, np.zeros((2, 3)))
-  np.testing.assert_allclose(np.rad2deg(theta), [0.0, 50.0], atol=1e-9)
-  np.testing.assert_allclose(towards, [[0, 0, -1]] * 2)
+  np.testing.assert_allclose(np.rad2deg(_theta(corners, np.zeros((2, 3)))), [0.0, 50.0],
+                             atol=1e-9)
 
 
 def test_orienting_targets_face_the_target_and_stretch():
@@ -39,8 +47,7 @@ def test_orienting_targets_face_the_target_and_stretch():
   targets = fsm.step(_machine(), state, corners, np.zeros((1, 3)),
                      np.array([False]), SIDE, DT)
   assert state.phase[0] == fsm.ORIENTING
-  theta, _, _ = fsm.alignment(targets, np.zeros((1, 3)))
-  assert theta[0] < 1e-9
+  assert _theta(targets, np.zeros((1, 3)))[0] < 1e-7
   np.testing.assert_allclose(np.linalg.norm(targets[0] - targets[0].mean(0), axis=1),
                              SIDE / np.sqrt(2))
 
@@ -118,14 +125,18 @@ def test_smc_as_printed_pushes_away_and_feeds_the_acceleration_back():
 def test_capture_criteria():
   criteria = capture.CaptureCriteria()
   corners = np.stack([_square([0, 0, 0], side=5.0), _square([0, 0, 0], side=6.0)])
-  met = capture.conditions_met(criteria, np.array([True, True]), corners,
-                               np.array([[0.05, 0, 0], [0, 0, 0]]), np.zeros((2, 3)))
+  found = capture.conditions(criteria, np.array([True, True]), corners,
+                             np.array([[0.05, 0, 0], [0, 0, 0]]), np.zeros((2, 3)))
+  met = found.met
   np.testing.assert_array_equal(met, [True, False])  # 6 m square: 8.49 m diagonal > 8 m.
+  np.testing.assert_array_equal(found.close, [True, False])
+  np.testing.assert_allclose(found.spread_m, [5 * np.sqrt(2), 6 * np.sqrt(2)])
+  np.testing.assert_allclose(found.relative_speed_m_s, [0.05, 0.0])
   hold = capture.update_hold(np.array([5, 5]), met)
   np.testing.assert_array_equal(hold, [6, 0])
-  fast = capture.conditions_met(criteria, np.array([True]), corners[:1],
-                                np.array([[0.2, 0, 0]]), np.zeros((1, 3)))
-  assert not fast[0]
+  fast = capture.conditions(criteria, np.array([True]), corners[:1],
+                            np.array([[0.2, 0, 0]]), np.zeros((1, 3)))
+  assert not fast.met[0] and not fast.slow[0] and fast.touching[0] and fast.close[0]
 
 
 def test_barycentre_velocity_of_the_system_is_mass_weighted_and_of_the_net_a_plain_mean():
@@ -140,8 +151,8 @@ def test_barycentre_velocity_of_the_system_is_mass_weighted_and_of_the_net_a_pla
 def test_capture_spread_between_neighbours_passes_a_square_whose_diagonal_is_too_long():
   corners = np.stack([_square([0, 0, 0], side=6.0), _square([0, 0, 0], side=8.5)])
   adjacent = capture.CaptureCriteria(spread='adjacent')
-  met = capture.conditions_met(adjacent, np.array([True, True]), corners, np.zeros((2, 3)),
-                               np.zeros((2, 3)))
+  met = capture.conditions(adjacent, np.array([True, True]), corners, np.zeros((2, 3)),
+                           np.zeros((2, 3))).met
   np.testing.assert_array_equal(met, [True, False])  # Sides 6 m and 8.5 m against 8 m.
   with pytest.raises(ValueError, match='capture.spread'):
     capture.CaptureCriteria(spread='sides')

@@ -165,7 +165,6 @@ def test_gain_units_per_unit_mass_or_newtons():
   smc = tracking.make_tracker('smc', tracking.SmcGains(per_unit_mass=False))
   command = smc.command(np.zeros_like(error), 100 * error, masses, phase, 0.02)
   np.testing.assert_allclose(command, 3e-2)  # K tanh(.) -> K newtons at saturation.
-  assert tracking.PidGains().damping_ratio == pytest.approx(0.005)
   with pytest.raises(ValueError, match='SmcGains'):
     tracking.make_tracker('smc', tracking.PidGains())
   with pytest.raises(ValueError, match='controller'):
