@@ -12,8 +12,11 @@ go up, the state (`qpos`, `qvel`, `sensordata`, the overflow flags) comes down. 
 `step_logic='device'` (the default where the orbit model allows) thrust clipping, orbital
 force, propellant and masses run as Warp kernels instead (`DeviceSpacecraft`, tested equal
 to `apply_forces` / `spend_propellant`): the commands go up and thrust and propellant come
-down (the host's masses from them by `SpacecraftModel.write_masses`); state machine,
-trackers, health rules and capture logic stay numpy on the host.
+down (the host's masses from them by `SpacecraftModel.write_masses`, or, with the capture
+logic on the device too, where worlds start); the health rules, the capture test and the state
+machine run as Warp kernels too where `warp_kernels.DeviceCaptureLogic` covers the task's
+settings (tests/runners/test_warp_kernels.py holds them to the host's numpy on the same
+state), and the trackers stay numpy on the host.
 
 * **Per-world masses.** `body_mass` and `body_inertia` are Model fields with a leading batch
   axis in MuJoCo Warp (array spec `("*", "nbody")`, read as `field[worldid % shape[0]]`).
@@ -55,7 +58,9 @@ from typing import Iterable, Iterator
 
 import numpy as np
 
+from debris_suite.physics import health
 from debris_suite.physics.dynamics import SpacecraftDynamics
+from debris_suite.runners import warp_kernels
 from debris_suite.runners.batch import settings_group_key
 from debris_suite.runners.rows import EpisodeOutcome, EpisodeRows, run_episodes
 from debris_suite.runners.spec import EpisodeSpec
@@ -214,6 +219,8 @@ class WarpGroup(EpisodeRows):
       mjw.reset_data(self.mjw_model, data, reset=wp.array(rows.astype(bool), dtype=bool))
       data.qpos.assign(self.qpos.astype(np.float32))
       data.qvel.assign(self.qvel.astype(np.float32))
+      if self.device_propulsion is not None and not self.device_propulsion.host_masses:
+        self.spacecraft.write_masses(self.propellant, self.body_mass, self.body_inertia)
       self.upload_masses()
     self.timing['transfer_s'] += time.perf_counter() - tick
 
@@ -228,6 +235,22 @@ class WarpGroup(EpisodeRows):
     self.control.physics.propulsion = self.device_propulsion
     self.device_propulsion.load(self.propellant)
     return self.device_propulsion
+
+  def use_device_logic(self) -> bool:
+    """The capture test and the state machine as Warp kernels from now on
+    (`warp_kernels.DeviceCaptureLogic`; needs `use_device_propulsion` first), where the
+    kernels cover the task's settings; False (the host's numpy) where they do not."""
+    host = self.control.logic
+    if not warp_kernels.DeviceCaptureLogic.supports(host):
+      return False
+    self.control.logic = warp_kernels.DeviceCaptureLogic(host, self, self.device_propulsion)
+    self.device_propulsion.host_masses = False  # Written where worlds start (`upload_state`).
+    return True
+
+  @property
+  def net_contacts(self):
+    """The net's contacts with Envisat per world on the device, counted at each step."""
+    return self._net_contacts
 
   # The `Stepper`: every world steps (MuJoCo Warp has no per-world mask).
 
@@ -403,6 +426,7 @@ def episodes(group: WarpGroup, members: collections.deque, timing: dict | None =
                   else 'host')
   if step_logic == 'device':
     group.use_device_propulsion()
+    group.use_device_logic()
   counted = sum(group.timing[name] for name in _DEVICE_TIMES)
   wall = time.perf_counter()
   try:
@@ -423,7 +447,7 @@ _DEVICE_TIMES = ('physics_s', 'transfer_s', 'device_logic_s')
 # `DeviceSpacecraft` computes what the step path computes around a step
 # (`SpacecraftModel.apply_forces`: thrust clipping, orbital force into `xfrc_applied`;
 # `spend_propellant`: propellant, the satellites' masses) on the device, from the device's
-# state: per step only the commands and the orbit's reference state go up, and the thrust
+# state: per step only the commands and the clock go up (the orbit is solved per world on the device), and the thrust
 # and propellant come down for the host's capture logic. tests/runners/test_warp.py holds
 # the kernels equal to those host functions. Propellant is float64 on the device too (a
 # float32 tank of 26 kg would lose about 1 % of each 0.16 g step to rounding).
@@ -466,11 +490,14 @@ def _clip_kernel(wp):
 
 
 def _forces_kernel(wp):
-  """Orbital force plus thrust into `xfrc_applied` (`SpacecraftModel.forces`)."""
+  """Orbital force plus thrust into `xfrc_applied` (`SpacecraftModel.forces`), the reference
+  orbit solved per world on the device (`warp_kernels`' `reference`, `acceleration`)."""
   f64 = wp.float64
+  acceleration = warp_kernels.build()['acceleration']
 
   @wp.kernel
-  def forces(model: int, active: wp.array(dtype=int), reference: wp.array(dtype=wp.vec4d),
+  def forces(orbit: wp.array(dtype=f64), active: wp.array(dtype=int),
+             reference: wp.array(dtype=wp.vec3d),
              qpos: wp.array2d(dtype=float), qvel: wp.array2d(dtype=float),
              body_mass: wp.array2d(dtype=float),
              qpos_adr: wp.array(dtype=wp.vec3i), qvel_adr: wp.array(dtype=wp.vec3i),
@@ -486,32 +513,14 @@ def _forces_kernel(wp):
     qa = qpos_adr[p]
     va = qvel_adr[p]
     o = offsets[p]
-    x = f64(qpos[w, qa[0]]) + o[0]
-    y = f64(qpos[w, qa[1]]) + o[1]
-    z = f64(qpos[w, qa[2]]) + o[2]
-    vx = f64(qvel[w, va[0]])
-    vy = f64(qvel[w, va[1]])
+    x = wp.vec3d(f64(qpos[w, qa[0]]) + o[0], f64(qpos[w, qa[1]]) + o[1],
+                 f64(qpos[w, qa[2]]) + o[2])
+    v = wp.vec3d(f64(qvel[w, va[0]]), f64(qvel[w, va[1]]), f64(qvel[w, va[2]]))
     mass = f64(0.0)
     row = w % body_mass.shape[0]
     for k in range(member_start[p], member_end[p]):
       mass += f64(body_mass[row, member_ids[k]])
-    ref = reference[w]  # (w, wdot, mu / r^3, n)
-    ax = f64(0.0)
-    ay = f64(0.0)
-    az = f64(0.0)
-    if model == 1:  # cw
-      n = ref[3]
-      ax = f64(3.0) * n * n * x + f64(2.0) * n * vy
-      ay = f64(-2.0) * n * vx
-      az = -n * n * z
-    if model == 2:  # ya
-      om = ref[0]
-      wdot = ref[1]
-      mu_r3 = ref[2]
-      ax = (om * om + f64(2.0) * mu_r3) * x + wdot * y + f64(2.0) * om * vy
-      ay = (om * om - mu_r3) * y - wdot * x - f64(2.0) * om * vx
-      az = -mu_r3 * z
-    f = wp.vec3d(mass * ax, mass * ay, mass * az)
+    f = mass * acceleration(orbit, reference[w], x, v)
     c = corner_of[p]
     if c >= 0:
       f = f + thrust[w, c]
@@ -559,8 +568,8 @@ class DeviceSpacecraft:
 
   def __init__(self, group: WarpGroup):
     from debris_suite import constants  # pylint: disable=import-outside-toplevel
-    from debris_suite.physics import orbit  # pylint: disable=import-outside-toplevel
-    self.group, self.orbit_module = group, orbit
+    self.group = group
+    self.host_masses = True  # The host's masses from the propellant at every step.
     spacecraft = group.spacecraft
     if spacecraft.orbit.model not in self.MODELS:
       raise NotImplementedError(f'orbit model {spacecraft.orbit.model!r} has no Warp kernel')
@@ -584,7 +593,10 @@ class DeviceSpacecraft:
       self.command = wp.zeros((group.nworld, 4), dtype=wp.vec3d)
       self.thrust = wp.zeros((group.nworld, 4), dtype=wp.vec3d)
       self.propellant = wp.array(group.propellant, dtype=wp.float64)
-      self.reference = wp.zeros(group.nworld, dtype=wp.vec4d)
+      self.orbit = wp.array(warp_kernels.orbit_constants(spacecraft.orbit), dtype=wp.float64)
+      self.time = wp.zeros(group.nworld, dtype=wp.float64)
+      self.reference = wp.zeros(group.nworld, dtype=wp.vec3d)  # (fdot, fddot, mu / r^3)
+      self.bad = wp.zeros(group.nworld, dtype=int)
       self.active = wp.zeros(group.nworld, dtype=int)
     self.model = self.MODELS[spacecraft.orbit.model]
     self.limit = float(satellite.thrust_limit_n)
@@ -594,17 +606,6 @@ class DeviceSpacecraft:
     self.inertia_per_kg = wp.vec3d(*spacecraft.inertia_per_kg)
     self._zeros_thrust = np.zeros((group.nworld, 4, 3))
     self._zeros_force = np.zeros((group.nworld, npoint, 3))
-
-  def _reference(self, time_s):
-    """Per world (w, wdot, mu / r^3, n) of the reference orbit at `time_s` (host, float64)."""
-    settings = self.group.spacecraft.orbit
-    out = np.zeros((len(time_s), 4))
-    out[:, 3] = settings.mean_motion_rad_s
-    if self.model == 2:
-      ref = self.orbit_module.reference_state(settings, time_s)
-      out[:, 0], out[:, 1] = ref.anomaly_rate_rad_s, ref.anomaly_accel_rad_s2
-      out[:, 2] = settings.mu_m3_s2 / ref.radius_m**3
-    return out
 
   def load(self, propellant_kg: np.ndarray) -> None:
     """Sets the device's propellant (after episode starts)."""
@@ -616,13 +617,15 @@ class DeviceSpacecraft:
     with wp.ScopedDevice(group.device):
       self.command.assign(command_n)
       self.active.assign(rows.astype(np.int32))
-      self.reference.assign(self._reference(group.time))
+      self.time.assign(group.time)
+      wp.launch(warp_kernels.build()['references'], dim=nworld,
+                inputs=[self.orbit, self.time, self.reference])
       wp.launch(k['clip'], dim=(nworld, 4),
                 inputs=[self.limit, self.isp_g0, self.dt, self.active, self.command,
                         self.propellant, self.thrust])
       data, model = group.mjw_data, group.mjw_model
       wp.launch(k['forces'], dim=(nworld, self.npoint),
-                inputs=[self.model, self.active, self.reference, data.qpos, data.qvel,
+                inputs=[self.orbit, self.active, self.reference, data.qpos, data.qvel,
                         model.body_mass, self.qpos_adr, self.qvel_adr, self.offsets,
                         self.member_ids, self.member_start, self.member_end, self.body_ids,
                         self.corner_of, self.thrust, data.xfrc_applied])
@@ -652,8 +655,31 @@ class DeviceSpacecraft:
     self.after_step()
     thrust, propellant = self.thrust_numpy(), self.propellant_numpy()
     self.group.timing['device_logic_s'] += time.perf_counter() - tick
-    self.group.spacecraft.write_masses(propellant, stepper.body_mass, stepper.body_inertia)
+    if self.host_masses:  # Else written where worlds start, from the propellant.
+      self.group.spacecraft.write_masses(propellant, stepper.body_mass, stepper.body_inertia)
     return propellant, thrust, thrust
+
+  def step_causes(self, qpos, qvel, time_s, time_before_s, timestep_s, force_n=None,
+                  warnings_before=None, warnings_after=None) -> np.ndarray:
+    """`health.step_causes` with its rules on the device's state: a non-finite state or
+    applied force (`warp_kernels`' `health` kernel, on `qpos`, `qvel` and `xfrc_applied`),
+    and the host's clock; the host's arrays `qpos`, `qvel`, `force_n` are not read, and
+    MuJoCo Warp keeps no warning counters. The same causes, in the same order."""
+    del qpos, qvel, force_n, warnings_before, warnings_after
+    wp, group = self.wp, self.group
+    data = group.mjw_data
+    with wp.ScopedDevice(group.device):
+      wp.launch(warp_kernels.build()['health'], dim=group.nworld,
+                inputs=[data.qpos, data.qvel, data.xfrc_applied, self.bad])
+      bad = self.bad.numpy()
+    clock_back = np.asarray(time_s) < np.asarray(time_before_s) + 0.5 * timestep_s
+    causes = np.full(len(bad), '', dtype=object)
+    if clock_back.any():
+      causes[clock_back] = health.CLOCK_WENT_BACK
+    if bad.any():
+      causes[bad == 2] = health.NON_FINITE_FORCE
+      causes[bad == 1] = health.NON_FINITE_STATE
+    return causes
 
   def thrust_numpy(self) -> np.ndarray:
     return self.thrust.numpy().copy()

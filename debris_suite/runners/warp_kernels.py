@@ -1,0 +1,816 @@
+"""The control logic of the Warp backend as Warp kernels: orbit, health, capture test, state machine.
+
+Each kernel is the device twin of a numpy function of the host path and computes the same
+formula per world (one thread a world, or a world and a point mass), in float64 from the
+device's float32 state, so it agrees with the host path run on the same state to round-off
+(tests/runners/test_warp_kernels.py holds each against its twin on Warp's CPU device):
+
+* `reference` / `acceleration` (functions): `physics.orbit.reference_state` (Kepler's equation,
+  `orbit.KEPLER_ITERATIONS` Newton steps) and `orbit.acceleration` for the `cw` and `ya`
+  models; `runners.warp.DeviceSpacecraft`'s force kernel solves the orbit per world on the
+  device instead of the host.
+* `health`: `physics.health.step_causes`' rules 2 and 3 (a non-finite state or applied force)
+  as one flag per world; the clock is the host's and MuJoCo Warp keeps no warning counters.
+* `after_physics`: `suite.episode_rules.CaptureLogic.after_physics` (contact, first contact
+  and effective area, the capture test with `contact_distance_m`, the hold, peak thrust).
+* `machine`: `agents.fsm.step` as `CaptureLogic.control` calls it (PCA normal by `wp.eig3`
+  instead of LAPACK's `eigh`, Rodrigues' rotation, approach test, every `capture_target`, the
+  envelop hold with its speed and squeeze, `loss_distance_m`, `anchor_orienting`,
+  `retreat_m`, `closing_timeout_s`); `hold_frame='target'` and `reference='material_point'`
+  have no kernel (`DeviceCaptureLogic.supports`).
+
+`DeviceCaptureLogic` (runners.warp_logic) wires them into a `WarpGroup`'s control step.
+Warp is imported by `build()` only, so the package imports without the `gpu` extra.
+"""
+
+
+import math
+
+import numpy as np
+
+from debris_suite import limits
+
+ORIENTING, APPROACHING, CAPTURING = 0, 1, 2  # agents.fsm's phases.
+ORBIT_MODELS = {'none': 0, 'cw': 1, 'ya': 2}
+CAPTURE_TARGETS = {'centroid': 0, 'contact_centroid': 1, 'debris': 2, 'beyond': 3}
+_KERNELS = None
+
+
+def orbit_constants(settings) -> np.ndarray:
+  """The reference orbit's constants the kernels read, (10,) float64: model, mean motion
+  n rad/s, e, mean anomaly at t = 0 rad, f0 rad, sqrt(1 + e), sqrt(1 - e), p m, h m^2/s,
+  sqrt(mu / p) m/s (the host's `orbit.true_anomaly` and `reference_state` constants)."""
+  e, f0, mu = settings.eccentricity, settings.true_anomaly0_rad, settings.mu_m3_s2
+  eccentric0 = 2.0 * math.atan2(math.sqrt(1 - e) * math.sin(f0 / 2),
+                                math.sqrt(1 + e) * math.cos(f0 / 2))
+  p = settings.semi_major_axis_m * (1 - e * e)
+  return np.array([ORBIT_MODELS[settings.model], settings.mean_motion_rad_s, e,
+                   eccentric0 - e * math.sin(eccentric0), f0, math.sqrt(1 + e),
+                   math.sqrt(1 - e), p, math.sqrt(mu * p), math.sqrt(mu / p)])
+
+
+def build():
+  """The kernels and functions, built once (Warp compiles them at the first launch)."""
+  global _KERNELS  # pylint: disable=global-statement
+  if _KERNELS is None:
+    import warp as wp  # pylint: disable=import-outside-toplevel
+    _KERNELS = _orbit(wp)
+    _KERNELS.update(_geometry(wp))
+    _KERNELS.update(_health(wp))
+    _KERNELS.update(_capture(wp, _KERNELS))
+    _KERNELS.update(_machine(wp, _KERNELS))
+  return _KERNELS
+
+
+def _orbit(wp):
+  """Kepler's equation and the relative acceleration (`orbit.reference_state`, `_ya`)."""
+  f64 = wp.float64
+  iterations = 12  # physics.orbit.KEPLER_ITERATIONS
+
+  @wp.func
+  def reference(orbit: wp.array(dtype=f64), time: f64):
+    """(fdot rad/s, fddot rad/s^2, mu / r^3 1/s^2) of the reference orbit at `time` s."""
+    e = orbit[2]
+    f = orbit[4] + orbit[1] * time
+    if e != f64(0.0):
+      mean = orbit[3] + orbit[1] * time
+      eccentric = mean
+      for _ in range(iterations):
+        eccentric = eccentric - (eccentric - e * wp.sin(eccentric) - mean) / (
+            f64(1.0) - e * wp.cos(eccentric))
+      f = f64(2.0) * wp.atan2(orbit[5] * wp.sin(eccentric / f64(2.0)),
+                              orbit[6] * wp.cos(eccentric / f64(2.0)))
+    radius = orbit[7] / (f64(1.0) + e * wp.cos(f))
+    fdot = orbit[8] / (radius * radius)
+    rdot = orbit[9] * e * wp.sin(f)
+    mu_r3 = orbit[8] * orbit[8] / orbit[7] / (radius * radius * radius)  # mu = h^2 / p.
+    return wp.vec3d(fdot, f64(-2.0) * rdot / radius * fdot, mu_r3)
+
+  @wp.func
+  def acceleration(orbit: wp.array(dtype=f64), ref: wp.vec3d, x: wp.vec3d, v: wp.vec3d):
+    """`orbit.acceleration` for `cw` (model 1) and `ya` (model 2), m/s^2; 0 for `none`."""
+    model = int(orbit[0])
+    if model == 1:
+      n = orbit[1]
+      return wp.vec3d(f64(3.0) * n * n * x[0] + f64(2.0) * n * v[1], f64(-2.0) * n * v[0],
+                      -n * n * x[2])
+    if model == 2:
+      w = ref[0]
+      wdot = ref[1]
+      mu_r3 = ref[2]
+      return wp.vec3d((w * w + f64(2.0) * mu_r3) * x[0] + wdot * x[1] + f64(2.0) * w * v[1],
+                      (w * w - mu_r3) * x[1] - wdot * x[0] - f64(2.0) * w * v[0],
+                      -mu_r3 * x[2])
+    return wp.vec3d(f64(0.0), f64(0.0), f64(0.0))
+
+  @wp.kernel
+  def accelerations(orbit: wp.array(dtype=f64), time: wp.array(dtype=f64),
+                    position: wp.array2d(dtype=wp.vec3d), velocity: wp.array2d(dtype=wp.vec3d),
+                    out: wp.array2d(dtype=wp.vec3d)):
+    """Test kernel: `acceleration` of points (B, P) at times (B,)."""
+    w, p = wp.tid()
+    ref = reference(orbit, time[w])
+    out[w, p] = acceleration(orbit, ref, position[w, p], velocity[w, p])
+
+  @wp.kernel
+  def references(orbit: wp.array(dtype=f64), time: wp.array(dtype=f64),
+                 out: wp.array(dtype=wp.vec3d)):
+    """`reference` of each world's time, once per world (the force kernel reads it)."""
+    w = wp.tid()
+    out[w] = reference(orbit, time[w])
+
+  return dict(reference=reference, acceleration=acceleration, accelerations=accelerations,
+              references=references)
+
+
+def _geometry(wp):
+  """The per-world geometry of `geometry` and `CaptureLogic` (points read from qpos)."""
+  f64 = wp.float64
+
+  @wp.func
+  def point(qpos: wp.array2d(dtype=float), w: int, address: int, offset: wp.vec3d):
+    """A point mass's centre, m: `PointMassIndex.positions` of one point."""
+    return wp.vec3d(f64(qpos[w, address]), f64(qpos[w, address + 1]),
+                    f64(qpos[w, address + 2])) + offset
+
+  @wp.func
+  def velocity(qvel: wp.array2d(dtype=float), w: int, address: int):
+    return wp.vec3d(f64(qvel[w, address]), f64(qvel[w, address + 1]),
+                    f64(qvel[w, address + 2]))
+
+  @wp.func
+  def unit(v: wp.vec3d):
+    """`geometry.unit`: zero stays zero."""
+    length = wp.length(v)
+    if length > f64(0.0):
+      return v / length
+    return v
+
+  @wp.func
+  def spread(c0: wp.vec3d, c1: wp.vec3d, c2: wp.vec3d, c3: wp.vec3d, adjacent: int):
+    """`geometry.spread`: the longest side (adjacent) or the largest pairwise distance."""
+    s = wp.max(wp.max(wp.length(c0 - c1), wp.length(c1 - c2)),
+               wp.max(wp.length(c2 - c3), wp.length(c3 - c0)))
+    if adjacent == 0:
+      s = wp.max(s, wp.max(wp.length(c0 - c2), wp.length(c1 - c3)))
+    return s
+
+  @wp.func
+  def projected_area(c0: wp.vec3d, c1: wp.vec3d, c2: wp.vec3d, c3: wp.vec3d, d: wp.vec3d):
+    """`geometry.projected_area` of the corner quadrilateral on the plane normal to d."""
+    area = wp.cross(c0, c1) + wp.cross(c1, c2) + wp.cross(c2, c3) + wp.cross(c3, c0)
+    return f64(0.5) * wp.abs(wp.dot(area, d))
+
+  @wp.func
+  def rotation(qpos: wp.array2d(dtype=float), w: int, address: int):
+    """`geometry.quaternion_to_matrix` of the quaternion (w, x, y, z) at qpos[address:]."""
+    qw = f64(qpos[w, address])
+    x = f64(qpos[w, address + 1])
+    y = f64(qpos[w, address + 2])
+    z = f64(qpos[w, address + 3])
+    one = f64(1.0)
+    two = f64(2.0)
+    return wp.mat33d(one - two * (y * y + z * z), two * (x * y - qw * z), two * (x * z + qw * y),
+                     two * (x * y + qw * z), one - two * (x * x + z * z), two * (y * z - qw * x),
+                     two * (x * z - qw * y), two * (y * z + qw * x), one - two * (x * x + y * y))
+
+  @wp.func
+  def net_within(qpos: wp.array2d(dtype=float), w: int, qpos_adr: wp.array(dtype=int),
+                 offsets: wp.array(dtype=wp.vec3d), quaternion: int,
+                 box_centres: wp.array(dtype=wp.vec3d), box_half: wp.array(dtype=wp.vec3d),
+                 box_axes: wp.array(dtype=wp.mat33d), distance: f64):
+    """`CaptureLogic.net_within` of one world: some net node's centre within `distance` m
+    of the target's boxes (`geometry.distance_to_boxes` in the target's frame)."""
+    target = point(qpos, w, qpos_adr[0], offsets[0])
+    rt = wp.transpose(rotation(qpos, w, quaternion))
+    for p in range(1, qpos_adr.shape[0]):
+      local = rt * (point(qpos, w, qpos_adr[p], offsets[p]) - target)
+      for g in range(box_centres.shape[0]):
+        inside = wp.transpose(box_axes[g]) * (local - box_centres[g])
+        h = box_half[g]
+        outside = wp.vec3d(wp.max(wp.abs(inside[0]) - h[0], f64(0.0)),
+                           wp.max(wp.abs(inside[1]) - h[1], f64(0.0)),
+                           wp.max(wp.abs(inside[2]) - h[2], f64(0.0)))
+        if wp.length(outside) <= distance:
+          return True
+    return False
+
+  return dict(point=point, velocity=velocity, unit=unit, spread=spread,
+              projected_area=projected_area, rotation=rotation, net_within=net_within)
+
+
+def _health(wp):
+  """`health.step_causes` rules 2 and 3 per world."""
+  f64 = wp.float64
+
+  @wp.kernel
+  def health(qpos: wp.array2d(dtype=float), qvel: wp.array2d(dtype=float),
+             xfrc: wp.array2d(dtype=wp.spatial_vector), bad: wp.array(dtype=int)):
+    """bad[w]: 1 for a non-finite state, 2 for a non-finite applied force, else 0. Each is
+    a float64 sum of float32 values, finite exactly when every value is (NaN and inf carry
+    through a sum, and a thousand float32 values cannot overflow a float64)."""
+    w = wp.tid()
+    force = f64(0.0)
+    for b in range(xfrc.shape[1]):
+      f = xfrc[w, b]
+      for k in range(6):
+        force += f64(f[k])
+    state = f64(0.0)
+    for i in range(qpos.shape[1]):
+      state += f64(qpos[w, i])
+    for i in range(qvel.shape[1]):
+      state += f64(qvel[w, i])
+    code = int(0)
+    if not wp.isfinite(force):
+      code = 2
+    if not wp.isfinite(state):
+      code = 1
+    bad[w] = code
+
+  return dict(health=health)
+
+
+CAPTURE_F64 = ('max_spread_m', 'max_speed_m_s', 'contact_distance_m', 'hold_time_s',
+               'satellite_mass_kg', 'satellite_propellant_kg')
+CAPTURE_INT = ('hold_steps', 'adjacent', 'system')
+
+
+def _point_mass(wp):
+  """A point mass's mass on the device, float64."""
+  f64 = wp.float64
+
+  @wp.func
+  def point_mass(w: int, p: int, member_ids: wp.array(dtype=int),
+                 member_start: wp.array(dtype=int), member_end: wp.array(dtype=int),
+                 body_mass0: wp.array(dtype=f64), satellite_of: wp.array(dtype=int),
+                 propellant: wp.array2d(dtype=f64), m0: f64, p0: f64):
+    """A point mass's mass, kg (`PointMassIndex.masses`): its bodies' model masses, a
+    satellite's from the propellant left (`SpacecraftModel.satellite_masses`), float64."""
+    mass = f64(0.0)
+    for j in range(member_start[p], member_end[p]):
+      body = member_ids[j]
+      s = satellite_of[body]
+      if s >= 0:
+        mass += m0 - (p0 - propellant[w, s])
+      else:
+        mass += body_mass0[body]
+    return mass
+
+  return point_mass
+
+
+def _capture(wp, k):
+  """`CaptureLogic.after_physics` per world."""
+  f64 = wp.float64
+  point, velocity, unit = k['point'], k['velocity'], k['unit']
+  spread, projected_area, net_within = k['spread'], k['projected_area'], k['net_within']
+  point_mass = _point_mass(wp)
+
+  @wp.kernel
+  def after_physics(qpos: wp.array2d(dtype=float), qvel: wp.array2d(dtype=float),
+                    active: wp.array(dtype=int), contacts: wp.array(dtype=int),
+                    time: wp.array(dtype=f64), thrust: wp.array2d(dtype=wp.vec3d),
+                    propellant: wp.array2d(dtype=f64), qpos_adr: wp.array(dtype=int),
+                    qvel_adr: wp.array(dtype=int), offsets: wp.array(dtype=wp.vec3d),
+                    corner_rows: wp.array(dtype=int), member_ids: wp.array(dtype=int),
+                    member_start: wp.array(dtype=int), member_end: wp.array(dtype=int),
+                    body_mass0: wp.array(dtype=f64), satellite_of: wp.array(dtype=int),
+                    quaternion: int, box_centres: wp.array(dtype=wp.vec3d),
+                    box_half: wp.array(dtype=wp.vec3d), box_axes: wp.array(dtype=wp.mat33d),
+                    fparams: wp.array(dtype=f64), iparams: wp.array(dtype=int),
+                    in_contact: wp.array(dtype=int), hold: wp.array(dtype=int),
+                    captured: wp.array(dtype=int), time_to_capture: wp.array(dtype=f64),
+                    first_contact: wp.array(dtype=f64), area: wp.array(dtype=f64),
+                    peak: wp.array(dtype=f64)):
+    w = wp.tid()
+    if active[w] == 0:
+      return
+    touching = contacts[w] > 0
+    in_contact[w] = int(touching)
+    c0 = point(qpos, w, qpos_adr[corner_rows[0]], offsets[corner_rows[0]])
+    c1 = point(qpos, w, qpos_adr[corner_rows[1]], offsets[corner_rows[1]])
+    c2 = point(qpos, w, qpos_adr[corner_rows[2]], offsets[corner_rows[2]])
+    c3 = point(qpos, w, qpos_adr[corner_rows[3]], offsets[corner_rows[3]])
+    target = point(qpos, w, qpos_adr[0], offsets[0])
+    npoint = qpos_adr.shape[0]
+    if touching and wp.isnan(first_contact[w]):
+      centre = wp.vec3d(f64(0.0), f64(0.0), f64(0.0))
+      for p in range(1, npoint):
+        centre += point(qpos, w, qpos_adr[p], offsets[p])
+      centre = centre / f64(npoint - 1)
+      first_contact[w] = time[w]
+      area[w] = projected_area(c0, c1, c2, c3, unit(target - centre))
+    met = spread(c0, c1, c2, c3, iparams[1]) <= fparams[0]
+    if met and not touching and fparams[2] >= f64(0.0):
+      touching = net_within(qpos, w, qpos_adr, offsets, quaternion, box_centres, box_half,
+                            box_axes, fparams[2])
+    met = met and touching
+    if met:
+      momentum = wp.vec3d(f64(0.0), f64(0.0), f64(0.0))
+      total = f64(0.0)
+      for p in range(1, npoint):
+        mass = f64(1.0)
+        if iparams[2] != 0:
+          mass = point_mass(w, p, member_ids, member_start, member_end, body_mass0,
+                            satellite_of, propellant, fparams[4], fparams[5])
+        momentum += mass * velocity(qvel, w, qvel_adr[p])
+        total += mass
+      speed = wp.length(momentum / total - velocity(qvel, w, qvel_adr[0]))
+      met = speed <= fparams[1]
+    if met:
+      hold[w] = hold[w] + 1
+    else:
+      hold[w] = 0
+    largest = peak[w]
+    for s in range(4):
+      largest = wp.max(largest, wp.length(thrust[w, s]))
+    peak[w] = largest
+    if captured[w] == 0 and hold[w] >= iparams[0]:
+      time_to_capture[w] = time[w] - fparams[3]
+      captured[w] = 1
+
+  return dict(after_physics=after_physics)
+
+
+MACHINE_F64 = ('side_m', 'min_area_m2', 'max_alignment_rad', 'closing_depth_m',
+               'envelop_spread_m', 'envelop_speed_m_s', 'envelop_squeeze_m', 'loss_distance_m',
+               'retreat_m')
+MACHINE_INT = ('loss_steps', 'timeout_steps', 'capture_target', 'anchor_orienting',
+               'adjacent', 'run_state_machine')
+
+
+def _machine(wp, k):
+  """`agents.fsm.step` per world, as `CaptureLogic.control` calls it."""
+  k = dict(k, **_machine_geometry(wp))
+  k.update(_machine_rules(wp, k))
+  k.update(_machine_hold(wp, k))
+  k.update(_machine_tests(wp, k))
+  return dict(machine=_machine_kernel(wp, k))
+
+
+def _machine_geometry(wp):
+  """The state machine's geometry: PCA normal, Rodrigues' rotation, the closing point."""
+  f64 = wp.float64
+
+  @wp.func
+  def plane_normal(c0: wp.vec3d, c1: wp.vec3d, c2: wp.vec3d, c3: wp.vec3d, centroid: wp.vec3d):
+    """`fsm.plane_normal`: the eigenvector of the corners' covariance with the smallest
+    eigenvalue (`wp.eig3`; LAPACK's `eigh` on the host; the sign is fixed by the caller)."""
+    covariance = (wp.outer(c0 - centroid, c0 - centroid) + wp.outer(c1 - centroid, c1 - centroid)
+                  + wp.outer(c2 - centroid, c2 - centroid) + wp.outer(c3 - centroid, c3 - centroid))
+    vectors = wp.mat33d()
+    values = wp.vec3d()
+    wp.eig3(covariance, vectors, values)
+    j = int(0)
+    if values[1] < values[j]:
+      j = 1
+    if values[2] < values[j]:
+      j = 2
+    return wp.vec3d(vectors[0, j], vectors[1, j], vectors[2, j])
+
+  @wp.func
+  def rotation_between(a: wp.vec3d, b: wp.vec3d):
+    """`fsm._rotation_between`: Rodrigues' rotation taking unit a to unit b."""
+    axis = wp.cross(a, b)
+    sine = wp.length(axis)
+    u = axis / wp.max(sine, f64(1e-12))
+    skew = wp.mat33d(f64(0.0), -u[2], u[1], u[2], f64(0.0), -u[0], -u[1], u[0], f64(0.0))
+    angle = wp.atan2(sine, wp.dot(a, b))
+    return (wp.identity(n=3, dtype=f64) + wp.sin(angle) * skew
+            + (f64(1.0) - wp.cos(angle)) * (skew * skew))
+
+  @wp.func
+  def pick(i: int, c0: wp.vec3d, c1: wp.vec3d, c2: wp.vec3d, c3: wp.vec3d):
+    """Corner i of four."""
+    if i == 0:
+      return c0
+    if i == 1:
+      return c1
+    if i == 2:
+      return c2
+    return c3
+
+  @wp.func
+  def closing_point(kind: int, centroid: wp.vec3d, target: wp.vec3d, latched: wp.vec3d):
+    """`fsm.CLOSING_POINTS`: centroid, contact_centroid, debris, beyond."""
+    if kind == 0:
+      return centroid
+    if kind == 2:
+      return target
+    return target + latched
+
+  return dict(plane_normal=plane_normal, rotation_between=rotation_between, pick=pick,
+              closing_point=closing_point)
+
+
+def _machine_rules(wp, k):
+  """The state machine's rules: a lost attempt, the free targets, the envelop hold."""
+  f64 = wp.float64
+  unit, spread, projected_area, pick = k['unit'], k['spread'], k['projected_area'], k['pick']
+  plane_normal, rotation_between = k['plane_normal'], k['rotation_between']
+
+  @wp.func
+  def attempt_lost(off_target: bool, previous: int, swc: int, enveloped: int,
+                   capturing_steps: int, backing: bool, iparams: wp.array(dtype=int)):
+    """`fsm._lost_attempts`: (lost, backing off), `off_target` the loss-distance test."""
+    lost = previous == 2 and swc >= iparams[0] and off_target
+    if iparams[1] >= 0:  # closing_timeout_s
+      stalled = previous == 2 and enveloped == 0 and capturing_steps >= iparams[1]
+      lost = lost or stalled
+      backing = (backing or stalled) and swc < iparams[0]
+    return lost, backing
+
+  @wp.func
+  def free_targets(targets: wp.array2d(dtype=wp.vec3d), w: int, c0: wp.vec3d, c1: wp.vec3d,
+                   c2: wp.vec3d, c3: wp.vec3d, centroid: wp.vec3d, target: wp.vec3d,
+                   centre: wp.vec3d, phase: int, backing: bool, fparams: wp.array(dtype=f64)):
+    """`fsm._free_targets`: writes the orienting or approaching targets; the phase."""
+    towards = unit(target - centroid)
+    normal = plane_normal(c0, c1, c2, c3, centroid)
+    if wp.dot(normal, towards) < f64(0.0):
+      normal = -normal
+    turn = rotation_between(normal, towards)
+    if phase == 0 and not backing:
+      area_ok = projected_area(c0, c1, c2, c3, towards) >= fparams[1]
+      cosine = wp.min(wp.max(wp.dot(normal, towards), f64(-1.0)), f64(1.0))
+      if area_ok and wp.acos(cosine) < fparams[2]:
+        phase = 1
+    radius = fparams[0] / wp.sqrt(f64(2.0))
+    for i in range(4):
+      offset = turn * (pick(i, c0, c1, c2, c3) - centroid)
+      spoke = radius * unit(offset - wp.dot(offset, towards) * towards)
+      goal = centre + spoke
+      if phase == 1:
+        goal = centroid + spoke + (target - centroid)
+      targets[w, i] = goal
+    return phase
+
+  return dict(attempt_lost=attempt_lost, free_targets=free_targets)
+
+
+def _machine_hold(wp, k):
+  """The state machine's envelop hold and orienting anchor."""
+  f64 = wp.float64
+  unit, spread, pick, velocity = k['unit'], k['spread'], k['pick'], k['velocity']
+
+  @wp.func
+  def slow_corners(qvel: wp.array2d(dtype=float), w: int, qvel_adr: wp.array(dtype=int),
+                   corner_rows: wp.array(dtype=int), speed: f64):
+    """Every corner slower than `speed` m/s relative to the target (`envelop_speed_m_s`)."""
+    reference = velocity(qvel, w, qvel_adr[0])
+    slow = True
+    for i in range(4):
+      if wp.length(velocity(qvel, w, qvel_adr[corner_rows[i]]) - reference) > speed:
+        slow = False
+    return slow
+
+  @wp.func
+  def update_hold(hold_offsets: wp.array2d(dtype=wp.vec3d), w: int, now: bool, c0: wp.vec3d,
+                  c1: wp.vec3d, c2: wp.vec3d, c3: wp.vec3d, target: wp.vec3d,
+                  closing: wp.vec3d, squeeze: f64):
+    """`fsm._update_hold`'s freeze: the held corner targets, relative to the target."""
+    if now:
+      for i in range(4):
+        c = pick(i, c0, c1, c2, c3)
+        offset = c - target
+        if squeeze != f64(0.0):
+          offset = offset + squeeze * unit(closing - c)
+        hold_offsets[w, i] = offset
+
+  @wp.func
+  def envelop(qvel: wp.array2d(dtype=float), w: int, qvel_adr: wp.array(dtype=int),
+              corner_rows: wp.array(dtype=int), hold_offsets: wp.array2d(dtype=wp.vec3d),
+              held: bool, capturing: bool, touching: bool, released: bool, c0: wp.vec3d,
+              c1: wp.vec3d, c2: wp.vec3d, c3: wp.vec3d, target: wp.vec3d, closing: wp.vec3d,
+              fparams: wp.array(dtype=f64), adjacent: int):
+    """`fsm._update_hold`: freezes the corner targets where the net envelops the target;
+    whether it does after this step."""
+    now = capturing and not held and touching and (spread(c0, c1, c2, c3, adjacent) <=
+                                                   fparams[4])
+    if now and fparams[5] >= f64(0.0):
+      now = slow_corners(qvel, w, qvel_adr, corner_rows, fparams[5])
+    update_hold(hold_offsets, w, now, c0, c1, c2, c3, target, closing, fparams[6])
+    return (held or now) and capturing and not released
+
+  @wp.func
+  def latch_anchor(anchor: wp.array(dtype=wp.vec3d), w: int, lost: bool, centroid: wp.vec3d,
+                   target: wp.vec3d, retreat: f64):
+    """`fsm._latch_anchor` of a row orienting: the centre latched at a retry or unset."""
+    a = anchor[w]
+    if lost or wp.isnan(a[0]) or wp.isnan(a[1]) or wp.isnan(a[2]):
+      fresh = centroid - target
+      if lost and retreat != f64(0.0):
+        fresh = fresh + retreat * unit(fresh)
+      anchor[w] = fresh
+
+  return dict(envelop=envelop, latch_anchor=latch_anchor)
+
+
+def _machine_tests(wp, k):
+  """The loss-distance test and the targets of a machine switched off."""
+  f64 = wp.float64
+  net_within = k['net_within']
+
+  @wp.func
+  def off_target(qpos: wp.array2d(dtype=float), w: int, qpos_adr: wp.array(dtype=int),
+                 offsets: wp.array(dtype=wp.vec3d), quaternion: int,
+                 box_centres: wp.array(dtype=wp.vec3d), box_half: wp.array(dtype=wp.vec3d),
+                 box_axes: wp.array(dtype=wp.mat33d), may_lose: bool, distance: f64):
+    """`CaptureLogic.off_target` where an attempt may be lost (True without the rule)."""
+    if may_lose and distance >= f64(0.0):
+      return not net_within(qpos, w, qpos_adr, offsets, quaternion, box_centres, box_half,
+                            box_axes, distance)
+    return True
+
+  @wp.func
+  def write_corners(targets: wp.array2d(dtype=wp.vec3d), w: int, c0: wp.vec3d, c1: wp.vec3d,
+                    c2: wp.vec3d, c3: wp.vec3d):
+    targets[w, 0] = c0
+    targets[w, 1] = c1
+    targets[w, 2] = c2
+    targets[w, 3] = c3
+
+  return dict(off_target=off_target, write_corners=write_corners)
+
+
+def _machine_kernel(wp, k):
+  """The kernel of `fsm.step` over the rules above."""
+  f64 = wp.float64
+  point, unit = k['point'], k['unit']
+  attempt_lost, free_targets = k['attempt_lost'], k['free_targets']
+  envelop, latch_anchor, closing_point = k['envelop'], k['latch_anchor'], k['closing_point']
+  off_target, write_corners = k['off_target'], k['write_corners']
+
+  @wp.kernel
+  def machine(qpos: wp.array2d(dtype=float), qvel: wp.array2d(dtype=float),
+              active: wp.array(dtype=int), in_contact: wp.array(dtype=int),
+              qpos_adr: wp.array(dtype=int), qvel_adr: wp.array(dtype=int),
+              offsets: wp.array(dtype=wp.vec3d), corner_rows: wp.array(dtype=int),
+              quaternion: int, box_centres: wp.array(dtype=wp.vec3d),
+              box_half: wp.array(dtype=wp.vec3d), box_axes: wp.array(dtype=wp.mat33d),
+              fparams: wp.array(dtype=f64), iparams: wp.array(dtype=int),
+              phase: wp.array(dtype=int), without_contact: wp.array(dtype=int),
+              retries: wp.array(dtype=int), anchor: wp.array(dtype=wp.vec3d),
+              latched: wp.array(dtype=wp.vec3d), enveloped: wp.array(dtype=int),
+              hold_offsets: wp.array2d(dtype=wp.vec3d), capturing_steps: wp.array(dtype=int),
+              backing_off: wp.array(dtype=int), targets: wp.array2d(dtype=wp.vec3d)):
+    w = wp.tid()
+    if active[w] == 0:
+      return
+    c0 = point(qpos, w, qpos_adr[corner_rows[0]], offsets[corner_rows[0]])
+    c1 = point(qpos, w, qpos_adr[corner_rows[1]], offsets[corner_rows[1]])
+    c2 = point(qpos, w, qpos_adr[corner_rows[2]], offsets[corner_rows[2]])
+    c3 = point(qpos, w, qpos_adr[corner_rows[3]], offsets[corner_rows[3]])
+    target = point(qpos, w, qpos_adr[0], offsets[0])
+    if iparams[5] == 0:  # The state machine off: the corners themselves.
+      write_corners(targets, w, c0, c1, c2, c3)
+      return
+    touching = in_contact[w] != 0
+    centroid = (c0 + c1 + c2 + c3) / f64(4.0)
+    previous = phase[w]
+    swc = wp.where(touching, 0, without_contact[w] + 1)
+    without_contact[w] = swc
+    away = off_target(qpos, w, qpos_adr, offsets, quaternion, box_centres, box_half, box_axes,
+                      previous == 2 and swc >= iparams[0], fparams[7])
+    lost, backing = attempt_lost(away, previous, swc, enveloped[w], capturing_steps[w],
+                                 backing_off[w] != 0, iparams)
+    backing_off[w] = int(backing)
+    retries[w] = retries[w] + int(lost)
+    now_phase = wp.where(lost, 0, previous)
+    if touching and not backing:
+      now_phase = 2
+    if iparams[3] != 0 and now_phase == 0:  # anchor_orienting: latched as orienting begins.
+      latch_anchor(anchor, w, lost, centroid, target, fparams[8])
+    if now_phase != 2:  # The free targets, written now: this phase is final.
+      centre = wp.where(iparams[3] != 0, target + anchor[w], centroid)
+      now_phase = free_targets(targets, w, c0, c1, c2, c3, centroid, target, centre,
+                               now_phase, backing, fparams)
+    phase[w] = now_phase
+    capturing = now_phase == 2
+    began = capturing and previous != 2
+    capturing_steps[w] = wp.where(capturing and not began, capturing_steps[w] + 1, 0)
+    if began and iparams[2] == 1:  # contact_centroid
+      latched[w] = centroid - target
+    if began and iparams[2] == 3:  # beyond
+      latched[w] = fparams[3] * unit(target - centroid)
+    closing = closing_point(iparams[2], centroid, target, latched[w])
+    held = enveloped[w] != 0
+    if fparams[4] >= f64(0.0):  # envelop_spread_m
+      held = envelop(qvel, w, qvel_adr, corner_rows, hold_offsets, held, capturing, touching,
+                     swc >= iparams[0], c0, c1, c2, c3, target, closing, fparams, iparams[4])
+      enveloped[w] = int(held)
+    if capturing:
+      for i in range(4):
+        targets[w, i] = wp.where(held, target + hold_offsets[w, i], closing)
+
+  return machine
+
+
+# Device arrays of the host's CaptureState and MachineState fields: (field, Warp dtype name).
+_CAPTURE_FIELDS = (('in_contact', 'int'), ('hold', 'int'), ('captured', 'int'),
+                   ('time_to_capture_s', 'f64'), ('first_contact_s', 'f64'),
+                   ('effective_area_m2', 'f64'), ('peak_thrust_n', 'f64'))
+_MACHINE_FIELDS = (('phase', 'int'), ('steps_without_contact', 'int'), ('retries', 'int'),
+                   ('anchor_m', 'vec3d'), ('closing_point_m', 'vec3d'), ('enveloped', 'int'),
+                   ('hold_offsets_m', 'vec3d'), ('capturing_steps', 'int'),
+                   ('backing_off', 'int'))
+
+
+def _optional(value) -> float:
+  """A setting that may be None as the kernels read it: -1 for None."""
+  return -1.0 if value is None else float(value)
+
+
+class DeviceCaptureLogic:
+  """`suite.episode_rules.CaptureLogic` of a Warp stepper's worlds, as the kernels above: the
+  capture test after each physics step and the state machine each control step run on the
+  device, from its state (`stepper.mjw_data.qpos`, `qvel`, the net's contacts
+  `stepper.net_contacts`) and `DeviceSpacecraft`'s thrust and propellant.
+
+  The host keeps the `CaptureLogic` it wraps (`host`) for its settings and `metrics`; its
+  state is brought down whole only where an episode starts or ends (`reset`, `metrics`), and
+  per step only what the loop and the trackers read: `captured` and `in_contact` (B,) after
+  the capture test, the corner `targets` (B, 4, 3) m and `phase` (B,) after the machine.
+
+  Args:
+    host: The control step's `CaptureLogic`.
+    stepper: A Warp stepper (`runners.warp.WarpGroup`, or the host-floor bench's replay).
+    propulsion: Its `DeviceSpacecraft` (thrust and propellant on the device).
+  """
+
+  def __init__(self, host, stepper, propulsion):
+    if not self.supports(host):
+      raise NotImplementedError('no Warp kernel for these capture settings '
+                                "(fsm.hold_frame 'target' or capture.reference 'material_point')")
+    self.host, self.stepper, self.propulsion = host, stepper, propulsion
+    self.kernels = build()
+    wp = self.wp = stepper.wp
+    self.batch = host.batch
+    spacecraft = host._spacecraft  # pylint: disable=protected-access
+    index = spacecraft.index
+    criteria, machine = host._criteria, host._machine_settings  # pylint: disable=protected-access
+    boxes = host._target_boxes  # pylint: disable=protected-access
+    if boxes is None:
+      boxes = (np.zeros((1, 3)), np.zeros((1, 3)), np.eye(3)[None])
+    satellite_of = np.full(len(stepper.m0_mass), -1)
+    satellite_of[spacecraft.satellite_body_ids] = np.arange(4)
+    ends = np.append(index.member_starts[1:], len(index.member_body_ids))
+    satellite = spacecraft.satellite
+    capture_f64 = [criteria.max_satellite_spread_m, criteria.max_relative_speed_m_s,
+                   _optional(criteria.contact_distance_m),
+                   host._hold_time_s,  # pylint: disable=protected-access
+                   satellite.mass_kg, satellite.propellant_kg]
+    hold_steps = host._hold_steps  # pylint: disable=protected-access
+    capture_int = [hold_steps, int(criteria.spread == 'adjacent'),
+                   int(criteria.barycentre == 'system')]
+    side = host._side_length_m  # pylint: disable=protected-access
+    machine_f64 = [side, machine.min_area_fraction * side**2,
+                   np.deg2rad(machine.max_alignment_deg), machine.closing_depth_m,
+                   _optional(machine.envelop_spread_m), _optional(machine.envelop_speed_m_s),
+                   machine.envelop_squeeze_m, _optional(machine.loss_distance_m),
+                   machine.retreat_m]
+    run_machine = host._run_state_machine  # pylint: disable=protected-access
+    step_s = host._control_timestep_s  # pylint: disable=protected-access
+    machine_int = ([limits.whole_steps(machine.contact_loss_s, step_s),
+                    -1 if machine.closing_timeout_s is None
+                    else limits.whole_steps(machine.closing_timeout_s, step_s),
+                    CAPTURE_TARGETS[machine.capture_target], int(machine.anchor_orienting),
+                    int(criteria.spread == 'adjacent'), int(run_machine)]
+                   if run_machine else [0, -1, 0, 0, 0, 0])
+    with wp.ScopedDevice(stepper.device):
+      ints = lambda a: wp.array(np.asarray(a, np.int32), dtype=int)  # noqa: E731
+      f64s = lambda a: wp.array(np.asarray(a, np.float64), dtype=wp.float64)  # noqa: E731
+      self._geometry = [ints(index.qpos_addresses[:, 0]), ints(index.qvel_addresses[:, 0]),
+                        wp.array(index.position_offsets_m, dtype=wp.vec3d),
+                        ints(spacecraft.corner_rows)]
+      self._members = [ints(index.member_body_ids), ints(index.member_starts), ints(ends),
+                       f64s(stepper.m0_mass), ints(satellite_of)]
+      self._boxes = [int(host._target_quaternion_addresses[0]),  # pylint: disable=protected-access
+                     wp.array(np.asarray(boxes[0], float), dtype=wp.vec3d),
+                     wp.array(np.asarray(boxes[1], float), dtype=wp.vec3d),
+                     wp.array(np.asarray(boxes[2], float), dtype=wp.mat33d)]
+      self._capture_params = [f64s(capture_f64), ints(capture_int)]
+      self._machine_params = [f64s(machine_f64), ints(machine_int)]
+      self._active = wp.zeros(self.batch, dtype=int)
+      self._all = ints(np.ones(self.batch))
+      self._time = wp.zeros(self.batch, dtype=wp.float64)
+      self._capture = {name: self._empty(kind, getattr(host.state, name).shape)
+                       for name, kind in _CAPTURE_FIELDS}
+      self._machine = {name: self._empty(kind, getattr(host.machine, name).shape)
+                       for name, kind in _MACHINE_FIELDS}
+      self._targets = wp.zeros((self.batch, 4), dtype=wp.vec3d)
+    self.upload()
+    self._starting = False
+
+  @staticmethod
+  def supports(host) -> bool:
+    """Whether the kernels cover `host`'s settings (a `CaptureLogic`)."""
+    criteria, machine = host._criteria, host._machine_settings  # pylint: disable=protected-access
+    return criteria.reference == 'centre_of_mass' and machine.hold_frame == 'hill'
+
+  def _empty(self, kind, shape):
+    wp = self.wp
+    dtype = dict(int=int, f64=wp.float64, vec3d=wp.vec3d)[kind]
+    return wp.zeros(shape[:-1] if kind == 'vec3d' else shape, dtype=dtype)
+
+  # Host <-> device, whole state (episode starts and ends).
+
+  def upload(self) -> None:
+    """The host's capture and machine state to the device."""
+    with self.wp.ScopedDevice(self.stepper.device):
+      for arrays, state in ((self._capture, self.host.state), (self._machine, self.host.machine)):
+        for name, array in arrays.items():
+          value = getattr(state, name)
+          array.assign(value.astype(np.int32) if value.dtype.kind in 'bi' else value)
+      self._targets.assign(self.host.state.targets)
+
+  def download(self) -> None:
+    """The device's capture and machine state to the host's `CaptureLogic`."""
+    for arrays, state in ((self._capture, self.host.state), (self._machine, self.host.machine)):
+      for name, array in arrays.items():
+        old = getattr(state, name)
+        setattr(state, name, array.numpy().astype(old.dtype).reshape(old.shape))
+    self.host.state.targets = self._targets.numpy().reshape(self.batch, 4, 3).copy()
+
+  # `CaptureLogic`'s interface, as `ControlStep` and the runners' loop call it.
+
+  @property
+  def captured(self) -> np.ndarray:
+    return self.host.state.captured
+
+  @property
+  def in_contact(self) -> np.ndarray:
+    return self.host.state.in_contact
+
+  @property
+  def targets(self) -> np.ndarray:
+    return self.host.state.targets
+
+  @property
+  def machine(self):
+    return self.host.machine
+
+  @property
+  def state(self):
+    return self.host.state
+
+  def corners(self, qpos: np.ndarray) -> np.ndarray:
+    return self.host.corners(qpos)
+
+  def net_contacts(self, sensordata: np.ndarray) -> np.ndarray:
+    return self.host.net_contacts(sensordata)
+
+  def reset(self, rows) -> None:
+    """New episodes in `rows`; their first `control` runs on the host (their state is
+    there, not yet on the device: `WarpGroup.begin` uploads it after)."""
+    self.download()
+    self.host.reset(rows)
+    self.upload()
+    self._starting = True
+
+  def metrics(self, row, propellant_used_kg, start_position_m):
+    self.download()
+    return self.host.metrics(row, propellant_used_kg, start_position_m)
+
+  def _active_rows(self, rows):
+    if rows is None or rows.all():
+      return self._all
+    self._active.assign(rows.astype(np.int32))
+    return self._active
+
+  def after_physics(self, qpos, qvel, body_mass, sensordata, time_s, thrust_n,
+                    rows=None) -> None:
+    """The capture test on the device (`CaptureLogic.after_physics`); the arguments' host
+    arrays are not read but `time_s` (the host's float64 clock, (B,) s)."""
+    del qpos, qvel, body_mass, sensordata, thrust_n
+    wp, stepper, state = self.wp, self.stepper, self.host.state
+    with wp.ScopedDevice(stepper.device):
+      self._time.assign(time_s)
+      capture = self._capture
+      wp.launch(self.kernels['after_physics'], dim=self.batch, inputs=[
+          stepper.mjw_data.qpos, stepper.mjw_data.qvel, self._active_rows(rows),
+          stepper.net_contacts, self._time, self.propulsion.thrust,
+          self.propulsion.propellant, *self._geometry, *self._members, *self._boxes,
+          *self._capture_params, *(capture[name] for name, _ in _CAPTURE_FIELDS)])
+      state.captured = capture['captured'].numpy() != 0
+      state.in_contact = capture['in_contact'].numpy() != 0
+
+  def control(self, qpos, qvel, rows=None) -> np.ndarray:
+    """The state machine on the device (`CaptureLogic.control`); the corner targets,
+    (B, 4, 3) m, and the phases come down. Right after `reset` the host's `CaptureLogic`
+    runs it instead, on the host's `qpos`, `qvel` (the started rows' state)."""
+    if self._starting:  # Rows just started: the host twin on the host's state.
+      self._starting = False
+      self.download()
+      targets = self.host.control(qpos, qvel, rows=rows)
+      self.upload()
+      return targets
+    wp, stepper, machine = self.wp, self.stepper, self._machine
+    with wp.ScopedDevice(stepper.device):
+      wp.launch(self.kernels['machine'], dim=self.batch, inputs=[
+          stepper.mjw_data.qpos, stepper.mjw_data.qvel, self._active_rows(rows),
+          self._capture['in_contact'], *self._geometry, *self._boxes, *self._machine_params,
+          *(machine[name] for name, _ in _MACHINE_FIELDS), self._targets])
+      self.host.state.targets = self._targets.numpy().reshape(self.batch, 4, 3).copy()
+      self.host.machine.phase = machine['phase'].numpy().copy()
+    return self.host.state.targets

@@ -1,0 +1,111 @@
+"""The Warp backend's control-logic kernels (`runners.warp_kernels`) against their numpy twins
+on Warp's CPU device: the orbit (Kepler's equation and the cw / ya accelerations) to 1e-12,
+and the capture test, health rules and state machine over replayed batch-runner states of
+every phase (the host-floor bench's recording, the net in contact in about a quarter of the
+frames), step by step against the host's `CaptureLogic` on the same float32 state.
+
+Needs `warp-lang` and `mujoco_warp` (the `gpu` extra); skipped without them, as in CI. Only
+these kernels compile (seconds), not MuJoCo Warp's step.
+"""
+
+import pathlib
+import sys
+
+import numpy as np
+import pytest
+
+from debris_suite.physics import orbit
+
+ROOT = pathlib.Path(__file__).parents[2]
+sys.path.insert(0, str(ROOT / 'benchmarks'))
+import host_floor  # noqa: E402  (benchmark script)
+
+# The host reads the float64 values of the device's float32 state, so the kernels see the
+# same inputs: what is left is float64 round-off, and the 3 x 3 eigenvectors (wp.eig3's
+# Jacobi rotations against LAPACK's eigh) behind the orienting targets.
+TARGETS_ATOL_M = 1e-7
+METRICS_RTOL = 1e-9
+
+
+def _kernels():
+  pytest.importorskip('mujoco_warp')
+  pytest.importorskip('warp')
+  from debris_suite.runners import warp, warp_kernels  # pylint: disable=import-outside-toplevel
+  warp._modules()  # pylint: disable=protected-access
+  return warp_kernels
+
+
+@pytest.mark.parametrize('model', ['cw', 'ya'])
+@pytest.mark.parametrize('eccentricity', [0.0, 0.001, 0.2])
+def test_the_orbit_kernel_gives_the_host_acceleration(model, eccentricity):
+  kernels = _kernels()
+  import warp as wp  # pylint: disable=import-outside-toplevel
+  settings = orbit.OrbitSettings(model=model, eccentricity=eccentricity, true_anomaly0_rad=0.3)
+  rng = np.random.default_rng(0)
+  position = rng.uniform(-20.0, 20.0, (7, 5, 3))
+  velocity = rng.uniform(-0.5, 0.5, (7, 5, 3))
+  time_s = np.array([0.0, 0.02, 1.0, 123.46, 600.0, 5000.0, 86400.0])
+  expected = orbit.acceleration(settings, position, velocity, time_s)
+  with wp.ScopedDevice('cpu'):
+    out = wp.zeros((7, 5), dtype=wp.vec3d)
+    wp.launch(kernels.build()['accelerations'], dim=(7, 5), inputs=[
+        wp.array(kernels.orbit_constants(settings), dtype=wp.float64),
+        wp.array(time_s, dtype=wp.float64), wp.array(position, dtype=wp.vec3d),
+        wp.array(velocity, dtype=wp.vec3d), out])
+  np.testing.assert_allclose(out.numpy(), expected, rtol=1e-12,
+                             atol=1e-12 * np.abs(expected).max())
+
+
+@pytest.fixture(scope='module')
+def recording():
+  recorded = host_floor.Recording('shell', 'smc', [0, 17, 80], 600, 10)
+  # The float32 state MuJoCo Warp holds, read back in float64 by both paths.
+  recorded.qpos = recorded.qpos.astype(np.float32).astype(np.float64)
+  recorded.qvel = recorded.qvel.astype(np.float32).astype(np.float64)
+  return recorded
+
+
+def _compare(device, host):
+  """The device's capture and machine state against the host's, after a step."""
+  device.download()
+  for name in ('phase', 'retries', 'steps_without_contact', 'enveloped', 'capturing_steps',
+               'backing_off'):
+    np.testing.assert_array_equal(getattr(device.machine, name), getattr(host.machine, name),
+                                  err_msg=name)
+  for name in ('in_contact', 'hold', 'captured'):
+    np.testing.assert_array_equal(getattr(device.state, name), getattr(host.state, name),
+                                  err_msg=name)
+  for name in ('first_contact_s', 'effective_area_m2', 'time_to_capture_s', 'peak_thrust_n'):
+    np.testing.assert_allclose(getattr(device.state, name), getattr(host.state, name),
+                               rtol=METRICS_RTOL, err_msg=name)
+  np.testing.assert_allclose(device.machine.anchor_m, host.machine.anchor_m, atol=1e-9)
+  np.testing.assert_allclose(device.machine.hold_offsets_m, host.machine.hold_offsets_m,
+                             atol=1e-9)
+  np.testing.assert_allclose(device.targets, host.targets, atol=TARGETS_ATOL_M)
+
+
+def test_capture_test_and_state_machine_kernels_follow_the_host_over_every_phase(recording):
+  _kernels()
+  worlds = 48
+  device = host_floor.DeviceReplayRows(recording, worlds)
+  host = host_floor.ReplayRows(recording, worlds)
+  phases, touching = set(), 0
+  for _ in range(120):
+    for rows in (device, host):
+      host_floor.control_steps(rows, 1)
+    _compare(device.control.logic, host.control.logic)
+    phases |= set(host.control.logic.machine.phase.tolist())
+    touching += host.control.logic.in_contact.sum()
+  assert phases == {0, 1, 2} and touching > 0
+
+
+def test_a_non_finite_world_is_named_by_the_device_health_rules(recording):
+  _kernels()
+  from debris_suite.physics import health  # pylint: disable=import-outside-toplevel
+  device = host_floor.DeviceReplayRows(recording, 3)
+  host_floor.control_steps(device, 1)
+  qvel = device.mjw_data.qvel.numpy()
+  qvel[1, 4] = np.nan  # On the CPU device a view: the device's own array.
+  propulsion = device.control.physics.propulsion
+  causes = propulsion.step_causes(None, None, device.time, device.time - device.dt, device.dt)
+  assert list(causes) == ['', health.NON_FINITE_STATE, '']
