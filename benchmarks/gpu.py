@@ -35,8 +35,10 @@ what it measured), each skipped with a note once `--budget-s` is spent:
    `benchmarks/results/static_sphere_sample_warp/` (resumable: a call cut short goes on at the
    next) and its capture rates per configuration against the committed CPU run's
    (`debris-suite compare`), the chaos-band check of issue 14.
-7. **The full static table, projected**: the host floor (`benchmarks/host_floor.py`, this
-   machine's CPU) plus section 1's device time per world-step at 200 worlds, over the
+7. **The full static table, projected**: the host floor (`benchmarks/host_floor.py`'s Warp
+   path, the control logic as kernels on this run's device, so on a GPU the host's share is
+   the launches and small copies; the numpy host path printed beside it) plus section 1's
+   device time per world-step at 200 worlds, over the
    committed table's 200 worlds x longest episode per configuration: whether the 5-minute
    target is met, from this one run.
 
@@ -545,8 +547,8 @@ def projection(args, budget, lines, path):
   table = floor_bench.static_table()
   lines += ['', '## 7. The full static table, projected', '',
             'Per configuration: 200 worlds x its longest committed episode, at the host floor '
-            '(`benchmarks/host_floor.py`\'s control step with the physics replaced, on this '
-            'machine\'s CPU) plus section 1\'s device time per world-step (physics '
+            '(`benchmarks/host_floor.py`\'s control step with the physics replaced, the Warp '
+            'path: its kernels on this run\'s device) plus section 1\'s device time per world-step (physics '
             'and transfers) at the worlds nearest 200.', '',
             '| material | worlds | host floor us | device us | world-steps (M) | projected s |',
             '|---|---|---|---|---|---|']
@@ -554,7 +556,13 @@ def projection(args, budget, lines, path):
     _output.publish(lines, path)
     return
   recording = floor_bench.Recording('shell', 'smc', [0, 17, 80, 86, 103, 121], 1500, 10)
-  host_us = floor_bench.measure(recording, 200, 10, 3)[0]
+  # The Warp backend's default (step_logic 'auto'): the control logic as kernels on this
+  # device, the host's share its launches and copies; the numpy host path for comparison.
+  numpy_us = floor_bench.measure(recording, 200, 10, 3)[0]
+  host_us = floor_bench.measure(recording, 200, 10, 3, device=args.device or 'cpu')[0]
+  lines.insert(len(lines) - 2, f'Host floor at 200 worlds: {host_us:.2f} us per world-step with '
+               f'the kernels on {args.device or "cpu"} (projected below), {numpy_us:.2f} with '
+               'the numpy host path.\n')
   total, complete = 0.0, True
   for material in MATERIALS:
     measured = [n for m, n in args.device_us if m == material]

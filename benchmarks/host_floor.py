@@ -45,6 +45,7 @@ import pathlib
 import platform
 import sys
 import time
+import types
 
 import _output
 import mujoco
@@ -183,6 +184,56 @@ class ReplayRows(EpisodeRows):
     """Nothing to restore: only the rows asked step."""
 
 
+class DeviceReplayRows(ReplayRows):
+  """The replay with the Warp backend's control step (`step_logic='device'`): thrust,
+  orbital force, propellant and masses (`runners.warp.DeviceSpacecraft`), the health rules,
+  the capture test and the state machine (`runners.warp_kernels`) as Warp kernels on
+  `device`, over device arrays of MuJoCo Warp's layout (float32 `qpos`, `qvel`, `xfrc`,
+  per-world masses, the net's contact count) that the replay fills; the host keeps the
+  tracker, the small copies each way and the loop.
+
+  Attributes:
+    kernel_s: Wall time in the kernels' launches and their copies, s (on Warp's CPU device
+      the kernels themselves run on this core: it is CPU-device time).
+  """
+
+  def __init__(self, recording: Recording, n: int, device: str = 'cpu'):
+    super().__init__(recording, n)
+    from debris_suite.runners import warp, warp_kernels  # pylint: disable=import-outside-toplevel
+    self.wp, _ = warp._modules()  # pylint: disable=protected-access
+    wp = self.wp
+    self.device, self.nworld = device, n
+    self.dynamics = types.SimpleNamespace(satellite_ids=self.spacecraft.satellite_body_ids)
+    self.timing = collections.Counter()
+    with wp.ScopedDevice(device):
+      self.mjw_data = types.SimpleNamespace(
+          qpos=wp.array(self.qpos.astype(np.float32)), qvel=wp.array(self.qvel.astype(np.float32)),
+          xfrc_applied=wp.zeros(self.xfrc.shape[:2], dtype=wp.spatial_vector))
+      self.mjw_model = types.SimpleNamespace(
+          body_mass=wp.array(self.body_mass.astype(np.float32)),
+          body_inertia=wp.array(self.body_inertia.astype(np.float32), dtype=wp.vec3))
+      self.net_contacts = wp.zeros(n, dtype=int)
+    self._fill_device()
+    propulsion = warp.DeviceSpacecraft(self)
+    propulsion.load(self.propellant)
+    propulsion.host_masses = False
+    self.control.physics.propulsion = propulsion
+    self.control.logic = warp_kernels.DeviceCaptureLogic(self.control.logic, self, propulsion)
+
+  def _fill_device(self) -> None:
+    with self.wp.ScopedDevice(self.device):
+      self.mjw_data.qpos.assign(self.qpos.astype(np.float32))
+      self.mjw_data.qvel.assign(self.qvel.astype(np.float32))
+      self.net_contacts.assign(self.logic.net_contacts(self.sensordata).astype(np.int32))
+
+  def step(self, rows) -> dict:
+    super().step(rows)
+    tick = time.perf_counter()
+    self._fill_device()
+    self.replay_s += time.perf_counter() - tick
+    return {}
+
+
 def control_steps(rows: ReplayRows, steps: int, phases=None) -> None:
   """`steps` control steps of every world, as `runners.rows.run_episodes` runs them."""
   control = rows.control
@@ -217,26 +268,40 @@ class Parts:
           self._stack[-1] += elapsed
     return timed
 
+  @staticmethod
+  def _device_pieces(rows):
+    """The Warp path's pieces: each kernel's launch with its copies (on Warp's CPU device
+    the kernel runs inside the launch), and the host's numpy around them."""
+    propulsion, logic = rows.control.physics.propulsion, rows.control.logic
+    return [(propulsion, 'before_step', 'kernels: thrust clipping, orbit (Kepler), xfrc'),
+            (propulsion, 'after_step', 'kernel: propellant, masses'),
+            (propulsion, 'step_causes', 'kernel: health rules, and the host clock rule'),
+            (logic, 'after_physics', 'kernel: capture test, contacts, metrics'),
+            (logic, 'control', 'kernel: state machine'),
+            (propulsion, 'thrust_numpy', 'copies down: thrust'),
+            (propulsion, 'propellant_numpy', 'copies down: propellant')]
+
   @contextlib.contextmanager
   def around(self, rows: ReplayRows):
     """Timers around every piece of `rows`' control step, removed on exit."""
     control = rows.control
-    pieces = [(control, 'command', 'command: corners, masses (ControlStep.command)'),
+    pieces = self._device_pieces(rows) if isinstance(rows, DeviceReplayRows) else [
+        (control.physics.propulsion, 'before', 'HostPropulsion.before'),
+        (rows.spacecraft, 'apply_forces', 'apply_forces: masks, xfrc write'),
+        (rows.spacecraft, 'clip', 'thrust clipping'),
+        (rows.spacecraft, 'forces', 'orbital force, total force'),
+        (control.physics.propulsion, 'after', 'propellant, masses'),
+        (control.logic, 'after_physics', 'CaptureLogic.after_physics'),
+        (control.logic, 'control', 'CaptureLogic.control (state machine)')]
+    pieces += [(control, 'command', 'command: corners, masses (ControlStep.command)'),
               (control.tracker, 'command', 'tracker (PID/SMC)'),
               (control, 'step', 'ControlStep.step: masks'),
               (control, 'before_physics', 'ControlStep.before_physics'),
               (control.physics, 'before', 'PhysicsStep.before: clock, warning copy'),
-              (control.physics.propulsion, 'before', 'HostPropulsion.before'),
-              (rows.spacecraft, 'apply_forces', 'apply_forces: masks, xfrc write'),
-              (rows.spacecraft, 'clip', 'thrust clipping'),
-              (rows.spacecraft, 'forces', 'orbital force, total force'),
               (rows, 'warnings', 'warning copies (the runner\'s)'),
               (rows, 'step', 'replay (the physics\' stand-in; not counted)'),
               (control, 'after_physics', 'ControlStep.after_physics: settle, steps'),
-              (control.physics, 'after', 'PhysicsStep.after: errors, masks'),
-              (control.physics.propulsion, 'after', 'propellant, masses'),
-              (control.logic, 'after_physics', 'CaptureLogic.after_physics'),
-              (control.logic, 'control', 'CaptureLogic.control (state machine)')]
+              (control.physics, 'after', 'PhysicsStep.after: errors, masks')]
     saved = dynamics.health.step_causes
     for owner, name, label in pieces:
       setattr(owner, name, self.wrap(getattr(owner, name), label))
@@ -249,9 +314,14 @@ class Parts:
         delattr(owner, name)
 
 
-def measure(recording: Recording, n: int, steps: int, reps: int):
-  """(floor us per world-step, {part: us per world-step}, phase shares, contact share)."""
-  rows = ReplayRows(recording, n)
+def measure(recording: Recording, n: int, steps: int, reps: int, device=False):
+  """(floor us per world-step, {part: us per world-step}, phase shares, contact share) of
+  the numpy host path, or with `device` (True: Warp's CPU device, or a device name) of the
+  Warp path (`DeviceReplayRows`)."""
+  if device:
+    rows = DeviceReplayRows(recording, n, 'cpu' if device is True else device)
+  else:
+    rows = ReplayRows(recording, n)
   control_steps(rows, 3)  # Warm-up.
   per = n * steps * rows.control.physics_steps
   floors = []
@@ -269,6 +339,61 @@ def measure(recording: Recording, n: int, steps: int, reps: int):
   contact = float(np.mean([c for _, c in phases]))
   return (float(np.median(floors)), {k: v / per * 1e6 for k, v in parts.seconds.items()},
           shares, contact)
+
+
+WARP_PATH = 'Warp path (kernels on the CPU device)'
+PATH_NOTES = {
+    False: ('What the `mujoco.batch` runner runs between two steps (and the Warp runner with '
+            "`step_logic='host'`): the control step in numpy on the host."),
+    True: ("What the Warp runner runs with `step_logic='device'`: thrust, orbit (Kepler's "
+           'equation per world), propellant and masses, the health rules, the capture test and '
+           'the state machine as Warp kernels (`runners.warp_kernels`), the tracker and the '
+           'loop on the host. Warp\'s device is the CPU here, so the kernels run on the '
+           'measured core and their time is in the floor: an upper bound on the host\'s share '
+           'when a GPU runs them, where the host pays only the launches and the small copies '
+           '(the targets and phases down, the commands up). Not counted, as the replay is not: '
+           "the runner's copy of the state down after MuJoCo Warp's step (`WarpGroup.step_device`)."),
+}
+
+
+def warp_available() -> bool:
+  """Whether Warp and MuJoCo Warp are installed (the Warp path can be measured)."""
+  try:
+    import mujoco_warp  # noqa: F401  pylint: disable=import-outside-toplevel,unused-import
+    import warp  # noqa: F401  pylint: disable=import-outside-toplevel,unused-import
+  except ImportError:
+    return False
+  return True
+
+
+def _part_table(table: dict, worlds: list) -> list:
+  labels = sorted({k for parts in table.values() for k in parts},
+                  key=lambda k: -table[worlds[-1]].get(k, 0.0))
+  lines = ['| part | ' + ' | '.join(f'{n} worlds' for n in worlds) + ' |',
+           '|---|' + '---|' * len(worlds)]
+  for label in labels:
+    lines.append(f'| {label} | ' + ' | '.join(f'{table[n].get(label, 0.0):.3f}'
+                                              for n in worlds) + ' |')
+  return lines
+
+
+def _projection(floors: dict, worlds: list) -> list:
+  """The full static table's host time at each path's floor nearest 200 worlds."""
+  table_steps = static_table()['world_steps']
+  nearest = min(worlds, key=lambda n: abs(n - 200))
+  lines = ['## The full static table', '']
+  for device in (False, True):
+    if (device, nearest) not in floors:
+      continue
+    floor = floors[(device, nearest)]
+    lines.append(
+        f'- {WARP_PATH if device else "numpy host path"}: the full static table on the Warp '
+        f'backend (six configurations of 200 worlds, each as long as its longest committed '
+        f'episode) is {table_steps / 1e6:.1f} M world-steps; at the floor of {floor:.2f} us per '
+        f'world-step ({nearest} worlds) the host alone needs '
+        f'{projected_s(table_steps, floor) / 60:.1f} min of it, whatever the device (target '
+        f'{TARGET_S / 60:.0f} min, host and device included).')
+  return lines
 
 
 def _pin_one_core() -> str:
@@ -296,42 +421,39 @@ def main(argv=None):
   load = os.getloadavg()[0] if hasattr(os, 'getloadavg') else float('nan')
   recording = Recording(args.material, args.controller, args.starts, args.record_steps,
                         args.every)
+  versions = f'mujoco {mujoco.__version__}, numpy {np.__version__}'
+  if warp_available():
+    import warp  # pylint: disable=import-outside-toplevel
+    versions += f', warp-lang {warp.__version__} (device cpu)'
   lines = [f'# Host floor ({platform.machine()}, Python {platform.python_version()}, '
-           f'mujoco {mujoco.__version__}, numpy {np.__version__})', '',
+           f'{versions})', '',
            f'`python benchmarks/host_floor.py {" ".join(argv if argv is not None else sys.argv[1:])}`'
            f': {args.material} net, {args.controller}, {len(args.starts)} static_sphere starts '
            f'recorded over {args.record_steps} physics steps ({recording.frames} frames each, '
            f'net in contact in {100 * recording.contact:.0f} % of them); one core ({pinned}), '
            f'{args.steps} control steps x {args.reps} runs, median. Load average at the start '
            f'{load:.2f}{"; " + args.load if args.load else ""}.', '']
-  table, floors = {}, {}
-  summary = []
-  for n in args.worlds:
-    floor, parts, shares, contact = measure(recording, n, args.steps, args.reps)
-    line = f'host floor: {floor:.2f} us per world-step at {n} worlds'
-    print(line, flush=True)
-    summary.append(f'- {line} (phases: ' + ', '.join(
-        f'{name} {100 * s:.0f} %' for name, s in zip(fsm.PHASE_NAMES, shares)) +
-                   f'; in contact {100 * contact:.0f} %)')
-    table[n], floors[n] = parts, floor
-  table_steps = static_table()['world_steps']
-  nearest = min(args.worlds, key=lambda n: abs(n - 200))
-  floor_200 = floors[nearest]
-  projection = ['', f'The full static table on the Warp backend (six configurations of 200 worlds, '
-            f'each as long as its longest committed episode): {table_steps / 1e6:.1f} M '
-            f'world-steps; at the floor of {floor_200:.2f} us per world-step ({nearest} worlds) '
-            f'the host alone needs {projected_s(table_steps, floor_200) / 60:.1f} min of it, '
-            f'whatever the device (target {TARGET_S / 60:.0f} min, host and device included).']
-  labels = sorted({k for parts in table.values() for k in parts},
-                  key=lambda k: -table[args.worlds[-1]].get(k, 0.0))
-  lines += summary + ['', 'Self time per part, us per world-step (timers on; their overhead '
-                      'is in each part at 1 world):', '',
-                      '| part | ' + ' | '.join(f'{n} worlds' for n in args.worlds) + ' |',
-                      '|---|' + '---|' * len(args.worlds)]
-  for label in labels:
-    lines.append(f'| {label} | ' + ' | '.join(f'{table[n].get(label, 0.0):.3f}'
-                                              for n in args.worlds) + ' |')
-  lines += projection
+  paths = [('numpy host path', False)]
+  if warp_available():
+    paths.append((WARP_PATH, True))
+  floors = {}
+  for name, device in paths:
+    table, summary = {}, []
+    for n in args.worlds:
+      floor, parts, shares, contact = measure(recording, n, args.steps, args.reps, device)
+      line = (f'host floor, {WARP_PATH}: {floor:.2f} us per world-step at {n} worlds' if device
+              else f'host floor: {floor:.2f} us per world-step at {n} worlds')
+      print(line, flush=True)
+      summary.append(f'- {line} (phases: ' + ', '.join(
+          f'{phase} {100 * share:.0f} %' for phase, share in zip(fsm.PHASE_NAMES, shares)) +
+                     f'; in contact {100 * contact:.0f} %)')
+      table[n], floors[(device, n)] = parts, floor
+      print('  ' + ', '.join(f'{label} {value:.3f}' for label, value in sorted(
+          parts.items(), key=lambda item: -item[1]) if value >= 0.005), flush=True)
+    lines += [f'## {name[0].upper() + name[1:]}', '', PATH_NOTES[device], ''] + summary + [
+        '', 'Self time per part, us per world-step (timers on; their overhead is in each '
+        'part at 1 world):', ''] + _part_table(table, args.worlds) + ['']
+  lines += _projection(floors, args.worlds)
   _output.publish(lines, args.out)
 
 

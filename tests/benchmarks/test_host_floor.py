@@ -45,6 +45,19 @@ def test_the_docs_quote_the_committed_host_floor():
     assert quoted in (ROOT / doc).read_text(), f'{doc} does not quote "{quoted}"'
 
 
+_WARP_FLOOR = re.compile(r'host floor, Warp path \(kernels on the CPU device\): ([0-9.]+) us '
+                        r'per world-step at ([0-9]+) worlds')
+
+
+def test_the_docs_quote_the_committed_warp_path_floor():
+  text = (ROOT / 'benchmarks' / 'results' / 'host_floor.md').read_text()
+  floors = {int(n): x for x, n in _WARP_FLOOR.findall(text)}
+  assert 8192 in floors
+  quoted = f'{floors[8192]} us per world-step at 8192 worlds'
+  for doc in ('README.md', 'docs/performance.md', 'docs/gpu.md'):
+    assert f'Warp path (kernels on the CPU device): {quoted}' in (ROOT / doc).read_text(), doc
+
+
 def test_the_docs_quote_the_before_and_after_ratio_of_its_file():
   text = (ROOT / 'benchmarks' / 'results' / 'host_floor_before_after.md').read_text()
   before, after = (dict((int(n), float(x)) for x, n in _FLOOR.findall(part))
