@@ -69,7 +69,7 @@ def test_metrics_are_rounded_with_units():
 
 
 def test_end_reason_says_why_an_episode_ended():
-  from debris_suite.suite.capture_task import TaskSettings
+  from debris_suite.suite.composer_task import TaskSettings
   failed = dict(captured=False, phase='approaching', retries=3, first_contact_s=None)
   task = TaskSettings(control_timestep_s=0.02, time_limit_s=600.0)
   assert cli.end_reason(failed, 30000, task) == (

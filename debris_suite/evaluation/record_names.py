@@ -7,7 +7,7 @@ with; new ones are written with today's names.
 
 from __future__ import annotations
 
-from debris_suite.suite.capture import CaptureCriteria
+from debris_suite.suite.capture_criteria import CaptureCriteria
 
 # The one translation of names and values records were written with before they changed,
 # applied when a record is read back for a rerun or a settings check (committed records

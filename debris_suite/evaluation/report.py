@@ -268,7 +268,7 @@ def rate_figure(records, key, label, path) -> None:
 def trajectory_figure(npz_path, path) -> None:
   """The paper's trajectory figure from a recorded episode."""
   data = np.load(npz_path)
-  time, corners, target = data['time_s'], data['corners_m'], data['envisat_m']
+  time, corners, target = data['time_s'], data['corners_m'], data['target_m']
   plt, figure, axes = _figure(2, 3, width=4.2, height=3.4)
   axes[0][0].remove()
   ax3d = figure.add_subplot(2, 3, 1, projection='3d')
@@ -308,7 +308,7 @@ class TrajectoryRecorder(Observer):
     obs = timestep.observation
     self.rows['time_s'].append(float(env.physics.data.time))
     self.rows['corners_m'].append(obs['corner_positions'])
-    self.rows['envisat_m'].append(obs['envisat_position'])
+    self.rows['target_m'].append(obs['target_position'])
     self.rows['masses_kg'].append(obs['satellite_masses'])
     self.rows['thrust_n'].append(obs['thrust'])
 

@@ -26,7 +26,7 @@ from gymnasium.vector.utils import batch_space
 
 from debris_suite import validation
 from debris_suite.runners.batch import _Group
-from debris_suite.suite import capture_task, registry, starts
+from debris_suite.suite import composer_task, registry, starts
 from debris_suite.gym import spaces
 
 
@@ -136,12 +136,12 @@ class CaptureVectorEnv(VectorEnv):
     return self._out(self._last), {}
 
   def _rewards(self, captured: np.ndarray) -> np.ndarray:
-    """The task's reward (`capture_task.CaptureTask.get_reward`), per world."""
+    """The task's reward (`composer_task.CaptureTask.get_reward`), per world."""
     if self._reward == 'sparse':
       return captured.astype(np.float64)
     logic = self._worlds.logic
-    shaped = (capture_task.SHAPED_CONTACT_REWARD * logic.in_contact.astype(np.float64)
-              - capture_task.SHAPED_DISTANCE_PER_M * logic.net_distance(self._worlds.qpos))
+    shaped = (composer_task.SHAPED_CONTACT_REWARD * logic.in_contact.astype(np.float64)
+              - composer_task.SHAPED_DISTANCE_PER_M * logic.net_distance(self._worlds.qpos))
     return np.where(captured, 1.0, shaped)
 
   def step(self, actions):

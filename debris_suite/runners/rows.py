@@ -17,8 +17,8 @@ import numpy as np
 from debris_suite.agents import tracking
 from debris_suite.physics.dynamics import PhysicsStep
 from debris_suite.runners.spec import EpisodeSpec
-from debris_suite.suite import capture_task, registry, starts
-from debris_suite.suite.capture_logic import CaptureLogic
+from debris_suite.suite import composer_task, registry, starts
+from debris_suite.suite.episode_rules import CaptureLogic
 from debris_suite.suite.control_step import ControlStep
 
 
@@ -55,8 +55,8 @@ class EpisodeRows:
                                     scene_settings.satellite.thrust_limit_n)
     self.control = ControlStep(
         PhysicsStep(self.spacecraft, n, propulsion), logic, tracker,
-        capture_task.physics_steps_per_control_step(task_settings.control_timestep_s,
-                                                    scene_settings.physics.timestep_s),
+        composer_task.physics_steps_per_control_step(task_settings.control_timestep_s,
+                                                     scene_settings.physics.timestep_s),
         task_settings.control_timestep_s)
     self.specs = [None] * n
     self.limits = np.zeros(n)

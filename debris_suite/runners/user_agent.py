@@ -33,7 +33,7 @@ from debris_suite.physics import health
 from debris_suite.runners.rows import EpisodeOutcome
 from debris_suite.runners.episode import run_episode
 from debris_suite.runners.spec import EpisodeSpec, episode_key
-from debris_suite.suite import capture_task, control_step, registry
+from debris_suite.suite import composer_task, control_step, registry
 
 class AgentError(ValueError):
   """A user's agent failed: the message names it (`--agent NAME`), what it did and what was
@@ -294,7 +294,7 @@ def run_composer(specs: Iterable[EpisodeSpec], agent: UserAgent) -> Iterator[Epi
   for spec in specs:
     if env is None or not env.reuse_for(spec.task, spec.seed, dict(spec.params)):
       env = registry.load(spec.task, seed=spec.seed, **dict(spec.params))
-    n_sub = capture_task.physics_steps_per_control_step(
+    n_sub = composer_task.physics_steps_per_control_step(
         env.control_timestep(), env.task.scene.settings.physics.timestep_s)
     try:
       result = run_episode(env, dm_env_agent(agent, env))

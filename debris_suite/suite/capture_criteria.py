@@ -2,7 +2,8 @@
 
 Capture (paper, "Experimental protocol"): contact between the net and the debris, the four
 satellites within 8 m of each other, and the net's barycentre velocity within 0.1 m/s of the
-debris's, all held for 200 consecutive physics steps (`CaptureCriteria.hold_s`: 4 s at the paper's 20 ms).
+debris's, all held for 200 consecutive physics steps (`CaptureCriteria.hold_s`: 4 s at the paper's
+20 ms step).
 """
 
 from __future__ import annotations

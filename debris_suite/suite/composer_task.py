@@ -31,8 +31,8 @@ from debris_suite import limits, validation
 from debris_suite.agents import fsm, tracking
 from debris_suite.physics import health
 from debris_suite.physics.dynamics import SpacecraftDynamics
-from debris_suite.suite import capture, control_step, starts
-from debris_suite.suite.capture_logic import CaptureLogic
+from debris_suite.suite import capture_criteria, control_step, starts
+from debris_suite.suite.episode_rules import CaptureLogic
 from debris_suite.suite.metrics import EpisodeMetrics
 from debris_suite.suite.scene import Scene
 
@@ -67,7 +67,7 @@ class TaskSettings:
   controller: str = 'smc'
   control_timestep_s: float = 0.02
   time_limit_s: float = 600.0
-  criteria: capture.CaptureCriteria = capture.CaptureCriteria()
+  criteria: capture_criteria.CaptureCriteria = capture_criteria.CaptureCriteria()
   state_machine: fsm.StateMachineSettings = fsm.StateMachineSettings()
   controller_gains: object = None
   run_state_machine: bool = True
@@ -108,7 +108,7 @@ def physics_steps_per_control_step(control_timestep_s: float, physics_timestep_s
 
 
 class CaptureTask(composer.Task):
-  """Capture Envisat with the net; see the module docstring."""
+  """Capture the target (Envisat, or any debris) with the net; see the module docstring."""
 
   def __init__(self, scene: Scene, settings: TaskSettings = TaskSettings()):
     physics_step = scene.settings.physics.timestep_s
@@ -235,8 +235,8 @@ class CaptureTask(composer.Task):
   def corner_positions(self, physics) -> np.ndarray:
     return self._observe('corner_positions', physics)
 
-  def envisat_position(self, physics) -> np.ndarray:
-    return self._observe('envisat_position', physics)
+  def target_position(self, physics) -> np.ndarray:
+    return self._observe('target_position', physics)
 
   @property
   def phase(self) -> int:

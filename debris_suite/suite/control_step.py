@@ -23,7 +23,7 @@ from typing import Callable, NamedTuple
 import numpy as np
 
 from debris_suite.physics.dynamics import PhysicsStep
-from debris_suite.suite.capture_logic import CaptureLogic
+from debris_suite.suite.episode_rules import CaptureLogic
 
 
 class ObservationView(NamedTuple):
@@ -66,13 +66,14 @@ OBSERVATIONS = {
     'node_positions': Observation(
         '(B, P - 1, 3) m, every net node', lambda view: view.control.spacecraft.index.positions(
             view.stepper.qpos)[:, 1:]),
-    'envisat_position': Observation(
+    'target_position': Observation(
         "(B, 3) m, the target's centre of mass",
         lambda view: view.control.spacecraft.index.positions(view.stepper.qpos)[:, 0]),
-    'envisat_orientation': Observation(
+    'target_orientation': Observation(
         "(B, 4) the target's quaternion (w, x, y, z)", lambda view: _target_qpos(view, 3, 7)),
-    'envisat_angular_velocity': Observation(
-        "(B, 3) rad/s, the target's spin in its body frame", lambda view: _target_qvel(view, 3, 6)),
+    'target_angular_velocity': Observation(
+        "(B, 3) rad/s, the target's spin in its body frame",
+        lambda view: _target_qvel(view, 3, 6)),
     'orbital_force': Observation(
         '(B, 4, 3) N on the satellites in the last physics step',
         lambda view: view.control.physics.orbital[:, view.control.spacecraft.corner_rows]),

@@ -15,7 +15,7 @@ from dm_control.composer import observation
 from dm_control.rl import control
 
 from debris_suite.physics import health
-from debris_suite.suite.capture_task import CaptureTask
+from debris_suite.suite.composer_task import CaptureTask
 from debris_suite.suite.parameters import episode_time_limit, settings_for
 from debris_suite.suite.scene import build_scene
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from debris_suite import batch_state, geometry, limits
 from debris_suite.agents import fsm
-from debris_suite.suite import capture
+from debris_suite.suite import capture_criteria
 from debris_suite.suite.metrics import EpisodeMetrics
 
 
@@ -62,7 +62,7 @@ class CaptureLogic:
 
   Args:
     spacecraft: The scene's `SpacecraftModel` (point masses, corner rows).
-    task_settings: A `capture_task.TaskSettings`.
+    task_settings: A `composer_task.TaskSettings`.
     side_length_m: Fully stretched side of the net, m.
     contact_addresses: sensordata indices of the scene's contact sensors (Envisat's contacts,
       then Envisat against each satellite), (5,).
@@ -193,11 +193,11 @@ class CaptureLogic:
     of the mask `rows`, None: all; True elsewhere)."""
     return ~self.net_within(qpos, self._machine_settings.loss_distance_m, rows)
 
-  def conditions(self, qpos, qvel, body_mass) -> capture.Conditions:
+  def conditions(self, qpos, qvel, body_mass) -> capture_criteria.Conditions:
     """The capture test's three conditions as the last physics step met them, (B,) each.
 
-    For tools that trace an episode (`studies/failure_anatomy/trace_failures.py`): call it after a step with
-    that step's state; the test itself (`after_physics`) computes the same.
+    For tools that trace an episode (`studies/failure_anatomy/trace_failures.py`): call it
+    after a step with that step's state; the test itself (`after_physics`) computes the same.
     """
     index = self._spacecraft.index
     corners = index.positions(qpos).take(self._spacecraft.corner_rows, axis=1)
@@ -205,14 +205,15 @@ class CaptureLogic:
                             index.velocities(qvel), index.masses(body_mass))
 
   def _conditions(self, in_contact, qpos, qvel, corners, velocities, masses,
-                  positions=None) -> capture.Conditions:
-    net_velocity = capture.barycentre_velocity(self._criteria.barycentre, velocities, masses)
+                  positions=None) -> capture_criteria.Conditions:
+    net_velocity = capture_criteria.barycentre_velocity(self._criteria.barycentre, velocities,
+                                                        masses)
     touching = in_contact
     if self._criteria.contact_distance_m is not None:
       touching = touching | self.net_within(qpos, self._criteria.contact_distance_m,
                                             rows=~touching, positions=positions)
-    return capture.conditions(self._criteria, touching, corners, net_velocity,
-                              self._reference_velocity(qpos, qvel, velocities, masses))
+    return capture_criteria.conditions(self._criteria, touching, corners, net_velocity,
+                                       self._reference_velocity(qpos, qvel, velocities, masses))
 
   def _met(self, in_contact, qpos, qvel, body_mass, corners) -> np.ndarray:
     """`_conditions(...).met`, (B,) bool, each condition measured only in the rows where the
@@ -229,7 +230,7 @@ class CaptureLogic:
       index = self._spacecraft.index
       qpos, qvel = qpos[ids], qvel[ids]
       velocities, masses = index.velocities(qvel), index.masses(body_mass[ids])
-      net_velocity = capture.barycentre_velocity(criteria.barycentre, velocities, masses)
+      net_velocity = capture_criteria.barycentre_velocity(criteria.barycentre, velocities, masses)
       speed = geometry.norm(net_velocity - self._reference_velocity(qpos, qvel, velocities,
                                                                       masses))
       met[ids] = speed <= criteria.max_relative_speed_m_s
@@ -243,8 +244,8 @@ class CaptureLogic:
     rotation = geometry.quaternion_to_matrix(qpos[:, self._target_quaternion_addresses])
     local = qvel[:, self._target_spin_addresses]
     spin = (rotation * local[:, None, :]).sum(axis=-1)  # R omega_body: the world frame.
-    point = capture.barycentre_of(self._criteria.barycentre, positions, masses)
-    return capture.material_point_velocity(velocities[:, 0], spin, positions[:, 0], point)
+    point = capture_criteria.barycentre_of(self._criteria.barycentre, positions, masses)
+    return capture_criteria.material_point_velocity(velocities[:, 0], spin, positions[:, 0], point)
 
   def after_physics(self, qpos, qvel, body_mass, sensordata, time_s, thrust_n,
                     rows=None) -> None:
@@ -267,10 +268,10 @@ class CaptureLogic:
     if len(first):  # Only the rows touching for the first time (each row's own arithmetic).
       positions = self._spacecraft.index.positions(qpos[first])
       state.first_contact_s[first] = np.asarray(time_s)[first]
-      state.effective_area_m2[first] = capture.effective_area(
+      state.effective_area_m2[first] = capture_criteria.effective_area(
           corners[first], positions[:, 1:].mean(axis=1), positions[:, 0])
     met = self._met(state.in_contact, qpos, qvel, body_mass, corners)
-    state.hold = capture.update_hold(state.hold, met)
+    state.hold = capture_criteria.update_hold(state.hold, met)
     state.peak_thrust_n = np.maximum(state.peak_thrust_n, geometry.norm(thrust_n).max(axis=-1))
     done = ~state.captured & (state.hold >= self._hold_steps)
     state.time_to_capture_s = np.where(done, time_s - self._hold_time_s, state.time_to_capture_s)

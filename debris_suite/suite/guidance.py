@@ -33,7 +33,7 @@ import dataclasses
 from debris_suite.agents import tracking
 from debris_suite.agents.fsm import StateMachineSettings
 from debris_suite.agents.tracking import PidGains, SmcGains
-from debris_suite.suite.capture import CaptureCriteria
+from debris_suite.suite.capture_criteria import CaptureCriteria
 
 
 @dataclasses.dataclass(frozen=True)

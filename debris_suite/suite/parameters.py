@@ -28,7 +28,7 @@ Parameters (all optional):
   guidance      'paper' (the default) | 'improved' (`suite.guidance`), and dotted overrides
                 'fsm.<field>', '<controller>.<field>' for any registered controller's gains
                 ('pid.kd', 'smc.boundary', 'smc_printed.slope', ...); 'capture.<field>'
-                for the capture criteria (`suite.capture.CaptureCriteria`)
+                for the capture criteria (`suite.capture_criteria.CaptureCriteria`)
   static_capture only:    start (index 0..199) or start_direction (3 numbers);
                           start_set ('lattice' | 'random': which 200 directions `start` picks)
   tumbling_capture only:  spin_deg_s, alpha_deg, beta_deg, preset ('envisat_2013'),
@@ -46,9 +46,9 @@ from typing import Callable
 
 from debris_suite.jsondata import jsonable
 from debris_suite.entities.net import NetSettings
-from debris_suite.suite import capture_task, starts
+from debris_suite.suite import composer_task, starts
 from debris_suite.suite import guidance as guidance_presets
-from debris_suite.suite.capture_task import TaskSettings
+from debris_suite.suite.composer_task import TaskSettings
 from debris_suite.suite.scene import SceneSettings
 
 _COMMON = {'net', 'nodes', 'controller', 'orbit', 'time_limit_s', 'control_timestep_s',
@@ -395,8 +395,8 @@ def build(name: str, params: dict) -> TaskParameters:
   full, plain, scene, guidance = _parsed(name, params)
   scene_settings = _scene_settings(full, scene)
   task_settings = _task_settings(name, full, set(plain), guidance)
-  capture_task.physics_steps_per_control_step(task_settings.control_timestep_s,
-                                              scene_settings.physics.timestep_s)
+  composer_task.physics_steps_per_control_step(task_settings.control_timestep_s,
+                                               scene_settings.physics.timestep_s)
   return TaskParameters(name, full, scene_settings, task_settings)
 
 

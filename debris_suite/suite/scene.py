@@ -229,17 +229,17 @@ def _add_cameras(arena, envisat, net) -> dict:
 
 
 def _add_contact_sensors(arena, envisat, satellites) -> list:
-  """Contact counters: all of Envisat's contacts, then Envisat against each satellite.
+  """Contact counters: all of the target's contacts, then the target against each satellite.
 
-  The net's contacts with Envisat are the first minus the rest. A sensor, unlike
+  The net's contacts with the target are the first minus the rest. A sensor, unlike
   `mjData.contact`, is a fixed-size field that `mujoco.batch` returns for every simulation,
   so both runners read contact the same way.
   """
   sensors = arena.mjcf_model.sensor
-  found = [sensors.add('contact', name='envisat_contacts', body1=envisat.body, num=1,
+  found = [sensors.add('contact', name='target_contacts', body1=envisat.body, num=1,
                        data='found')]
   for index, satellite in enumerate(satellites):
-    found.append(sensors.add('contact', name=f'envisat_satellite_{index}_contacts',
+    found.append(sensors.add('contact', name=f'target_satellite_{index}_contacts',
                              body1=envisat.body, body2=satellite.body, num=1, data='found'))
   return found
 

@@ -75,8 +75,8 @@ def parse_where(items, parser) -> dict:
 def _net_centre_on_bus(observation) -> tuple[float, str]:
   """The net centre's body-frame x (m) and whether it lies over a long face or an end."""
   rotation = np.zeros(9)
-  mujoco.mju_quat2Mat(rotation, observation['envisat_orientation'])
-  centre = observation['node_positions'].mean(axis=0) - observation['envisat_position']
+  mujoco.mju_quat2Mat(rotation, observation['target_orientation'])
+  centre = observation['node_positions'].mean(axis=0) - observation['target_position']
   body = rotation.reshape(3, 3).T @ centre
   length, _, height = debris.envisat_geometry()['parts']['bus']['size_m']  # Square section.
   half_length, half_width = length / 2, height / 2

@@ -6,7 +6,7 @@ from debris_suite.suite import guidance as presets, registry
 from debris_suite.suite.parameters import SCENE_GROUPS
 from debris_suite.agents.fsm import StateMachineSettings
 from debris_suite.agents.tracking import PidGains, SmcGains
-from debris_suite.suite.capture import CaptureCriteria
+from debris_suite.suite.capture_criteria import CaptureCriteria
 NEUTRAL = {g: jsonable(dataclasses.asdict(c())) for g, c in (('state_machine', StateMachineSettings), ('pid_gains', PidGains), ('smc_gains', SmcGains), ('criteria', CaptureCriteria))}
 OLD = json.load(open('/tmp/mig/old_settings.json'))
 SCREENS = json.load(open('/tmp/mig/screens_settings.json'))

@@ -6,7 +6,7 @@ import pytest
 from debris_suite.agents import fsm
 from debris_suite.agents.tracking import (PidGains, PidTracker, PrintedSmcTracker, SmcGains,
                                           SmcTracker)
-from debris_suite.suite import capture
+from debris_suite.suite import capture_criteria
 
 SIDE = 12.0
 DT = 0.02  # The control step, s, the machine counts its times in.
@@ -123,45 +123,46 @@ def test_smc_as_printed_pushes_away_and_feeds_the_acceleration_back():
 
 
 def test_capture_criteria():
-  criteria = capture.CaptureCriteria()
+  criteria = capture_criteria.CaptureCriteria()
   corners = np.stack([_square([0, 0, 0], side=5.0), _square([0, 0, 0], side=6.0)])
-  found = capture.conditions(criteria, np.array([True, True]), corners,
-                             np.array([[0.05, 0, 0], [0, 0, 0]]), np.zeros((2, 3)))
+  found = capture_criteria.conditions(criteria, np.array([True, True]), corners,
+                                      np.array([[0.05, 0, 0], [0, 0, 0]]), np.zeros((2, 3)))
   met = found.met
   np.testing.assert_array_equal(met, [True, False])  # 6 m square: 8.49 m diagonal > 8 m.
   np.testing.assert_array_equal(found.close, [True, False])
   np.testing.assert_allclose(found.spread_m, [5 * np.sqrt(2), 6 * np.sqrt(2)])
   np.testing.assert_allclose(found.relative_speed_m_s, [0.05, 0.0])
-  hold = capture.update_hold(np.array([5, 5]), met)
+  hold = capture_criteria.update_hold(np.array([5, 5]), met)
   np.testing.assert_array_equal(hold, [6, 0])
-  fast = capture.conditions(criteria, np.array([True]), corners[:1],
-                            np.array([[0.2, 0, 0]]), np.zeros((1, 3)))
+  fast = capture_criteria.conditions(criteria, np.array([True]), corners[:1],
+                                     np.array([[0.2, 0, 0]]), np.zeros((1, 3)))
   assert not fast.met[0] and not fast.slow[0] and fast.touching[0] and fast.close[0]
 
 
 def test_barycentre_velocity_of_the_system_is_mass_weighted_and_of_the_net_a_plain_mean():
   velocities = np.array([[[9.0, 9, 9], [1, 0, 0], [0, 0, 0], [0, 3, 0]]])  # Target, 3 bodies.
   masses = np.array([[7821.0, 350, 1, 1]])
-  np.testing.assert_allclose(capture.barycentre_velocity('system', velocities, masses),
-                             [[350 / 352, 3 / 352, 0]])
-  np.testing.assert_allclose(capture.barycentre_velocity('net', velocities, masses),
+  np.testing.assert_allclose(
+      capture_criteria.barycentre_velocity('system', velocities, masses),
+      [[350 / 352, 3 / 352, 0]])
+  np.testing.assert_allclose(capture_criteria.barycentre_velocity('net', velocities, masses),
                              [[1 / 3, 1, 0]])
 
 
 def test_capture_spread_between_neighbours_passes_a_square_whose_diagonal_is_too_long():
   corners = np.stack([_square([0, 0, 0], side=6.0), _square([0, 0, 0], side=8.5)])
-  adjacent = capture.CaptureCriteria(spread='adjacent')
-  met = capture.conditions(adjacent, np.array([True, True]), corners, np.zeros((2, 3)),
-                           np.zeros((2, 3))).met
+  adjacent = capture_criteria.CaptureCriteria(spread='adjacent')
+  met = capture_criteria.conditions(adjacent, np.array([True, True]), corners, np.zeros((2, 3)),
+                                    np.zeros((2, 3))).met
   np.testing.assert_array_equal(met, [True, False])  # Sides 6 m and 8.5 m against 8 m.
   with pytest.raises(ValueError, match='capture.spread'):
-    capture.CaptureCriteria(spread='sides')
+    capture_criteria.CaptureCriteria(spread='sides')
 
 
 def test_effective_area_is_the_projection_on_the_approach_plane():
   corners = _square([0, 0, 5], 0)
-  assert capture.effective_area(corners, np.array([0, 0, 5.0]), np.zeros(3)) == \
+  assert capture_criteria.effective_area(corners, np.array([0, 0, 5.0]), np.zeros(3)) == \
       pytest.approx(SIDE**2)
   tilted = _square([0, 0, 5], 60)
-  assert capture.effective_area(tilted, np.array([0, 0, 5.0]), np.zeros(3)) == \
+  assert capture_criteria.effective_area(tilted, np.array([0, 0, 5.0]), np.zeros(3)) == \
       pytest.approx(SIDE**2 * 0.5)

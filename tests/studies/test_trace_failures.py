@@ -15,8 +15,8 @@ _SPEC.loader.exec_module(trace_failures)
 def _observation(centre, quaternion):
   nodes = np.asarray(centre, dtype=float) + np.array([[1.0, 0, 0], [-1.0, 0, 0]])
   return {'node_positions': nodes + [10.0, 20.0, 30.0],
-          'envisat_position': np.array([10.0, 20.0, 30.0]),
-          'envisat_orientation': np.asarray(quaternion, dtype=float)}
+          'target_position': np.array([10.0, 20.0, 30.0]),
+          'target_orientation': np.asarray(quaternion, dtype=float)}
 
 
 def test_net_centre_in_the_body_frame():

@@ -6,7 +6,7 @@ import pytest
 
 import debris_suite
 from debris_suite import geometry
-from debris_suite.suite import capture
+from debris_suite.suite import capture_criteria
 
 
 def _step(env, steps):
@@ -35,7 +35,7 @@ def test_the_material_point_moves_with_the_spin_mujoco_reports():
   masses = logic._spacecraft.index.masses(physics.model.body_mass[None])
   reference = logic._reference_velocity(qpos, qvel, velocities, masses)
   positions = logic._spacecraft.index.positions(qpos)
-  point = capture.barycentre_of('system', positions, masses)
+  point = capture_criteria.barycentre_of('system', positions, masses)
   expected = velocities[:, 0] + np.cross(spin, point - positions[:, 0])
   np.testing.assert_allclose(reference, expected, rtol=1e-12, atol=1e-15)
   assert np.linalg.norm(reference - velocities[:, 0]) > 0.1 * np.deg2rad(3.0)
@@ -44,7 +44,7 @@ def test_the_material_point_moves_with_the_spin_mujoco_reports():
 def test_on_a_target_at_rest_both_references_measure_the_same_speed():
   params = dict(start=0, time_limit_s=3.0, net='edges', controller='pid')
   speeds = []
-  for reference in capture.REFERENCES:
+  for reference in capture_criteria.REFERENCES:
     env = _step(debris_suite.load('static_capture', **params,
                                   **{'capture.reference': reference}), 100)
     physics = env.physics

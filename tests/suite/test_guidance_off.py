@@ -11,7 +11,7 @@ from debris_suite.agents import examples
 from debris_suite.runners import batch
 from debris_suite.runners.episode import run_episode
 from debris_suite.runners.spec import EpisodeSpec
-from debris_suite.suite import capture_task, registry
+from debris_suite.suite import composer_task, registry
 from debris_suite.suite.metrics import KEYS
 
 
@@ -57,7 +57,7 @@ def test_without_the_state_machine_both_runners_are_bit_identical():
 
 
 def test_shaped_reward_is_documented_and_sparse_stays_default():
-  assert capture_task.TaskSettings().reward == 'sparse'
+  assert composer_task.TaskSettings().reward == 'sparse'
   sparse = debris_suite.load('static_capture', start=0, time_limit_s=1.0, net='edges')
   assert run_episode(sparse, debris_suite.make_agent(sparse)).total_reward == 0.0
   env = debris_suite.load('static_capture', reward='shaped', start=0, time_limit_s=1.0,
@@ -69,7 +69,7 @@ def test_shaped_reward_is_documented_and_sparse_stays_default():
     task = env.task
     distance = float(task.logic.net_distance(env.physics.data.qpos[None])[0])
     contact = float(timestep.observation['net_in_contact'][0])
-    expected = (capture_task.SHAPED_CONTACT_REWARD * contact
-                - capture_task.SHAPED_DISTANCE_PER_M * distance)
+    expected = (composer_task.SHAPED_CONTACT_REWARD * contact
+                - composer_task.SHAPED_DISTANCE_PER_M * distance)
     assert timestep.reward == pytest.approx(expected)
     assert timestep.reward < 0.0  # 5 m from the surface, no contact yet.

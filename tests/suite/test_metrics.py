@@ -9,7 +9,7 @@ import numpy as np
 from debris_suite import batch_state
 from debris_suite.agents import fsm
 from debris_suite.suite import metrics
-from debris_suite.suite.capture_logic import CaptureState
+from debris_suite.suite.episode_rules import CaptureState
 
 RESULTS = pathlib.Path(__file__).resolve().parents[2] / 'studies'  # studies/*/results/**.
 

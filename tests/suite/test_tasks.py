@@ -210,9 +210,9 @@ def test_tumbling_start_spins_envisat_about_its_major_axis():
   env = debris_suite.load('tumbling_capture', preset='envisat_2013', alpha_deg=60.0,
                           beta_deg=30.0, seed=0)
   timestep = env.reset()
-  rate = timestep.observation['envisat_angular_velocity']
+  rate = timestep.observation['target_angular_velocity']
   np.testing.assert_allclose(rate, [0, 0, np.deg2rad(360 / 134.7)])
-  quaternion = timestep.observation['envisat_orientation']
+  quaternion = timestep.observation['target_orientation']
   w, x, y, z = quaternion
   body_z = np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
   alpha, beta = np.deg2rad(60.0), np.deg2rad(30.0)
@@ -225,9 +225,9 @@ def test_tumbling_start_can_spin_envisat_about_its_long_axis():
   env = debris_suite.load('tumbling_capture', spin_deg_s=2.0, alpha_deg=60.0, beta_deg=30.0,
                           spin_axis='long', seed=0)
   timestep = env.reset()
-  np.testing.assert_allclose(timestep.observation['envisat_angular_velocity'],
+  np.testing.assert_allclose(timestep.observation['target_angular_velocity'],
                              [np.deg2rad(2.0), 0, 0])
-  w, x, y, z = timestep.observation['envisat_orientation']
+  w, x, y, z = timestep.observation['target_orientation']
   body_x = np.array([1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)])
   alpha, beta = np.deg2rad(60.0), np.deg2rad(30.0)
   np.testing.assert_allclose(body_x, [np.sin(alpha) * np.sin(beta),
