@@ -21,6 +21,14 @@ sees real states of every phase, contact included:
   moves each world on to its episode's next frame (the clock advancing by one step, as
   MuJoCo's does).
 
+Two paths run in one call: the numpy host path (`ReplayRows`: what `mujoco.batch` runs) and,
+where Warp is installed, the Warp path (`DeviceReplayRows`: the Warp runner's
+`step_logic='device'`, thrust, orbit, propellant, health, capture test and state machine as
+Warp kernels over device arrays the replay fills; on Warp's CPU device the kernels run on the
+measured core, so that floor is CPU-device time, an upper bound on the host's share when a
+GPU runs them). The output prints `host floor: ...` for the first and `host floor, Warp path
+(kernels on the CPU device): ...` for the second.
+
 The copy is the physics' stand-in and is timed apart, not counted. The floor is the wall
 time of the rest, per world and physics step (median of `--reps` runs of `--steps` control
 steps); the parts are timed in a second run with a timer around each piece (self time, its
