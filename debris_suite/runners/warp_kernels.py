@@ -19,7 +19,7 @@ device's float32 state, so it agrees with the host path run on the same state to
   `retreat_m`, `closing_timeout_s`); `hold_frame='target'` and `reference='material_point'`
   have no kernel (`DeviceCaptureLogic.supports`).
 
-`DeviceCaptureLogic` (`runners.warp`) wires them into a `WarpGroup`'s control step.
+`DeviceCaptureLogic` (below) wires them into a `WarpGroup`'s control step.
 Warp is imported by `build()` only, so the package imports without the `gpu` extra.
 """
 
