@@ -14,12 +14,18 @@ Phases (paper, "Control Strategy", Fig. "finite-state machine"):
 
 Everything is vectorised over a leading batch axis B, so one code path serves the composer
 task (B = 1) and a batch runner (B = hundreds).
+
+The readings the settings choose by name are small named strategies, one registry per
+decision, as controllers are (`tracking.register_controller`): where the corners close while
+capturing (`register_closing_point`, `StateMachineSettings.capture_target`) and the frame the
+envelop hold keeps its targets in (`register_hold_frame`, `StateMachineSettings.hold_frame`).
+A new rule is one function and one registration; the defaults are the built-in ones.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -27,9 +33,6 @@ from debris_suite import batch_state, geometry, limits, validation
 
 ORIENTING, APPROACHING, CAPTURING = 0, 1, 2
 PHASE_NAMES = ('orienting', 'approaching', 'capturing')
-CAPTURE_TARGETS = ('centroid', 'contact_centroid', 'debris', 'beyond')
-# The frame the envelop hold's frozen corner targets are kept in (`hold_frame`).
-HOLD_FRAMES = ('hill', 'target')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -41,10 +44,11 @@ class StateMachineSettings:
     min_area_fraction: Projected area, as a fraction of the fully stretched one, needed to
       approach (paper: 0.8).
     contact_loss_s: Time without contact before a capture attempt can count as lost, s
-      (counted in whole control steps of the step `step` is given, `limits.whole_steps`). The paper reacts to "the absence
-      of external contact"; contacts flicker from step to step while the net slides and
+      (counted in whole control steps of the step `step` is given, `limits.whole_steps`).
+      The paper reacts to "the absence of external contact"; contacts flicker from step to step while the net slides and
       closes, so we wait 2 s (100 steps at 20 ms).
-    capture_target: Where the corners go while capturing: 'centroid' (the corners' mean
+    capture_target: Where the corners go while capturing, a name in `CLOSING_POINTS`
+      (`register_closing_point` adds one): 'centroid' (the corners' mean
       position, recomputed every step), 'contact_centroid' (their mean position when contact
       began, held: the paper's "upon contact, the satellites' centroid is determined by
       their mean position, and they are propelled toward such a centroid"), 'debris' (the
@@ -77,7 +81,8 @@ class StateMachineSettings:
       pressed on the target in a pose it cannot close from. None: never (the paper).
     retreat_m: At a retry, the orienting centre is latched this much farther from the target
       than the net is (m), so the net backs off before it turns and approaches again.
-    hold_frame: Where the envelop hold keeps its frozen corner targets: 'hill' (offsets from
+    hold_frame: Where the envelop hold keeps its frozen corner targets, a name in
+      `HOLD_FRAMES` (`register_hold_frame` adds one): 'hill' (offsets from
       the target's centre of mass that keep their direction in the Hill frame: the default)
       or 'target' (offsets fixed in the target's body frame, so the held corners turn with a
       spinning target; `studies/tumbling/READINGS.md`, R1). Alike for a target at rest.
@@ -98,7 +103,8 @@ class StateMachineSettings:
   hold_frame: str = 'hill'
 
   def __post_init__(self):
-    validation.require_choice('fsm.capture_target', self.capture_target, CAPTURE_TARGETS)
+    validation.require_choice('fsm.capture_target', self.capture_target,
+                              tuple(CLOSING_POINTS))
     validation.require_open_interval('fsm.max_alignment_deg', self.max_alignment_deg, 0, 90)
     validation.require_open_interval('fsm.min_area_fraction', self.min_area_fraction, 0, 1)
     validation.require_positive('fsm.contact_loss_s', self.contact_loss_s)
@@ -110,7 +116,7 @@ class StateMachineSettings:
     validation.require_bool('fsm.anchor_orienting', self.anchor_orienting)
     validation.require_positive_or_none('fsm.closing_timeout_s', self.closing_timeout_s)
     validation.require_non_negative('fsm.retreat_m', self.retreat_m)
-    validation.require_choice('fsm.hold_frame', self.hold_frame, HOLD_FRAMES)
+    validation.require_choice('fsm.hold_frame', self.hold_frame, tuple(HOLD_FRAMES))
 
 
 @dataclasses.dataclass
@@ -203,26 +209,121 @@ def _angle(normal: np.ndarray, towards: np.ndarray) -> np.ndarray:
   return np.arccos(np.minimum(np.maximum(cosine, -1.0), 1.0))  # np.clip's arithmetic.
 
 
-# Where the corners close while capturing, by `capture_target`: (settings, state, centroid
-# (B, 3) m, target (B, 3) m) -> (B, 3) m. The latched points are `MachineState.closing_point_m`.
-CLOSING_POINTS = {
-    'centroid': lambda settings, state, centroid, target_m: centroid,
-    'debris': lambda settings, state, centroid, target_m: target_m,
-    'contact_centroid': lambda settings, state, centroid, target_m: (
-        target_m + state.closing_point_m),
-    'beyond': lambda settings, state, centroid, target_m: target_m + state.closing_point_m,
-}
-# The closing point each latched reading stores at contact, relative to the target, (B, 3) m.
-LATCHED_CLOSING_POINTS = {
-    'contact_centroid': lambda settings, centroid, target_m: centroid - target_m,
-    'beyond': lambda settings, centroid, target_m: (
-        settings.closing_depth_m * geometry.unit(target_m - centroid)),
-}
+class ClosingPoint(NamedTuple):
+  """A rule for where the corners close while capturing (`capture_target`).
+
+  Attributes:
+    point: `point(settings, state, centroid_m, target_m)` -> (B, 3) m, each control step:
+      the `StateMachineSettings`, the `MachineState`, the corners' centroid (B, 3) m and the
+      target's centre of mass (B, 3) m.
+    latch: None, or `latch(settings, centroid_m, target_m)` -> (B, 3) m, called when a
+      capture attempt begins: an offset from the target kept in
+      `MachineState.closing_point_m` (`latched_point` reads it back).
+  """
+
+  point: Callable
+  latch: Callable | None = None
+
+
+class HoldFrame(NamedTuple):
+  """A frame the envelop hold keeps its frozen corner targets in (`hold_frame`).
+
+  Attributes:
+    into: `into(offsets_m, rotation)` -> the offsets in this frame: corner targets relative
+      to the target's centre of mass in the Hill frame (B, 4, 3) m, and the target's
+      orientation, body to world (B, 3, 3) (None unless `reads_rotation`).
+    out_of: `out_of(offsets_m, rotation)` -> the Hill frame's offsets, the inverse.
+    reads_rotation: Whether the two read the target's orientation.
+  """
+
+  into: Callable
+  out_of: Callable
+  reads_rotation: bool = False
+
+
+# The state machine's named rules, by the name the settings select them with.
+CLOSING_POINTS: dict = {}  # `StateMachineSettings.capture_target` -> ClosingPoint.
+HOLD_FRAMES: dict = {}  # `StateMachineSettings.hold_frame` -> HoldFrame.
+
+
+def _register(table: dict, kind: str, name: str, rule) -> None:
+  if not isinstance(name, str) or not name:
+    raise ValueError(f'a {kind} name must be a non-empty string, got {name!r}')
+  if name in table:
+    raise ValueError(f'{kind} {name!r} is already registered')
+  table[name] = rule
+
+
+def register_closing_point(name: str, point: Callable, latch: Callable | None = None) -> None:
+  """Adds a closing point to `CLOSING_POINTS`, selected by `fsm.capture_target = name`.
+
+  Args:
+    name: The rule's name.
+    point: As `ClosingPoint.point`.
+    latch: As `ClosingPoint.latch` (None: nothing latched).
+
+  Raises:
+    ValueError: For a name already registered.
+  """
+  if not callable(point) or (latch is not None and not callable(latch)):
+    raise ValueError(f'closing point {name!r}: point and latch must be functions')
+  _register(CLOSING_POINTS, 'closing point', name, ClosingPoint(point, latch))
+
+
+def register_hold_frame(name: str, into: Callable, out_of: Callable,
+                        reads_rotation: bool = False) -> None:
+  """Adds a hold frame to `HOLD_FRAMES`, selected by `fsm.hold_frame = name`.
+
+  Args:
+    name: The frame's name.
+    into: As `HoldFrame.into`.
+    out_of: As `HoldFrame.out_of`.
+    reads_rotation: As `HoldFrame.reads_rotation`.
+
+  Raises:
+    ValueError: For a name already registered.
+  """
+  if not callable(into) or not callable(out_of):
+    raise ValueError(f'hold frame {name!r}: into and out_of must be functions')
+  validation.require_bool(f'hold frame {name!r}: reads_rotation', reads_rotation)
+  _register(HOLD_FRAMES, 'hold frame', name, HoldFrame(into, out_of, reads_rotation))
+
+
+def latched_point(settings, state, centroid_m, target_m):
+  """The point latched when the attempt began (`MachineState.closing_point_m`), moving
+  with the target, (B, 3) m: the `point` of every latching `ClosingPoint` here."""
+  del settings, centroid_m
+  return target_m + state.closing_point_m
+
+
+def _in_body_frame(offsets_m, rotation):
+  """R^T offsets, (B, 4, 3): Hill-frame offsets in the target's body frame."""
+  return (offsets_m[..., :, None] * rotation[:, None]).sum(axis=-2)
+
+
+def _out_of_body_frame(offsets_m, rotation):
+  """R offsets, (B, 4, 3): body-frame offsets back in the Hill frame."""
+  return (rotation[:, None] * offsets_m[..., None, :]).sum(axis=-1)
+
+
+def _unchanged(offsets_m, rotation):
+  del rotation
+  return offsets_m
+
+
+register_closing_point('centroid', lambda settings, state, centroid_m, target_m: centroid_m)
+register_closing_point('contact_centroid', latched_point,
+                       latch=lambda settings, centroid_m, target_m: centroid_m - target_m)
+register_closing_point('debris', lambda settings, state, centroid_m, target_m: target_m)
+register_closing_point('beyond', latched_point, latch=lambda settings, centroid_m, target_m: (
+    settings.closing_depth_m * geometry.unit(target_m - centroid_m)))
+register_hold_frame('hill', _unchanged, _unchanged)
+register_hold_frame('target', _in_body_frame, _out_of_body_frame, reads_rotation=True)
 
 
 def _closing_point(settings, state, centroid, target_m):
   """Where the corners close while capturing, (B, 3) m."""
-  return CLOSING_POINTS[settings.capture_target](settings, state, centroid, target_m)
+  return CLOSING_POINTS[settings.capture_target].point(settings, state, centroid, target_m)
 
 
 def _require_inputs(settings, off_target, corner_velocities_m_s, target_rotation) -> None:
@@ -231,8 +332,9 @@ def _require_inputs(settings, off_target, corner_velocities_m_s, target_rotation
     raise ValueError('off_target is needed when fsm.loss_distance_m is set')
   if settings.envelop_speed_m_s is not None and corner_velocities_m_s is None:
     raise ValueError('corner_velocities_m_s is needed when fsm.envelop_speed_m_s is set')
-  if settings.hold_frame == 'target' and target_rotation is None:
-    raise ValueError("target_rotation is needed when fsm.hold_frame is 'target'")
+  if HOLD_FRAMES[settings.hold_frame].reads_rotation and target_rotation is None:
+    raise ValueError(f'target_rotation is needed when fsm.hold_frame is '
+                     f'{settings.hold_frame!r}')
 
 
 class _Steps(NamedTuple):
@@ -315,8 +417,7 @@ def _update_hold(settings, state, capturing, in_contact, corners_m, target_m, ce
     inward = geometry.unit(_closing_point(settings, state, centroid, target_m)[:, None] -
                            corners_m)
     held = held + settings.envelop_squeeze_m * inward
-  if settings.hold_frame == 'target':  # Kept in the target's body frame: R^T held.
-    held = (held[..., :, None] * target_rotation[:, None]).sum(axis=-2)
+  held = HOLD_FRAMES[settings.hold_frame].into(held, target_rotation)
   state.hold_offsets_m = np.where(now[:, None, None], held, state.hold_offsets_m)
   # Contact gone for `contact_loss_s` while the net still lies on the target: the hold is
   # released and the corners close again, until contact comes back.
@@ -330,8 +431,7 @@ def _closing_targets(settings, state, centroid, target_m, target_rotation) -> np
   closing = _closing_point(settings, state, centroid, target_m)[:, None]
   if settings.envelop_spread_m is None:  # Nothing is ever enveloped.
     return closing
-  offsets = (state.hold_offsets_m if settings.hold_frame != 'target' else  # R offsets: back
-             (target_rotation[:, None] * state.hold_offsets_m[..., None, :]).sum(axis=-1))
+  offsets = HOLD_FRAMES[settings.hold_frame].out_of(state.hold_offsets_m, target_rotation)
   return np.where(state.enveloped[:, None, None], target_m[:, None] + offsets, closing)
 
 
@@ -359,7 +459,7 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
     spread_measure: How `settings.envelop_spread_m` is measured, as the capture test
       measures the satellites' spread (`geometry.SPREAD_MEASURES`, `capture.spread`).
     target_rotation: The target's orientation, body to world, (B, 3, 3); needed when
-      `settings.hold_frame` is 'target'.
+      `settings.hold_frame` names a frame that reads it (`HoldFrame.reads_rotation`).
 
   Returns:
     Corner targets, (B, 4, 3) m.
@@ -386,7 +486,7 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
   capturing = phase == CAPTURING
   began = capturing & (previous_phase != CAPTURING)
   state.capturing_steps = np.where(capturing & ~began, state.capturing_steps + 1, 0)
-  latched = LATCHED_CLOSING_POINTS.get(settings.capture_target)
+  latched = CLOSING_POINTS[settings.capture_target].latch
   if latched is not None:
     state.closing_point_m = np.where(began[:, None], latched(settings, centroid, target_m),
                                      state.closing_point_m)

@@ -301,7 +301,8 @@ class CaptureLogic:
       velocities = qvel.take(self._few_velocity_addresses, axis=-1)
       relative_velocities = velocities[:, 1:] - velocities[:, :1]
     rotation = (geometry.quaternion_to_matrix(qpos[:, self._target_quaternion_addresses])
-                if self._machine_settings.hold_frame == 'target' else None)
+                if fsm.HOLD_FRAMES[self._machine_settings.hold_frame].reads_rotation
+                else None)
     self.state.targets = fsm.step(self._machine_settings, self.machine,
                                   few[:, 1:], few[:, 0], self.state.in_contact,
                                   self._side_length_m, self._control_timestep_s,

@@ -1,11 +1,13 @@
-"""A new controller or task is one class or factory plus one registration."""
+"""A new controller, state-machine rule or task is one class, function or factory plus one
+registration."""
 
 import dataclasses
 
+import numpy as np
 import pytest
 
 import debris_suite
-from debris_suite.agents import tracking
+from debris_suite.agents import fsm, tracking
 from debris_suite.runners import batch
 from debris_suite.runners.episode import run_episode
 from debris_suite.suite import registry
@@ -77,6 +79,63 @@ def test_a_registered_controller_receives_its_gains_as_pid_and_smc_do(coast):
 def test_an_unregistered_controller_is_refused_with_the_registered_names():
   with pytest.raises(ValueError, match="'pid', 'smc'"):
     debris_suite.load('static_capture', controller='lqr')
+
+
+@pytest.fixture
+def closing_rule():
+  def above(settings, state, centroid_m, target_m):
+    del settings, state, centroid_m
+    return target_m + [0.0, 0.0, 2.0]
+
+  fsm.register_closing_point('above', above)
+  yield 'above'
+  del fsm.CLOSING_POINTS['above']
+
+
+def test_a_registered_closing_point_is_selected_by_its_name(closing_rule):
+  settings = fsm.StateMachineSettings(capture_target=closing_rule)
+  corners = np.array([[[-4.0, -4, 3], [4, -4, 3], [4, 4, 3], [-4, 4, 3]]])
+  state = fsm.MachineState.initial(1)
+  targets = fsm.step(settings, state, corners, np.zeros((1, 3)), np.array([True]), 12.0, 0.02)
+  assert state.phase[0] == fsm.CAPTURING
+  np.testing.assert_array_equal(targets, np.broadcast_to([0.0, 0.0, 2.0], (1, 4, 3)))
+  env = debris_suite.load('static_capture', start=3, time_limit_s=0.1, nodes=3,
+                          **{'fsm.capture_target': closing_rule})
+  assert env.task.settings.state_machine.capture_target == closing_rule
+  with pytest.raises(ValueError, match="closing point 'above' is already registered"):
+    fsm.register_closing_point(closing_rule, lambda *args: None)
+
+
+def test_a_registered_hold_frame_is_selected_by_its_name():
+  shift = np.array([1.0, 0.0, 0.0])
+  fsm.register_hold_frame('shifted', lambda offsets, rotation: offsets + shift,
+                          lambda offsets, rotation: offsets - shift)
+  try:
+    settings = fsm.StateMachineSettings(hold_frame='shifted', envelop_spread_m=20.0)
+    state = fsm.MachineState.initial(1)
+    corners = np.array([[[-4.0, -4, 3], [4, -4, 3], [4, 4, 3], [-4, 4, 3]]])
+    targets = fsm.step(settings, state, corners, np.zeros((1, 3)), np.array([True]), 12.0,
+                       0.02)
+    assert state.enveloped[0]
+    np.testing.assert_array_equal(state.hold_offsets_m[0], corners[0] + shift)
+    np.testing.assert_array_equal(targets, corners)  # Frozen where they were.
+  finally:
+    del fsm.HOLD_FRAMES['shifted']
+
+
+def test_the_built_in_rules_are_the_defaults_and_an_unknown_one_is_refused_by_name():
+  # The built-in ones first (a README or docs block may have registered more since).
+  assert tuple(fsm.CLOSING_POINTS)[:4] == ('centroid', 'contact_centroid', 'debris', 'beyond')
+  assert tuple(fsm.HOLD_FRAMES)[:2] == ('hill', 'target')
+  assert fsm.StateMachineSettings().capture_target == 'debris'
+  assert fsm.StateMachineSettings().hold_frame == 'hill'
+  with pytest.raises(ValueError, match=r"fsm.capture_target must be one of .*'beyond'.*"
+                                       r"got 'behind'"):
+    debris_suite.load('static_capture', **{'fsm.capture_target': 'behind'})
+  with pytest.raises(ValueError, match="fsm.hold_frame must be one of 'hill', 'target'"):
+    fsm.StateMachineSettings(hold_frame='body')
+  with pytest.raises(ValueError, match='must be functions'):
+    fsm.register_closing_point('nothing', None)
 
 
 def test_a_registered_task():
