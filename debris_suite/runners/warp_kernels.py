@@ -704,9 +704,12 @@ class DeviceCaptureLogic:
 
   @staticmethod
   def supports(host) -> bool:
-    """Whether the kernels cover `host`'s settings (a `CaptureLogic`)."""
+    """Whether the kernels cover `host`'s settings (a `CaptureLogic`): the centre-of-mass
+    capture test, the Hill-frame hold and a closing point the machine kernel has (a point
+    registered with `fsm.register_closing_point` runs on the host)."""
     criteria, machine = host._criteria, host._machine_settings  # pylint: disable=protected-access
-    return criteria.reference == 'centre_of_mass' and machine.hold_frame == 'hill'
+    return (criteria.reference == 'centre_of_mass' and machine.hold_frame == 'hill'
+            and machine.capture_target in CAPTURE_TARGETS)
 
   def _empty(self, kind, shape):
     wp = self.wp

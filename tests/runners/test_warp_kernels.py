@@ -8,6 +8,7 @@ Needs `warp-lang` and `mujoco_warp` (the `gpu` extra); skipped without them, as 
 these kernels compile (seconds), not MuJoCo Warp's step.
 """
 
+import dataclasses
 import pathlib
 import sys
 
@@ -109,3 +110,25 @@ def test_a_non_finite_world_is_named_by_the_device_health_rules(recording):
   propulsion = device.control.physics.propulsion
   causes = propulsion.step_causes(None, None, device.time, device.time - device.dt, device.dt)
   assert list(causes) == ['', health.NON_FINITE_STATE, '']
+
+
+def test_settings_without_a_kernel_stay_on_the_host():
+  """A registered closing point, the target-frame hold and the material-point test have no
+  kernel: `supports` sends them to the host's numpy (pure Python; runs without Warp)."""
+  import types  # pylint: disable=import-outside-toplevel
+  from debris_suite.agents import fsm  # pylint: disable=import-outside-toplevel
+  from debris_suite.runners import warp_kernels  # pylint: disable=import-outside-toplevel
+  from debris_suite.suite import capture_criteria  # pylint: disable=import-outside-toplevel
+
+  def host(criteria=None, **machine):
+    return types.SimpleNamespace(_criteria=criteria or capture_criteria.CaptureCriteria(),
+                                 _machine_settings=dataclasses.replace(
+                                     fsm.StateMachineSettings(), **machine))
+
+  assert warp_kernels.DeviceCaptureLogic.supports(host())
+  assert not warp_kernels.DeviceCaptureLogic.supports(host(hold_frame='target'))
+  assert not warp_kernels.DeviceCaptureLogic.supports(host(criteria=dataclasses.replace(
+      capture_criteria.CaptureCriteria(), reference='material_point')))
+  if 'test_user_point' not in fsm.CLOSING_POINTS:
+    fsm.register_closing_point('test_user_point', lambda *args, **kwargs: None)
+  assert not warp_kernels.DeviceCaptureLogic.supports(host(capture_target='test_user_point'))
