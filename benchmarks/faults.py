@@ -97,11 +97,26 @@ def _child(argv) -> int:
   return 0
 
 
+def interruptible(preexec_fn=None):
+  """A child's `preexec_fn` that gives it Ctrl-C back, then runs `preexec_fn`.
+
+  A shell starts background jobs with SIGINT ignored, and Python then never installs its
+  KeyboardInterrupt handler: a bench or test run in the background would see children that
+  cannot be interrupted. Resetting SIGINT to its default before the exec makes the child's
+  Python install the handler, however its parent was started.
+  """
+  def reset():
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    if preexec_fn is not None:
+      preexec_fn()
+  return reset
+
+
 def spawn(protocol_path, out, sleep_s: float, preexec_fn=None, prefix=()):
   command = [*prefix, sys.executable, str(pathlib.Path(__file__).resolve()), '--child',
              str(protocol_path), str(out), str(sleep_s)]
   return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                          preexec_fn=preexec_fn, cwd=ROOT)
+                          preexec_fn=interruptible(preexec_fn), cwd=ROOT)
 
 
 def _ids(protocol_path) -> set:
@@ -436,7 +451,7 @@ def spawn_cli(argv, sleep_s: float = 0.0, env=None, cwd=None):
   command = [sys.executable, str(pathlib.Path(__file__).resolve()), '--cli', str(sleep_s),
              *map(str, argv)]
   return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                          cwd=cwd or ROOT, env=env)
+                          cwd=cwd or ROOT, env=env, preexec_fn=interruptible())
 
 
 def one_line(err: str) -> str:

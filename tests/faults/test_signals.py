@@ -88,7 +88,7 @@ def test_the_bench_s_signals_at_random_moments(faults, tmp_path):
 
 
 @pytest.mark.slow
-def test_ctrl_c_of_a_real_simulating_run_on_two_streams(tmp_path):
+def test_ctrl_c_of_a_real_simulating_run_on_two_streams(faults, tmp_path):
   text = (ROOT / 'tasks' / 'smoke.toml').read_text().replace('time_limit_s = 20.0',
                                                              'time_limit_s = 6.0')
   path = tmp_path / 'smoke.toml'
@@ -96,7 +96,8 @@ def test_ctrl_c_of_a_real_simulating_run_on_two_streams(tmp_path):
   out = tmp_path / 'r'
   child = subprocess.Popen([sys.executable, '-m', 'debris_suite', 'evaluate', str(path),
                             '--out', str(out), '--nsim', '2', '--threads', '2'],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                           preexec_fn=faults.interruptible())
   deadline = time.time() + 300
   while child.poll() is None and time.time() < deadline:
     try:
