@@ -35,39 +35,19 @@ def external_forces(index: PointMassIndex, orbit_settings: orbit.OrbitSettings,
   """Orbital force m a(x, v, t) on every point mass, (B, P, 3) N, from (B, nq), (B, nv).
 
   `reference`, a table of the reference orbit at the step's times (B,) s, spares solving
-  Kepler's equation at every step; the force is the same with or without it. More than
-  2 `ROW_BLOCK` rows are computed a block of rows at a time (each row's arithmetic is its
-  own, so the bits are the same). `out` (B, P, 3): written and returned instead of a new
-  array.
+  Kepler's equation at every step; the force is the same with or without it. `out`
+  (B, P, 3): written and returned instead of a new array. A large batch is best given a
+  block of rows at a time (`SpacecraftModel.forces` does): each row's arithmetic is its own.
   """
   shape = qpos.shape[:-1] + (len(index.body_ids), 3)
   forces = np.empty(shape) if out is None else out
   if orbit_settings.model == 'none':
     forces[...] = 0.0
     return forces
-  if qpos.ndim == 2 and len(qpos) > 2 * ROW_BLOCK:
-    time_s = np.asarray(time_s)
-    known = _reference_at(orbit_settings, reference, time_s)
-    for start in range(0, len(qpos), ROW_BLOCK):
-      rows = slice(start, start + ROW_BLOCK)
-      _orbital_forces(index, orbit_settings, qpos[rows], qvel[rows], body_mass[rows],
-                      time_s[rows], None if known is None else known.rows(rows), forces[rows])
-    return forces
-  return _orbital_forces(index, orbit_settings, qpos, qvel, body_mass, time_s,
-                         _reference_at(orbit_settings, reference, time_s), forces)
-
-
-def _reference_at(orbit_settings, reference, time_s):
-  """The reference orbit at `time_s` from the table, or None (cw, or no table)."""
-  if reference is None or orbit_settings.model in ('cw', 'none'):
-    return None
-  return reference.at(time_s)
-
-
-def _orbital_forces(index, orbit_settings, qpos, qvel, body_mass, time_s, known, out):
+  known = None if reference is None or orbit_settings.model == 'cw' else reference.at(time_s)
   acceleration = orbit.acceleration(orbit_settings, index.positions(qpos),
                                     index.velocities(qvel), time_s, known)
-  return np.multiply(acceleration, index.masses(body_mass)[..., None], out=out)
+  return np.multiply(acceleration, index.masses(body_mass)[..., None], out=forces)
 
 
 class SpacecraftModel:
@@ -271,7 +251,7 @@ class PhysicsStepper:
 class HostPropulsion:
   """The step path's thrust, orbital force and propellant on the host (numpy): the
   `SpacecraftModel` methods, over a `Stepper`'s arrays. The Warp backend has a device twin
-  (`runners.warp.DevicePropulsion`), tested equal to it."""
+  (`runners.warp.DeviceSpacecraft`), tested equal to it."""
 
   def __init__(self, spacecraft: SpacecraftModel):
     self.spacecraft = spacecraft
@@ -360,8 +340,8 @@ class PhysicsStep:
     # A device propulsion may check the step on its device (the same rules, `step_causes`).
     step_causes = getattr(self.propulsion, 'step_causes', health.step_causes)
     causes = step_causes(stepper.qpos, stepper.qvel, stepper.time, before,
-                                self.spacecraft.timestep_s, self.total, self._warnings_before,
-                                stepper.warnings())
+                         self.spacecraft.timestep_s, self.total, self._warnings_before,
+                         stepper.warnings())
     bad = ~failed & (causes != '')
     if rows is not None:
       bad &= rows
