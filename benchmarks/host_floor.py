@@ -207,7 +207,7 @@ class DeviceReplayRows(ReplayRows):
 
   def __init__(self, recording: Recording, n: int, device: str = 'cpu'):
     super().__init__(recording, n)
-    from debris_suite.runners import warp, warp_kernels  # pylint: disable=import-outside-toplevel
+    from debris_suite.runners import warp, warp_kernels, warp_tracking  # pylint: disable=import-outside-toplevel
     self.wp, _ = warp._modules()  # pylint: disable=protected-access
     wp = self.wp
     self.device, self.nworld = device, n
@@ -227,6 +227,7 @@ class DeviceReplayRows(ReplayRows):
     propulsion.host_masses = False
     self.control.physics.propulsion = propulsion
     self.control.logic = warp_kernels.DeviceCaptureLogic(self.control.logic, self, propulsion)
+    self.control = warp_tracking.use_device_control(self, self.control)
 
   def _fill_device(self) -> None:
     with self.wp.ScopedDevice(self.device):
@@ -286,6 +287,7 @@ class Parts:
             (propulsion, 'step_causes', 'kernel: health rules, and the host clock rule'),
             (logic, 'after_physics', 'kernel: capture test, contacts, metrics'),
             (logic, 'control', 'kernel: state machine'),
+            (rows.control.tracker, 'launch', 'kernel: tracker (PID/SMC)'),
             (propulsion, 'thrust_numpy', 'copies down: thrust'),
             (propulsion, 'propellant_numpy', 'copies down: propellant')]
 
@@ -293,16 +295,19 @@ class Parts:
   def around(self, rows: ReplayRows):
     """Timers around every piece of `rows`' control step, removed on exit."""
     control = rows.control
-    pieces = self._device_pieces(rows) if isinstance(rows, DeviceReplayRows) else [
+    if isinstance(rows, DeviceReplayRows):
+      pieces = self._device_pieces(rows)
+    else:
+      pieces = [
         (control.physics.propulsion, 'before', 'HostPropulsion.before'),
         (rows.spacecraft, 'apply_forces', 'apply_forces: masks, xfrc write'),
         (rows.spacecraft, 'clip', 'thrust clipping'),
         (rows.spacecraft, 'forces', 'orbital force, total force'),
         (control.physics.propulsion, 'after', 'propellant, masses'),
         (control.logic, 'after_physics', 'CaptureLogic.after_physics'),
-        (control.logic, 'control', 'CaptureLogic.control (state machine)')]
+        (control.logic, 'control', 'CaptureLogic.control (state machine)'),
+        (control.tracker, 'command', 'tracker (PID/SMC)')]
     pieces += [(control, 'command', 'command: corners, masses (ControlStep.command)'),
-              (control.tracker, 'command', 'tracker (PID/SMC)'),
               (control, 'step', 'ControlStep.step: masks'),
               (control, 'before_physics', 'ControlStep.before_physics'),
               (control.physics, 'before', 'PhysicsStep.before: clock, warning copy'),
@@ -322,22 +327,85 @@ class Parts:
         delattr(owner, name)
 
 
+class LaunchClock:
+  """The Warp path's kernel launches while `counting`: the wall time inside `warp.launch`
+  (on the CPU device the kernel runs inside it), and what the same launches cost the host
+  without their kernels' work (`overhead_s`: each kernel launched again over one world).
+
+  Args:
+    wp: The `warp` module.
+  """
+
+  def __init__(self, wp):
+    self.wp = wp
+    self.inside_s = 0.0
+    self.launches = []  # (kernel, arguments, keyword arguments, device), one per launch.
+
+  @contextlib.contextmanager
+  def counting(self):
+    launch = self.wp.launch
+
+    def timed(kernel, *args, **kwargs):
+      tick = time.perf_counter()
+      try:
+        return launch(kernel, *args, **kwargs)
+      finally:
+        self.inside_s += time.perf_counter() - tick
+        self.launches.append((kernel, args, kwargs, self.wp.get_device()))
+    self.wp.launch = timed
+    try:
+      yield self
+    finally:
+      self.wp.launch = launch
+
+  def overhead_s(self, repeats: int = 200) -> float:
+    """The host's cost of the launches counted: each kernel launched `repeats` times with
+    its recorded arguments over one world (the launch's first dimension 1: its Python,
+    argument packing and call, not the work over the worlds), median per launch, summed
+    over every launch counted. Launching writes world 0's arrays: call it after the run."""
+    cost = {}
+    launch = self.wp.launch
+    for kernel, args, kwargs, device in self.launches:
+      if id(kernel) in cost:
+        continue
+      kwargs = dict(kwargs)
+      dim = kwargs.pop('dim', args[0] if args else None)
+      one = 1 if isinstance(dim, int) else (1,) + tuple(dim[1:])
+      rest = args[1:] if args else ()
+      times = []
+      with self.wp.ScopedDevice(device):
+        for _ in range(repeats):
+          tick = time.perf_counter()
+          launch(kernel, one, *rest, **kwargs)
+          times.append(time.perf_counter() - tick)
+      cost[id(kernel)] = float(np.median(times))
+    return sum(cost[id(kernel)] for kernel, *_ in self.launches)
+
+
 def measure(recording: Recording, n: int, steps: int, reps: int, device=False):
-  """(floor us per world-step, {part: us per world-step}, phase shares, contact share) of
-  the numpy host path, or with `device` (True: Warp's CPU device, or a device name) of the
-  Warp path (`DeviceReplayRows`)."""
+  """(floor us per world-step, {part: us per world-step}, phase shares, contact share, the
+  host's share us per world-step) of the numpy host path (its share is the floor), or with
+  `device` (True: Warp's CPU device, or a device name) of the Warp path
+  (`DeviceReplayRows`), whose host's share is the floor with each kernel launch's time
+  replaced by what the launch costs the host without its kernel's work (`LaunchClock`):
+  what the host pays when a GPU runs the kernels."""
   if device:
     rows = DeviceReplayRows(recording, n, 'cpu' if device is True else device)
   else:
     rows = ReplayRows(recording, n)
   control_steps(rows, 3)  # Warm-up.
   per = n * steps * rows.control.physics_steps
-  floors = []
+  floors, host_shares = [], []
   for _ in range(reps):
     rows.replay_s = 0.0
-    tick = time.perf_counter()
-    control_steps(rows, steps)
-    floors.append((time.perf_counter() - tick - rows.replay_s) / per * 1e6)
+    clock = LaunchClock(rows.wp) if device else None
+    with clock.counting() if device else contextlib.nullcontext():
+      tick = time.perf_counter()
+      control_steps(rows, steps)
+      wall = time.perf_counter() - tick - rows.replay_s
+    floors.append(wall / per * 1e6)
+    host_shares.append((wall - clock.inside_s + clock.overhead_s()) / per * 1e6 if device
+                       else floors[-1])
   parts = Parts()
   phases = []
   with parts.around(rows):
@@ -346,21 +414,27 @@ def measure(recording: Recording, n: int, steps: int, reps: int, device=False):
   shares = [float((phase == k).mean()) for k in range(len(fsm.PHASE_NAMES))]
   contact = float(np.mean([c for _, c in phases]))
   return (float(np.median(floors)), {k: v / per * 1e6 for k, v in parts.seconds.items()},
-          shares, contact)
+          shares, contact, float(np.median(host_shares)))
 
 
 WARP_PATH = 'Warp path (kernels on the CPU device)'
+HOST_SHARE = "host's share, Warp path (the kernels' work left to the device)"
 PATH_NOTES = {
     False: ('What the `mujoco.batch` runner runs between two steps (and the Warp runner with '
             "`step_logic='host'`): the control step in numpy on the host."),
     True: ("What the Warp runner runs with `step_logic='device'`: thrust, orbit (Kepler's "
-           'equation per world), propellant and masses, the health rules, the capture test and '
-           'the state machine as Warp kernels (`runners.warp_kernels`), the tracker and the '
-           'loop on the host. Warp\'s device is the CPU here, so the kernels run on the '
-           'measured core and their time is in the floor: an upper bound on the host\'s share '
-           'when a GPU runs them, where the host pays only the launches and the small copies '
-           '(the targets and phases down, the commands up). Not counted, as the replay is not: '
-           "the runner's copy of the state down after MuJoCo Warp's step (`WarpGroup.step_device`)."),
+           'equation per world), propellant and masses, the health rules, the capture test, '
+           'the state machine and the PID/SMC tracker as Warp kernels (`runners.warp_kernels`, '
+           '`runners.warp_tracking`); the host keeps the loop, the clock, the masks and the '
+           'small copies (per physics step the active rows and the clock up; the flags, the '
+           'thrust and the propellant down, about 150 bytes a world), and the state stays on '
+           "the device (the runner no longer brings it down after each step). Warp's device is "
+           'the CPU here, so the kernels run on the measured core and their time is in the '
+           'floor: an upper bound. The host\'s share is that floor with each kernel launch\'s '
+           'time replaced by its cost to the host without the kernel\'s work (the same launch '
+           'over one world, `LaunchClock`): what the host pays when a GPU runs the kernels. '
+           'The copies are host memory here (a GPU adds their transfers, and MuJoCo Warp\'s '
+           'step is device time either way: `benchmarks/gpu.py` section 7).'),
 }
 
 
@@ -385,8 +459,9 @@ def _part_table(table: dict, worlds: list) -> list:
   return lines
 
 
-def _projection(floors: dict, worlds: list) -> list:
-  """The full static table's host time at each path's floor nearest 200 worlds."""
+def _projection(floors: dict, worlds: list, host_shares: dict) -> list:
+  """The full static table's host time at each path's floor nearest 200 worlds, and at the
+  Warp path's host share."""
   table_steps = static_table()['world_steps']
   nearest = min(worlds, key=lambda n: abs(n - 200))
   lines = ['## The full static table', '']
@@ -401,6 +476,13 @@ def _projection(floors: dict, worlds: list) -> list:
         f'world-step ({nearest} worlds) the host alone needs '
         f'{projected_s(table_steps, floor) / 60:.1f} min of it, whatever the device (target '
         f'{TARGET_S / 60:.0f} min, host and device included).')
+  if nearest in host_shares:
+    share = host_shares[nearest]
+    lines.append(
+        f'- {HOST_SHARE}: at {share:.2f} us per world-step ({nearest} worlds) the host\'s '
+        f'part of it is {projected_s(table_steps, share) / 60:.1f} min, the kernels\' and '
+        "MuJoCo Warp's device time to be added (`benchmarks/gpu.py` section 7 measures both "
+        'on a GPU).')
   return lines
 
 
@@ -444,24 +526,30 @@ def main(argv=None):
   paths = [('numpy host path', False)]
   if warp_available():
     paths.append((WARP_PATH, True))
-  floors = {}
+  floors, host_shares = {}, {}
   for name, device in paths:
     table, summary = {}, []
     for n in args.worlds:
-      floor, parts, shares, contact = measure(recording, n, args.steps, args.reps, device)
+      floor, parts, shares, contact, host_share = measure(recording, n, args.steps,
+                                                          args.reps, device)
       line = (f'host floor, {WARP_PATH}: {floor:.2f} us per world-step at {n} worlds' if device
               else f'host floor: {floor:.2f} us per world-step at {n} worlds')
       print(line, flush=True)
       summary.append(f'- {line} (phases: ' + ', '.join(
           f'{phase} {100 * share:.0f} %' for phase, share in zip(fsm.PHASE_NAMES, shares)) +
                      f'; in contact {100 * contact:.0f} %)')
+      if device:
+        share_line = f'{HOST_SHARE}: {host_share:.2f} us per world-step at {n} worlds'
+        print(share_line, flush=True)
+        summary.append(f'- {share_line}')
+        host_shares[n] = host_share
       table[n], floors[(device, n)] = parts, floor
       print('  ' + ', '.join(f'{label} {value:.3f}' for label, value in sorted(
           parts.items(), key=lambda item: -item[1]) if value >= 0.005), flush=True)
     lines += [f'## {name[0].upper() + name[1:]}', '', PATH_NOTES[device], ''] + summary + [
         '', 'Self time per part, us per world-step (timers on; their overhead is in each '
         'part at 1 world):', ''] + _part_table(table, args.worlds) + ['']
-  lines += _projection(floors, args.worlds)
+  lines += _projection(floors, args.worlds, host_shares)
   _output.publish(lines, args.out)
 
 

@@ -16,7 +16,13 @@ down (the host's masses from them by `SpacecraftModel.write_masses`, or, with th
 logic on the device too, where worlds start); the health rules, the capture test and the state
 machine run as Warp kernels too where `warp_kernels.DeviceCaptureLogic` covers the task's
 settings (tests/runners/test_warp_kernels.py holds them to the host's numpy on the same
-state), and the trackers stay numpy on the host.
+state); the PID and sliding-mode trackers run as a Warp kernel too where
+`warp_tracking.DeviceTracker` has the law (`use_device_control`). A control step then reads
+nothing of the state on the host, and the state stays on the device: per physics step only
+the clock and the active rows go up and the flags (overflow, captured, in contact), the
+thrust and the propellant come down; the rows that start are written to the device alone
+(`upload_state`). A batched policy, or a law without a kernel, keeps the host's copy of the
+state current after every step (`host_reads_state`).
 
 * **Per-world masses.** `body_mass` and `body_inertia` are Model fields with a leading batch
   axis in MuJoCo Warp (array spec `("*", "nbody")`, read as `field[worldid % shape[0]]`).
@@ -60,7 +66,7 @@ import numpy as np
 
 from debris_suite.physics import health
 from debris_suite.physics.dynamics import SpacecraftDynamics
-from debris_suite.runners import warp_kernels
+from debris_suite.runners import warp_kernels, warp_tracking
 from debris_suite.runners.batch import settings_group_key
 from debris_suite.runners.rows import EpisodeOutcome, EpisodeRows, run_episodes
 from debris_suite.runners.spec import EpisodeSpec
@@ -194,6 +200,9 @@ class WarpGroup(EpisodeRows):
     self.body_inertia = np.tile(self.m0_inertia, (nworld, 1, 1))
     self.init_rows(scene_settings, task_settings, nworld)
     self.device_propulsion = None  # `use_device_propulsion` sets it.
+    # Whether the host's qpos, qvel and sensordata are brought down after every step: not
+    # where the whole control step runs on the device (`use_device_control`).
+    self.host_reads_state = True
     self._previous = self.qpos, self.qvel
     self.timing = collections.Counter()
     # On a GPU the step is captured once as a CUDA graph and replayed (kernel launches cost
@@ -212,16 +221,23 @@ class WarpGroup(EpisodeRows):
   # Host <-> device. -----------------------------------------------------------------------
 
   def upload_state(self, rows: np.ndarray) -> None:
-    """Clears the worlds in `rows` (bool mask) and writes their host qpos, qvel, masses."""
+    """Clears the worlds in `rows` (bool mask) and writes their host qpos, qvel and masses;
+    the other worlds' are left as the device has them."""
     tick = time.perf_counter()
-    wp, mjw, data = self.wp, self.mjw, self.mjw_data
+    wp, mjw, data, model = self.wp, self.mjw, self.mjw_data, self.mjw_model
+    ids = np.flatnonzero(rows)
     with wp.ScopedDevice(self.device):
       mjw.reset_data(self.mjw_model, data, reset=wp.array(rows.astype(bool), dtype=bool))
-      data.qpos.assign(self.qpos.astype(np.float32))
-      data.qvel.assign(self.qvel.astype(np.float32))
       if self.device_propulsion is not None and not self.device_propulsion.host_masses:
-        self.spacecraft.write_masses(self.propellant, self.body_mass, self.body_inertia)
-      self.upload_masses()
+        mass, inertia = self.body_mass[ids], self.body_inertia[ids]
+        self.spacecraft.write_masses(self.propellant[ids], mass, inertia)
+        self.body_mass[ids], self.body_inertia[ids] = mass, inertia
+      rows_up = wp.array(ids.astype(np.int32), dtype=int)
+      for host, device, dtype in ((self.qpos, data.qpos, float), (self.qvel, data.qvel, float),
+                                  (self.body_mass, model.body_mass, float),
+                                  (self.body_inertia, model.body_inertia, wp.vec3)):
+        wp.launch(warp_kernels.scatter_kernel(), dim=(len(ids), device.shape[1]), inputs=[
+            wp.array(host[ids].astype(np.float32), dtype=dtype), rows_up, device])
     self.timing['transfer_s'] += time.perf_counter() - tick
 
   def upload_masses(self) -> None:
@@ -245,6 +261,18 @@ class WarpGroup(EpisodeRows):
       return False
     self.control.logic = warp_kernels.DeviceCaptureLogic(host, self, self.device_propulsion)
     self.device_propulsion.host_masses = False  # Written where worlds start (`upload_state`).
+    return True
+
+  def use_device_control(self, reads_state: bool = False) -> bool:
+    """The tracker as a Warp kernel from now on (`warp_tracking.use_device_control`; needs
+    `use_device_logic` first), where the kernel has its law: the control step then reads
+    nothing of the state on the host, which stops bringing it down after each step unless
+    `reads_state` (a batched policy observes it). False (the host's tracker) otherwise."""
+    control = warp_tracking.use_device_control(self, self.control)
+    if control is self.control:
+      return False
+    self.control = control
+    self.host_reads_state = bool(reads_state)
     return True
 
   @property
@@ -280,7 +308,10 @@ class WarpGroup(EpisodeRows):
 
   def settle(self, rows: np.ndarray) -> None:
     """Every world stepped; the host keeps the last good state of those outside `rows` (no
-    episode, or diverged), so the batched logic never sees their NaNs."""
+    episode, or diverged), so the batched logic never sees their NaNs. Nothing to keep
+    where the host does not read the state (`host_reads_state`)."""
+    if not self.host_reads_state:
+      return
     self.qpos = np.where(rows[:, None], self.qpos, self._previous[0])
     self.qvel = np.where(rows[:, None], self.qvel, self._previous[1])
 
@@ -298,24 +329,30 @@ class WarpGroup(EpisodeRows):
       self.step_physics()
       wp.synchronize()
       tack = time.perf_counter()
-      self.qpos = data.qpos.numpy().astype(np.float64)  # Copies (on the CPU device a view).
-      self.qvel = data.qvel.numpy().astype(np.float64)
-      self.sensordata = self._sensordata()
+      self._count_net_contacts()
+      if self.host_reads_state:
+        self.qpos = data.qpos.numpy().astype(np.float64)  # Copies (on the CPU device a view).
+        self.qvel = data.qvel.numpy().astype(np.float64)
+        self.sensordata = self._sensordata()
       self.overflow = data.overflow.numpy().copy()
     self.timing['physics_s'] += tack - tock
     self.timing['transfer_s'] += (tock - tick) + (time.perf_counter() - tack)
     self.timing['world_steps'] += self.nworld
 
-  def _sensordata(self) -> np.ndarray:
-    """`sensordata` with the net's contacts with Envisat counted from `Data.contact` (see
-    the module's docstring: MuJoCo Warp 4.0.0 misattributes flex contacts in sensors)."""
+  def _count_net_contacts(self) -> None:
+    """`net_contacts`, counted from `Data.contact` (see the module's docstring: MuJoCo Warp
+    4.0.0 misattributes flex contacts in sensors)."""
     wp, data = self.wp, self.mjw_data
     self._net_contacts.zero_()
     contact = data.contact
     wp.launch(_contact_kernel(), dim=contact.geom.shape[0],
               inputs=[*self._contact_args, data.nacon, contact.geom, contact.worldid,
                       contact.type, _CONSTRAINT_CONTACT, self._net_contacts])
-    sensordata = data.sensordata.numpy().astype(np.float64)
+
+  def _sensordata(self) -> np.ndarray:
+    """`sensordata` with the net's contacts with Envisat (`net_contacts`) in the first
+    contact sensor."""
+    sensordata = self.mjw_data.sensordata.numpy().astype(np.float64)
     sensordata[:, self.contact_addresses[0]] = self._net_contacts.numpy()
     sensordata[:, self.contact_addresses[1:]] = 0.0
     return sensordata
@@ -385,10 +422,11 @@ def run(specs: Iterable[EpisodeSpec], nworld: int = 256, device: str | None = No
     nconmax, njmax: MuJoCo Warp's per-world contact and constraint-row buffers.
     step_logic: Where thrust clipping, orbital force, propellant and masses run: 'host'
       (`SpacecraftModel`, numpy, forces and masses uploaded every step) or 'device'
-      (`DeviceSpacecraft`, Warp kernels; orbit models none, cw, ya); 'auto' (default):
+      (`DeviceSpacecraft`, Warp kernels; orbit models none, cw, ya), with the health rules,
+      capture test, state machine and tracker as Warp kernels too where they cover the
+      task's settings (`use_device_logic`, `use_device_control`); 'auto' (default):
       'device' where the orbit model has kernels, the faster on Warp's CPU device
-      (benchmarks/gpu.py section 3), else 'host'. The state machine, trackers and capture
-      logic run on the host either way.
+      (benchmarks/gpu.py section 3), else 'host'.
     policy: A batched policy's factory (`runners.user_agent`), as for `runners.batch.run`:
       its policy commands the thrust instead of the tracker. None: the tracker.
   """
@@ -426,7 +464,8 @@ def episodes(group: WarpGroup, members: collections.deque, timing: dict | None =
                   else 'host')
   if step_logic == 'device':
     group.use_device_propulsion()
-    group.use_device_logic()
+    if group.use_device_logic():
+      group.use_device_control(reads_state=policy is not None)
   counted = sum(group.timing[name] for name in _DEVICE_TIMES)
   wall = time.perf_counter()
   try:
@@ -615,7 +654,8 @@ class DeviceSpacecraft:
     wp, group, k = self.wp, self.group, self.kernels
     nworld = group.nworld
     with wp.ScopedDevice(group.device):
-      self.command.assign(command_n)
+      if command_n is not None:  # None: `DeviceTracker` wrote them on the device.
+        self.command.assign(command_n)
       self.active.assign(rows.astype(np.int32))
       self.time.assign(group.time)
       wp.launch(warp_kernels.build()['references'], dim=nworld,
@@ -641,7 +681,8 @@ class DeviceSpacecraft:
   # The propulsion interface of `physics.dynamics.PhysicsStep`.
 
   def before(self, stepper, command_n, propellant_kg, time_s, rows=None):
-    """`before_step` (the device holds the propellant; `time_s` is the group's clock)."""
+    """`before_step` (the device holds the propellant; `time_s` is the group's clock;
+    `command_n` None: the commands are on the device already)."""
     tick = time.perf_counter()
     self.before_step(command_n, np.ones(self.group.nworld, bool) if rows is None else rows)
     self.group.timing['device_logic_s'] += time.perf_counter() - tick

@@ -25,6 +25,7 @@ Warp is imported by `build()` only, so the package imports without the `gpu` ext
 
 
 import math
+import typing
 
 import numpy as np
 
@@ -60,6 +61,26 @@ def build():
     _KERNELS.update(_capture(wp, _KERNELS))
     _KERNELS.update(_machine(wp, _KERNELS))
   return _KERNELS
+
+
+_SCATTER = None
+
+
+def scatter_kernel():
+  """dst[rows[i], j] = src[i, j] (any dtype): rows of a per-world array written from the
+  host into the device's, the other worlds' left as they are."""
+  global _SCATTER  # pylint: disable=global-statement
+  if _SCATTER is None:
+    import warp as wp  # pylint: disable=import-outside-toplevel
+
+    @wp.kernel
+    def scatter(src: wp.array2d(dtype=typing.Any), rows: wp.array(dtype=int),
+                dst: wp.array2d(dtype=typing.Any)):
+      i, j = wp.tid()
+      dst[rows[i], j] = src[i, j]
+
+    _SCATTER = scatter
+  return _SCATTER
 
 
 def _orbit(wp):
@@ -629,8 +650,10 @@ class DeviceCaptureLogic:
 
   The host keeps the `CaptureLogic` it wraps (`host`) for its settings and `metrics`; its
   state is brought down whole only where an episode starts or ends (`reset`, `metrics`), and
-  per step only what the loop and the trackers read: `captured` and `in_contact` (B,) after
-  the capture test, the corner `targets` (B, 4, 3) m and `phase` (B,) after the machine.
+  per step only what the loop reads: `captured` and `in_contact` (B,) after the capture test
+  and `phase` (B,) after the machine. The corner `targets` (B, 4, 3) m come down when read
+  (a host tracker, an observation); `runners.warp_tracking.DeviceTracker` reads them on the
+  device (`device_targets`, `device_phase`).
 
   Args:
     host: The control step's `CaptureLogic`.
@@ -701,6 +724,7 @@ class DeviceCaptureLogic:
       self._targets = wp.zeros((self.batch, 4), dtype=wp.vec3d)
     self.upload()
     self._starting = False
+    self._targets_moved = False  # The device's targets moved since the host's copy.
 
   @staticmethod
   def supports(host) -> bool:
@@ -729,6 +753,7 @@ class DeviceCaptureLogic:
 
   def download(self) -> None:
     """The device's capture and machine state to the host's `CaptureLogic`."""
+    self._targets_moved = False
     for arrays, state in ((self._capture, self.host.state), (self._machine, self.host.machine)):
       for name, array in arrays.items():
         old = getattr(state, name)
@@ -747,7 +772,22 @@ class DeviceCaptureLogic:
 
   @property
   def targets(self) -> np.ndarray:
+    """The corner targets (B, 4, 3) m, brought down from the device where the machine
+    kernel moved them since (the device's tracker reads `device_targets`)."""
+    if self._targets_moved:
+      self._targets_moved = False
+      self.host.state.targets = self._targets.numpy().reshape(self.batch, 4, 3).copy()
     return self.host.state.targets
+
+  @property
+  def device_targets(self):
+    """The corner targets on the device, (B, 4) vec3d m."""
+    return self._targets
+
+  @property
+  def device_phase(self):
+    """The state machine's phase on the device, (B,) int."""
+    return self._machine['phase']
 
   @property
   def machine(self):
@@ -798,10 +838,11 @@ class DeviceCaptureLogic:
       state.captured = capture['captured'].numpy() != 0
       state.in_contact = capture['in_contact'].numpy() != 0
 
-  def control(self, qpos, qvel, rows=None) -> np.ndarray:
-    """The state machine on the device (`CaptureLogic.control`); the corner targets,
-    (B, 4, 3) m, and the phases come down. Right after `reset` the host's `CaptureLogic`
-    runs it instead, on the host's `qpos`, `qvel` (the started rows' state)."""
+  def control(self, qpos, qvel, rows=None) -> np.ndarray | None:
+    """The state machine on the device (`CaptureLogic.control`); the phases come down, the
+    corner targets stay on the device (`targets` brings them down when read), and None is
+    returned. Right after `reset` the host's `CaptureLogic` runs it instead, on the host's
+    `qpos`, `qvel` (the started rows' state), and returns the targets (B, 4, 3) m."""
     if self._starting:  # Rows just started: the host twin on the host's state.
       self._starting = False
       self.download()
@@ -814,6 +855,6 @@ class DeviceCaptureLogic:
           stepper.mjw_data.qpos, stepper.mjw_data.qvel, self._active_rows(rows),
           self._capture['in_contact'], *self._geometry, *self._boxes, *self._machine_params,
           *(machine[name] for name, _ in _MACHINE_FIELDS), self._targets])
-      self.host.state.targets = self._targets.numpy().reshape(self.batch, 4, 3).copy()
+      self._targets_moved = True
       self.host.machine.phase = machine['phase'].numpy().copy()
-    return self.host.state.targets
+    return None

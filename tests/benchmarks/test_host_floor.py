@@ -6,6 +6,7 @@ import re
 import sys
 
 import numpy as np
+import pytest
 
 ROOT = pathlib.Path(__file__).parents[2]
 sys.path.insert(0, str(ROOT / 'benchmarks'))
@@ -24,10 +25,30 @@ def test_the_replayed_control_step_runs_every_part_and_keeps_the_clock():
   rows = host_floor.ReplayRows(recording, 5)
   host_floor.control_steps(rows, 3)
   np.testing.assert_allclose(rows.time, 3 * rows.control.physics_steps * rows.dt)
-  floor, parts, shares, _ = host_floor.measure(recording, 3, 2, 1)
-  assert floor > 0 and abs(sum(shares) - 1.0) < 1e-9
+  floor, parts, shares, _, host_share = host_floor.measure(recording, 3, 2, 1)
+  assert floor > 0 and abs(sum(shares) - 1.0) < 1e-9 and host_share == floor
   assert {'tracker (PID/SMC)', 'health.step_causes', 'CaptureLogic.after_physics',
           'CaptureLogic.control (state machine)', 'orbital force, total force'} <= set(parts)
+
+
+def test_the_warp_paths_host_share_replaces_each_launch_by_its_cost_without_work():
+  """The Warp path's host share: the floor less the time inside the kernel launches, plus
+  the same launches over one world. Over many worlds the kernels' work dominates the floor on
+  the CPU device, so the share is under it; every kernel of the step is launched."""
+  pytest.importorskip('mujoco_warp')
+  recording = host_floor.Recording('shell', 'smc', [0, 80], 40, 4)
+  floor, parts, _, _, host_share = host_floor.measure(recording, 512, 2, 1, device=True)
+  assert 0 < host_share < floor
+  assert {'kernel: tracker (PID/SMC)', 'kernel: state machine',
+          'kernels: thrust clipping, orbit (Kepler), xfrc'} <= set(parts)
+  assert 'tracker (PID/SMC)' not in parts  # No host tracker runs.
+  rows = host_floor.DeviceReplayRows(recording, 4)
+  clock = host_floor.LaunchClock(rows.wp)
+  with clock.counting():
+    host_floor.control_steps(rows, 1)
+  kernels = {kernel.func.__name__ for kernel, *_ in clock.launches}
+  assert {'track', 'machine', 'after_physics', 'health', 'forces', 'clip', 'spend'} <= kernels
+  assert clock.overhead_s(repeats=5) > 0
 
 
 def test_the_static_table_projection_counts_200_worlds_per_configuration():
