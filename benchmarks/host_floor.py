@@ -1,6 +1,6 @@
 """The host's floor: the control logic of N worlds with the physics left out, on one core.
 
-Run: `python benchmarks/host_floor.py [--worlds 1 64 1024 8192] [--steps 20] [--reps 3]`.
+Run: `python benchmarks/host_floor.py [--worlds 1 64 200 1024 8192] [--steps 20] [--reps 3]`.
 Writes `benchmarks/results/host_floor.md`; prints `host floor: X us per world-step at N
 worlds` for each N, with the breakdown by part.
 
@@ -339,6 +339,7 @@ class LaunchClock:
   def __init__(self, wp):
     self.wp = wp
     self.inside_s = 0.0
+    self._by_kernel = collections.Counter()
     self.launches = []  # (kernel, arguments, keyword arguments, device), one per launch.
 
   @contextlib.contextmanager
@@ -357,6 +358,11 @@ class LaunchClock:
       yield self
     finally:
       self.wp.launch = launch
+
+  def overhead_by_kernel_s(self, repeats: int = 200) -> dict:
+    """{kernel name: the host's cost of its launches counted, s} (`overhead_s`'s terms)."""
+    self.overhead_s(repeats)
+    return dict(self._by_kernel)
 
   def overhead_s(self, repeats: int = 200) -> float:
     """The host's cost of the launches counted: each kernel launched `repeats` times with
@@ -379,7 +385,10 @@ class LaunchClock:
           launch(kernel, one, *rest, **kwargs)
           times.append(time.perf_counter() - tick)
       cost[id(kernel)] = float(np.median(times))
-    return sum(cost[id(kernel)] for kernel, *_ in self.launches)
+    self._by_kernel = collections.Counter()
+    for kernel, *_ in self.launches:
+      self._by_kernel[kernel.func.__name__] += cost[id(kernel)]
+    return sum(self._by_kernel.values())
 
 
 def measure(recording: Recording, n: int, steps: int, reps: int, device=False):
@@ -395,7 +404,7 @@ def measure(recording: Recording, n: int, steps: int, reps: int, device=False):
     rows = ReplayRows(recording, n)
   control_steps(rows, 3)  # Warm-up.
   per = n * steps * rows.control.physics_steps
-  floors, host_shares = [], []
+  floors, host_shares, launches = [], [], []
   for _ in range(reps):
     rows.replay_s = 0.0
     clock = LaunchClock(rows.wp) if device else None
@@ -404,8 +413,18 @@ def measure(recording: Recording, n: int, steps: int, reps: int, device=False):
       control_steps(rows, steps)
       wall = time.perf_counter() - tick - rows.replay_s
     floors.append(wall / per * 1e6)
-    host_shares.append((wall - clock.inside_s + clock.overhead_s()) / per * 1e6 if device
-                       else floors[-1])
+    if device:
+      launches.append(clock.overhead_by_kernel_s())
+      host_shares.append((wall - clock.inside_s + sum(launches[-1].values())) / per * 1e6)
+    else:
+      host_shares.append(floors[-1])
+  share = float(np.median(host_shares))
+  if device:  # The share's launches, by kernel (the run whose share is the median's).
+    chosen = launches[int(np.argsort(host_shares)[len(host_shares) // 2])]
+    share_parts = {f'launch: {name}': value / per * 1e6 for name, value in chosen.items()}
+    share_parts['the rest: numpy, copies, loop'] = share - sum(share_parts.values())
+  else:
+    share_parts = {}
   parts = Parts()
   phases = []
   with parts.around(rows):
@@ -414,7 +433,7 @@ def measure(recording: Recording, n: int, steps: int, reps: int, device=False):
   shares = [float((phase == k).mean()) for k in range(len(fsm.PHASE_NAMES))]
   contact = float(np.mean([c for _, c in phases]))
   return (float(np.median(floors)), {k: v / per * 1e6 for k, v in parts.seconds.items()},
-          shares, contact, float(np.median(host_shares)))
+          shares, contact, share, share_parts)
 
 
 WARP_PATH = 'Warp path (kernels on the CPU device)'
@@ -427,7 +446,7 @@ PATH_NOTES = {
            'the state machine and the PID/SMC tracker as Warp kernels (`runners.warp_kernels`, '
            '`runners.warp_tracking`); the host keeps the loop, the clock, the masks and the '
            'small copies (per physics step the active rows and the clock up; the flags, the '
-           'thrust and the propellant down, about 150 bytes a world), and the state stays on '
+           'thrust and the propellant down: five ints and 16 float64 a world), and the state stays on '
            "the device (the runner no longer brings it down after each step). Warp's device is "
            'the CPU here, so the kernels run on the measured core and their time is in the '
            'floor: an upper bound. The host\'s share is that floor with each kernel launch\'s '
@@ -496,7 +515,8 @@ def _pin_one_core() -> str:
 
 def main(argv=None):
   parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-  parser.add_argument('--worlds', type=int, nargs='+', default=[1, 64, 1024, 8192])
+  parser.add_argument('--worlds', type=int, nargs='+', default=[1, 64, 200, 1024, 8192],
+                      help='world counts (200: the static table\'s worlds per configuration)')
   parser.add_argument('--steps', type=int, default=20, help='control steps per run')
   parser.add_argument('--reps', type=int, default=3)
   parser.add_argument('--material', default='shell')
@@ -530,8 +550,8 @@ def main(argv=None):
   for name, device in paths:
     table, summary = {}, []
     for n in args.worlds:
-      floor, parts, shares, contact, host_share = measure(recording, n, args.steps,
-                                                          args.reps, device)
+      floor, parts, shares, contact, host_share, share_parts = measure(
+          recording, n, args.steps, args.reps, device)
       line = (f'host floor, {WARP_PATH}: {floor:.2f} us per world-step at {n} worlds' if device
               else f'host floor: {floor:.2f} us per world-step at {n} worlds')
       print(line, flush=True)
@@ -541,7 +561,10 @@ def main(argv=None):
       if device:
         share_line = f'{HOST_SHARE}: {host_share:.2f} us per world-step at {n} worlds'
         print(share_line, flush=True)
-        summary.append(f'- {share_line}')
+        split = ', '.join(f'{label} {value:.3f}' for label, value in sorted(
+            share_parts.items(), key=lambda item: -item[1]))
+        print(f'  {split}', flush=True)
+        summary.append(f'- {share_line} ({split})')
         host_shares[n] = host_share
       table[n], floors[(device, n)] = parts, floor
       print('  ' + ', '.join(f'{label} {value:.3f}' for label, value in sorted(

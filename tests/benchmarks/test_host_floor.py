@@ -25,7 +25,7 @@ def test_the_replayed_control_step_runs_every_part_and_keeps_the_clock():
   rows = host_floor.ReplayRows(recording, 5)
   host_floor.control_steps(rows, 3)
   np.testing.assert_allclose(rows.time, 3 * rows.control.physics_steps * rows.dt)
-  floor, parts, shares, _, host_share = host_floor.measure(recording, 3, 2, 1)
+  floor, parts, shares, _, host_share, _ = host_floor.measure(recording, 3, 2, 1)
   assert floor > 0 and abs(sum(shares) - 1.0) < 1e-9 and host_share == floor
   assert {'tracker (PID/SMC)', 'health.step_causes', 'CaptureLogic.after_physics',
           'CaptureLogic.control (state machine)', 'orbital force, total force'} <= set(parts)
@@ -37,8 +37,9 @@ def test_the_warp_paths_host_share_replaces_each_launch_by_its_cost_without_work
   the CPU device, so the share is under it; every kernel of the step is launched."""
   pytest.importorskip('mujoco_warp')
   recording = host_floor.Recording('shell', 'smc', [0, 80], 40, 4)
-  floor, parts, _, _, host_share = host_floor.measure(recording, 512, 2, 1, device=True)
+  floor, parts, _, _, host_share, split = host_floor.measure(recording, 512, 2, 1, device=True)
   assert 0 < host_share < floor
+  assert abs(sum(split.values()) - host_share) < 1e-9 and 'launch: track' in split
   assert {'kernel: tracker (PID/SMC)', 'kernel: state machine',
           'kernels: thrust clipping, orbit (Kepler), xfrc'} <= set(parts)
   assert 'tracker (PID/SMC)' not in parts  # No host tracker runs.
@@ -87,3 +88,17 @@ def test_the_docs_quote_the_before_and_after_ratio_of_its_file():
   quoted = f'{min(ratios):.0f}-{max(ratios):.0f}x'
   for doc in ('docs/performance.md', 'docs/gpu.md'):
     assert quoted in (ROOT / doc).read_text(), f'{doc} does not quote "{quoted}"'
+
+
+_HOST_SHARE = re.compile(r"host's share, Warp path \(the kernels' work left to the device\): "
+                         r'([0-9.]+) us per world-step at ([0-9]+) worlds')
+
+
+def test_the_docs_quote_the_committed_host_share_and_it_meets_two_microseconds():
+  """Issue 27's target, 2 us per world-step at 8192 worlds, read from the committed run."""
+  text = (ROOT / 'benchmarks' / 'results' / 'host_floor.md').read_text()
+  shares = {int(n): x for x, n in _HOST_SHARE.findall(text)}
+  assert float(shares[8192]) <= 2.0
+  quoted = f"host's share, Warp path (the kernels' work left to the device): {shares[8192]} us"
+  for doc in ('README.md', 'docs/performance.md', 'docs/gpu.md'):
+    assert quoted in (ROOT / doc).read_text(), doc
