@@ -36,8 +36,9 @@ what it measured), each skipped with a note once `--budget-s` is spent:
    next) and its capture rates per configuration against the committed CPU run's
    (`debris-suite compare`), the chaos-band check of issue 14.
 7. **The full static table, projected**: the host floor (`benchmarks/host_floor.py`'s Warp
-   path, the control logic as kernels on this run's device, so on a GPU the host's share is
-   the launches and small copies; the numpy host path printed beside it) plus section 1's
+   path, the control logic and the tracker as kernels on this run's device, so on a GPU the
+   host's share is the launches and small copies, printed beside it with the numpy host
+   path's floor) plus section 1's
    device time per world-step at 200 worlds, over the
    committed table's 200 worlds x longest episode per configuration: whether the 5-minute
    target is met, from this one run.
@@ -559,10 +560,12 @@ def projection(args, budget, lines, path):
   # The Warp backend's default (step_logic 'auto'): the control logic as kernels on this
   # device, the host's share its launches and copies; the numpy host path for comparison.
   numpy_us = floor_bench.measure(recording, 200, 10, 3)[0]
-  host_us = floor_bench.measure(recording, 200, 10, 3, device=args.device or 'cpu')[0]
+  measured = floor_bench.measure(recording, 200, 10, 3, device=args.device or 'cpu')
+  host_us, share_us = measured[0], measured[4]
   lines.insert(len(lines) - 2, f'Host floor at 200 worlds: {host_us:.2f} us per world-step with '
-               f'the kernels on {args.device or "cpu"} (projected below), {numpy_us:.2f} with '
-               'the numpy host path.\n')
+               f'the kernels on {args.device or "cpu"} (projected below; the host\'s own share '
+               f'of it, each launch costed without its kernel\'s work: {share_us:.2f}), '
+               f'{numpy_us:.2f} with the numpy host path.\n')
   total, complete = 0.0, True
   for material in MATERIALS:
     measured = [n for m, n in args.device_us if m == material]
