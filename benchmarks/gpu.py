@@ -131,7 +131,7 @@ class _Starts:
     group.logic.reset(rows)
     group.tracker.reset_rows(rows)
     group.logic.control(group.qpos, group.qvel)
-    group.upload_state(rows)
+    group.upload(rows)  # The state, and the device's tanks where it keeps them.
 
 
 def _loop(group, starts, steps, step_logic='host'):

@@ -199,6 +199,7 @@ class WarpGroup(EpisodeRows):
     self.body_mass = np.tile(self.m0_mass, (nworld, 1))
     self.body_inertia = np.tile(self.m0_inertia, (nworld, 1, 1))
     self.init_rows(scene_settings, task_settings, nworld)
+    self._host_step = (self.control, self.control.logic, self.control.physics.propulsion)
     self.device_propulsion = None  # `use_device_propulsion` sets it.
     # Whether the host's qpos, qvel and sensordata are brought down after every step: not
     # where the whole control step runs on the device (`use_device_control`).
@@ -245,6 +246,18 @@ class WarpGroup(EpisodeRows):
     self.mjw_model.body_mass.assign(self.body_mass.astype(np.float32))
     self.mjw_model.body_inertia.assign(self.body_inertia.astype(np.float32))
 
+  def use_host_logic(self) -> None:
+    """All the step logic in numpy on the host again, as built (between episodes: the
+    benches run both step logics on one group): the device's capture and machine state and
+    the worlds' state come down first."""
+    control, logic, propulsion = self._host_step
+    if self.control.logic is not logic:
+      self.control.logic.download()
+    if not self.host_reads_state:
+      self.download_state()
+    control.logic, control.physics.propulsion = logic, propulsion
+    self.control, self.device_propulsion, self.host_reads_state = control, None, True
+
   def use_device_propulsion(self) -> 'DeviceSpacecraft':
     """Thrust, orbital force, propellant and masses as Warp kernels from now on."""
     self.device_propulsion = DeviceSpacecraft(self)
@@ -263,16 +276,17 @@ class WarpGroup(EpisodeRows):
     self.device_propulsion.host_masses = False  # Written where worlds start (`upload_state`).
     return True
 
-  def use_device_control(self, reads_state: bool = False) -> bool:
+  def use_device_control(self) -> bool:
     """The tracker as a Warp kernel from now on (`warp_tracking.use_device_control`; needs
     `use_device_logic` first), where the kernel has its law: the control step then reads
-    nothing of the state on the host, which stops bringing it down after each step unless
-    `reads_state` (a batched policy observes it). False (the host's tracker) otherwise."""
+    nothing of the state on the host, which stops bringing it down after each step
+    (`host_reads_state`; `episodes` keeps it for a batched policy, which observes it). False
+    (the host's tracker) otherwise."""
     control = warp_tracking.use_device_control(self, self.control)
     if control is self.control:
       return False
     self.control = control
-    self.host_reads_state = bool(reads_state)
+    self.host_reads_state = False
     return True
 
   @property
@@ -331,13 +345,19 @@ class WarpGroup(EpisodeRows):
       tack = time.perf_counter()
       self._count_net_contacts()
       if self.host_reads_state:
-        self.qpos = data.qpos.numpy().astype(np.float64)  # Copies (on the CPU device a view).
-        self.qvel = data.qvel.numpy().astype(np.float64)
-        self.sensordata = self._sensordata()
+        self.download_state()
       self.overflow = data.overflow.numpy().copy()
     self.timing['physics_s'] += tack - tock
     self.timing['transfer_s'] += (tock - tick) + (time.perf_counter() - tack)
     self.timing['world_steps'] += self.nworld
+
+  def download_state(self) -> None:
+    """The device's qpos, qvel and sensordata into the host's float64 copies."""
+    data = self.mjw_data
+    with self.wp.ScopedDevice(self.device):
+      self.qpos = data.qpos.numpy().astype(np.float64)  # Copies (on the CPU device a view).
+      self.qvel = data.qvel.numpy().astype(np.float64)
+      self.sensordata = self._sensordata()
 
   def _count_net_contacts(self) -> None:
     """`net_contacts`, counted from `Data.contact` (see the module's docstring: MuJoCo Warp
@@ -463,9 +483,15 @@ def episodes(group: WarpGroup, members: collections.deque, timing: dict | None =
     step_logic = ('device' if group.spacecraft.orbit.model in DeviceSpacecraft.MODELS
                   else 'host')
   if step_logic == 'device':
-    group.use_device_propulsion()
-    if group.use_device_logic():
-      group.use_device_control(reads_state=policy is not None)
+    if group.device_propulsion is None:  # Else set by an earlier call.
+      group.use_device_propulsion()
+      if group.use_device_logic():
+        group.use_device_control()
+    # The host's copy of the state after each step: for a policy, or a tracker on the host.
+    group.host_reads_state = policy is not None or not isinstance(
+        group.control, warp_tracking.DeviceControlStep)
+  else:
+    group.use_host_logic()
   counted = sum(group.timing[name] for name in _DEVICE_TIMES)
   wall = time.perf_counter()
   try:

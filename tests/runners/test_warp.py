@@ -333,6 +333,31 @@ def test_step_logic_device_gives_the_host_runs_metrics():
 
 
 @COMPILES
+def test_one_group_runs_the_host_step_logic_again_after_the_device_one():
+  """The benches run both step logics on one group: after a 'device' run (tracker on the
+  device, the state left there), `episodes(..., 'host')` puts the host's numpy back and its
+  episodes give what a fresh group's host run gives."""
+  import collections  # pylint: disable=import-outside-toplevel
+  warp = _warp()
+  specs = [_spec('edges', start=s, seed=s, time_limit_s=1.0) for s in range(3)]
+  scene_settings, task_settings = specs[0].settings()
+  group = warp.WarpGroup(scene_settings, task_settings, 2, device='cpu')
+  members = lambda: collections.deque((spec, spec.settings()[1]) for spec in specs)  # noqa: E731
+  list(warp.episodes(group, members(), step_logic='device'))
+  assert not group.host_reads_state
+  again = {o.spec.id: o for o in warp.episodes(group, members(), step_logic='host')}
+  assert group.host_reads_state and group.device_propulsion is None
+  fresh = {o.spec.id: o for o in warp.run(specs, nworld=2, device='cpu', step_logic='host')}
+  for spec_id, outcome in fresh.items():
+    other = again[spec_id]
+    assert (other.status, other.steps) == (outcome.status, outcome.steps)
+    for name in ('captured', 'retries', 'phase'):
+      assert other.metrics[name] == outcome.metrics[name]
+    np.testing.assert_allclose(other.metrics['propellant_used_kg'],
+                               outcome.metrics['propellant_used_kg'], rtol=1e-5)
+
+
+@COMPILES
 @pytest.mark.parametrize('material', MATERIALS)
 def test_the_net_meets_envisat_when_cpu_mujoco_says_it_does(material):
   """The net thrown at Envisat (0.5 m off, 0.5 m/s, no thrust): the net's contacts with
