@@ -328,36 +328,40 @@ class Parts:
 
 
 class LaunchClock:
-  """The Warp path's kernel launches while `counting`: the wall time inside `warp.launch`
-  (on the CPU device the kernel runs inside it), and what the same launches cost the host
-  without their kernels' work (`overhead_s`: each kernel launched again over one world).
+  """The Warp path's kernel launches while `counting` (every per-step launch goes through
+  `warp_kernels.RecordedLaunches.launch`): the wall time inside them (on the CPU device the
+  kernel runs inside the launch), and what the same launches cost the host without their
+  kernels' work (`overhead_s`: each kernel's recorded launch over one world).
 
   Args:
     wp: The `warp` module.
   """
 
   def __init__(self, wp):
+    from debris_suite.runners import warp_kernels  # pylint: disable=import-outside-toplevel
     self.wp = wp
+    self._launches_class = warp_kernels.RecordedLaunches
     self.inside_s = 0.0
     self._by_kernel = collections.Counter()
-    self.launches = []  # (kernel, arguments, keyword arguments, device), one per launch.
+    self.launches = []  # (kernel, dim, inputs, device), one per launch.
 
   @contextlib.contextmanager
   def counting(self):
-    launch = self.wp.launch
+    launch = self._launches_class.launch
+    clock = self
 
-    def timed(kernel, *args, **kwargs):
+    def timed(recorded, kernel, dim, inputs):
       tick = time.perf_counter()
       try:
-        return launch(kernel, *args, **kwargs)
+        return launch(recorded, kernel, dim, inputs)
       finally:
-        self.inside_s += time.perf_counter() - tick
-        self.launches.append((kernel, args, kwargs, self.wp.get_device()))
-    self.wp.launch = timed
+        clock.inside_s += time.perf_counter() - tick
+        clock.launches.append((kernel, dim, inputs, clock.wp.get_device()))
+    self._launches_class.launch = timed
     try:
       yield self
     finally:
-      self.wp.launch = launch
+      self._launches_class.launch = launch
 
   def overhead_by_kernel_s(self, repeats: int = 200) -> dict:
     """{kernel name: the host's cost of its launches counted, s} (`overhead_s`'s terms)."""
@@ -365,24 +369,21 @@ class LaunchClock:
     return dict(self._by_kernel)
 
   def overhead_s(self, repeats: int = 200) -> float:
-    """The host's cost of the launches counted: each kernel launched `repeats` times with
-    its recorded arguments over one world (the launch's first dimension 1: its Python,
-    argument packing and call, not the work over the worlds), median per launch, summed
-    over every launch counted. Launching writes world 0's arrays: call it after the run."""
+    """The host's cost of the launches counted: each kernel's launch recorded with its
+    arguments over one world (the first dimension 1) and replayed `repeats` times, median
+    per launch (the replay's call, not the work over the worlds), summed over every launch
+    counted. Launching writes world 0's arrays: call it after the run."""
     cost = {}
-    launch = self.wp.launch
-    for kernel, args, kwargs, device in self.launches:
+    for kernel, dim, inputs, device in self.launches:
       if id(kernel) in cost:
         continue
-      kwargs = dict(kwargs)
-      dim = kwargs.pop('dim', args[0] if args else None)
       one = 1 if isinstance(dim, int) else (1,) + tuple(dim[1:])
-      rest = args[1:] if args else ()
       times = []
       with self.wp.ScopedDevice(device):
+        recorded = self.wp.launch(kernel, dim=one, inputs=list(inputs), record_cmd=True)
         for _ in range(repeats):
           tick = time.perf_counter()
-          launch(kernel, one, *rest, **kwargs)
+          recorded.launch()
           times.append(time.perf_counter() - tick)
       cost[id(kernel)] = float(np.median(times))
     self._by_kernel = collections.Counter()
@@ -450,8 +451,10 @@ PATH_NOTES = {
            "the device (the runner no longer brings it down after each step). Warp's device is "
            'the CPU here, so the kernels run on the measured core and their time is in the '
            'floor: an upper bound. The host\'s share is that floor with each kernel launch\'s '
-           'time replaced by its cost to the host without the kernel\'s work (the same launch '
-           'over one world, `LaunchClock`): what the host pays when a GPU runs the kernels. '
+           'time replaced by its cost to the host without the kernel\'s work (the same '
+           'recorded launch over one world, `LaunchClock`; the runner replays launches '
+           'recorded once, `warp_kernels.RecordedLaunches`): what the host pays when a GPU runs '
+           'the kernels. '
            'The copies are host memory here (a GPU adds their transfers, and MuJoCo Warp\'s '
            'step is device time either way: `benchmarks/gpu.py` section 7).'),
 }

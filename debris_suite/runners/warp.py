@@ -211,6 +211,7 @@ class WarpGroup(EpisodeRows):
     self.use_graph = self.device.startswith('cuda')
     self._graph = None
     self.contact_addresses = self.scene.contact_sensor_addresses(self.physics)
+    self.launches = warp_kernels.RecordedLaunches(self.wp)
     target = int(self.physics.bind(self.scene.envisat.body).element_id)
     is_satellite = np.zeros(model.nbody, np.int32)
     is_satellite[self.dynamics.satellite_ids] = 1
@@ -365,9 +366,9 @@ class WarpGroup(EpisodeRows):
     wp, data = self.wp, self.mjw_data
     self._net_contacts.zero_()
     contact = data.contact
-    wp.launch(_contact_kernel(), dim=contact.geom.shape[0],
-              inputs=[*self._contact_args, data.nacon, contact.geom, contact.worldid,
-                      contact.type, _CONSTRAINT_CONTACT, self._net_contacts])
+    self.launches.launch(_contact_kernel(), contact.geom.shape[0], [
+        *self._contact_args, data.nacon, contact.geom, contact.worldid, contact.type,
+        _CONSTRAINT_CONTACT, self._net_contacts])
 
   def _sensordata(self) -> np.ndarray:
     """`sensordata` with the net's contacts with Envisat (`net_contacts`) in the first
@@ -640,6 +641,7 @@ class DeviceSpacecraft:
       raise NotImplementedError(f'orbit model {spacecraft.orbit.model!r} has no Warp kernel')
     wp = self.wp = group.wp
     self.kernels = _kernels()
+    self.launches = warp_kernels.RecordedLaunches(wp)
     index, satellite = spacecraft.index, spacecraft.satellite
     npoint = len(index.body_ids)
     self.npoint = npoint
@@ -684,25 +686,25 @@ class DeviceSpacecraft:
         self.command.assign(command_n)
       self.active.assign(rows.astype(np.int32))
       self.time.assign(group.time)
-      wp.launch(warp_kernels.build()['references'], dim=nworld,
-                inputs=[self.orbit, self.time, self.reference])
-      wp.launch(k['clip'], dim=(nworld, 4),
-                inputs=[self.limit, self.isp_g0, self.dt, self.active, self.command,
-                        self.propellant, self.thrust])
+      launches = self.launches
+      launches.launch(warp_kernels.build()['references'], nworld,
+                      [self.orbit, self.time, self.reference])
+      launches.launch(k['clip'], (nworld, 4), [
+          self.limit, self.isp_g0, self.dt, self.active, self.command, self.propellant,
+          self.thrust])
       data, model = group.mjw_data, group.mjw_model
-      wp.launch(k['forces'], dim=(nworld, self.npoint),
-                inputs=[self.orbit, self.active, self.reference, data.qpos, data.qvel,
-                        model.body_mass, self.qpos_adr, self.qvel_adr, self.offsets,
-                        self.member_ids, self.member_start, self.member_end, self.body_ids,
-                        self.corner_of, self.thrust, data.xfrc_applied])
+      launches.launch(k['forces'], (nworld, self.npoint), [
+          self.orbit, self.active, self.reference, data.qpos, data.qvel, model.body_mass,
+          self.qpos_adr, self.qvel_adr, self.offsets, self.member_ids, self.member_start,
+          self.member_end, self.body_ids, self.corner_of, self.thrust, data.xfrc_applied])
 
   def after_step(self) -> None:
     wp, group = self.wp, self.group
     with wp.ScopedDevice(group.device):
-      wp.launch(self.kernels['spend'], dim=(group.nworld, 4),
-                inputs=[self.dt, self.isp_g0, self.m0, self.p0, self.inertia_per_kg,
-                        self.satellite_ids, self.active, self.thrust, self.propellant,
-                        group.mjw_model.body_mass, group.mjw_model.body_inertia])
+      self.launches.launch(self.kernels['spend'], (group.nworld, 4), [
+          self.dt, self.isp_g0, self.m0, self.p0, self.inertia_per_kg, self.satellite_ids,
+          self.active, self.thrust, self.propellant, group.mjw_model.body_mass,
+          group.mjw_model.body_inertia])
 
   # The propulsion interface of `physics.dynamics.PhysicsStep`.
 
@@ -736,8 +738,8 @@ class DeviceSpacecraft:
     wp, group = self.wp, self.group
     data = group.mjw_data
     with wp.ScopedDevice(group.device):
-      wp.launch(warp_kernels.build()['health'], dim=group.nworld,
-                inputs=[data.qpos, data.qvel, data.xfrc_applied, self.bad])
+      self.launches.launch(warp_kernels.build()['health'], group.nworld,
+                           [data.qpos, data.qvel, data.xfrc_applied, self.bad])
       bad = self.bad.numpy()
     clock_back = np.asarray(time_s) < np.asarray(time_before_s) + 0.5 * timestep_s
     causes = np.full(len(bad), '', dtype=object)

@@ -63,6 +63,40 @@ def build():
   return _KERNELS
 
 
+class RecordedLaunches:
+  """Kernel launches recorded once and replayed (`wp.launch(..., record_cmd=True)`, then
+  `Launch.launch()`). A plain launch packs every argument at each call, tens of us for the
+  kernels of 15-30 arguments here, which at a few hundred worlds was most of the host's share
+  of a step; a recorded launch keeps them packed. A launch is keyed by its kernel, dimensions,
+  device and arguments (arrays and other objects by identity, held here so that an identity
+  is not reused; numbers by value): an argument replaced by another array is recorded anew.
+  For the per-step launches, whose arguments persist; at most `capacity` are kept.
+
+  Args:
+    wp: The `warp` module.
+    capacity: Recorded launches kept (all are dropped when it is reached).
+  """
+
+  def __init__(self, wp, capacity: int = 64):
+    self.wp = wp
+    self._capacity = capacity
+    self._recorded = {}
+
+  def launch(self, kernel, dim, inputs) -> None:
+    """`wp.launch(kernel, dim=dim, inputs=inputs)` on the current device."""
+    device = self.wp.get_device()
+    key = (id(kernel), dim if isinstance(dim, int) else tuple(dim), str(device),
+           tuple(x if isinstance(x, (bool, int, float, str)) else ('id', id(x))
+                 for x in inputs))
+    entry = self._recorded.get(key)
+    if entry is None:
+      if len(self._recorded) >= self._capacity:
+        self._recorded.clear()
+      entry = self._recorded[key] = (self.wp.launch(kernel, dim=dim, inputs=list(inputs),
+                                                    record_cmd=True), tuple(inputs))
+    entry[0].launch()
+
+
 _SCATTER = None
 
 
@@ -668,6 +702,7 @@ class DeviceCaptureLogic:
     self.host, self.stepper, self.propulsion = host, stepper, propulsion
     self.kernels = build()
     wp = self.wp = stepper.wp
+    self.launches = RecordedLaunches(wp)
     self.batch = host.batch
     spacecraft = host._spacecraft  # pylint: disable=protected-access
     index = spacecraft.index
@@ -830,7 +865,7 @@ class DeviceCaptureLogic:
     with wp.ScopedDevice(stepper.device):
       self._time.assign(time_s)
       capture = self._capture
-      wp.launch(self.kernels['after_physics'], dim=self.batch, inputs=[
+      self.launches.launch(self.kernels['after_physics'], self.batch, [
           stepper.mjw_data.qpos, stepper.mjw_data.qvel, self._active_rows(rows),
           stepper.net_contacts, self._time, self.propulsion.thrust,
           self.propulsion.propellant, *self._geometry, *self._members, *self._boxes,
@@ -851,7 +886,7 @@ class DeviceCaptureLogic:
       return targets
     wp, stepper, machine = self.wp, self.stepper, self._machine
     with wp.ScopedDevice(stepper.device):
-      wp.launch(self.kernels['machine'], dim=self.batch, inputs=[
+      self.launches.launch(self.kernels['machine'], self.batch, [
           stepper.mjw_data.qpos, stepper.mjw_data.qvel, self._active_rows(rows),
           self._capture['in_contact'], *self._geometry, *self._boxes, *self._machine_params,
           *(machine[name] for name, _ in _MACHINE_FIELDS), self._targets])

@@ -120,6 +120,7 @@ class DeviceTracker:
     self.host, self.stepper, self.logic, self.propulsion = host, stepper, logic, propulsion
     self.wp = wp = stepper.wp
     self.kernel = _kernel()
+    self.launches = warp_kernels.RecordedLaunches(wp)
     spacecraft = stepper.spacecraft
     satellite, gains = spacecraft.satellite, host.gains
     self.batch = batch = logic.batch
@@ -165,7 +166,7 @@ class DeviceTracker:
     """This control step's commands into `propulsion.command`, from the device's state."""
     logic = self.logic
     with self.wp.ScopedDevice(self.stepper.device):
-      self.wp.launch(self.kernel, dim=self.batch, inputs=[
+      self.launches.launch(self.kernel, self.batch, [
           self.stepper.mjw_data.qpos, *self._arguments, logic.device_targets,
           logic.device_phase, self.propulsion.propellant, *self._laws, self.previous_phase,
           *self._state, self.propulsion.command])
