@@ -132,3 +132,25 @@ def test_settings_without_a_kernel_stay_on_the_host():
   if 'test_user_point' not in fsm.CLOSING_POINTS:
     fsm.register_closing_point('test_user_point', lambda *args, **kwargs: None)
   assert not warp_kernels.DeviceCaptureLogic.supports(host(capture_target='test_user_point'))
+
+
+def test_a_recorded_launch_follows_a_replaced_argument_and_new_dimensions():
+  """`RecordedLaunches` replays a launch recorded once, reading its arrays' values at each
+  replay; an argument replaced by another array, or other dimensions, is a new launch (never
+  the old pointer)."""
+  kernels = _kernels()
+  import warp as wp  # pylint: disable=import-outside-toplevel
+  with wp.ScopedDevice('cpu'):
+    launches = kernels.RecordedLaunches(wp)
+    first = wp.array(np.arange(6, dtype=np.float32).reshape(2, 3), dtype=float)
+    rows = wp.array(np.array([1, 0], np.int32), dtype=int)
+    out = wp.zeros((2, 3), dtype=float)
+    for _ in range(2):
+      launches.launch(kernels.scatter_kernel(), (2, 3), [first, rows, out])
+    np.testing.assert_array_equal(out.numpy(), [[3, 4, 5], [0, 1, 2]])
+    second = wp.array(np.full((2, 3), 7.0, np.float32), dtype=float)
+    launches.launch(kernels.scatter_kernel(), (1, 3), [second, rows, out])
+    np.testing.assert_array_equal(out.numpy(), [[3, 4, 5], [7, 7, 7]])
+    first.assign(np.full((2, 3), -1.0, np.float32))  # The same array, new values: replayed.
+    launches.launch(kernels.scatter_kernel(), (2, 3), [first, rows, out])
+    np.testing.assert_array_equal(out.numpy(), -np.ones((2, 3)))
