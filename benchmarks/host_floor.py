@@ -23,11 +23,14 @@ sees real states of every phase, contact included:
 
 Two paths run in one call: the numpy host path (`ReplayRows`: what `mujoco.batch` runs) and,
 where Warp is installed, the Warp path (`DeviceReplayRows`: the Warp runner's
-`step_logic='device'`, thrust, orbit, propellant, health, capture test and state machine as
-Warp kernels over device arrays the replay fills; on Warp's CPU device the kernels run on the
-measured core, so that floor is CPU-device time, an upper bound on the host's share when a
-GPU runs them). The output prints `host floor: ...` for the first and `host floor, Warp path
-(kernels on the CPU device): ...` for the second.
+`step_logic='device'`, thrust, orbit, propellant, health, capture test, state machine and
+tracker as Warp kernels over device arrays the replay fills, the runner's own step around
+the replay; on Warp's CPU device the kernels run on the measured core, so that floor is
+CPU-device time, an upper bound). The output prints `host floor: ...` for the first,
+`host floor, Warp path (kernels on the CPU device): ...` for the second, and the second's
+host share (`host's share, Warp path ...`: its floor with each kernel launch's time replaced
+by the same launch over one world, `LaunchClock`), what the host's own work costs when a
+GPU runs the kernels.
 
 The copy is the physics' stand-in and is timed apart, not counted. The floor is the wall
 time of the rest, per world and physics step (median of `--reps` runs of `--steps` control
@@ -172,6 +175,16 @@ class ReplayRows(EpisodeRows):
 
   def step(self, rows) -> dict:
     tick = time.perf_counter()
+    self._replay(rows)
+    if rows is not None and not rows.all():
+      self.time[rows] += self.dt
+    else:
+      self.time += self.dt
+    self.replay_s += time.perf_counter() - tick
+    return {}
+
+  def _replay(self, rows) -> None:
+    """Every world in `rows` (None: all) on to its episode's next frame."""
     self._tick += 1
     index = self._index()
     if rows is not None and not rows.all():
@@ -179,14 +192,10 @@ class ReplayRows(EpisodeRows):
       index = index[ids]
       self.qpos[ids], self.qvel[ids] = self._qpos[index], self._qvel[index]
       self.sensordata[ids] = self._sensordata[index]
-      self.time[ids] += self.dt
     else:
       np.take(self._qpos, index, axis=0, out=self.qpos)
       np.take(self._qvel, index, axis=0, out=self.qvel)
       np.take(self._sensordata, index, axis=0, out=self.sensordata)
-      self.time += self.dt
-    self.replay_s += time.perf_counter() - tick
-    return {}
 
   def settle(self, rows) -> None:
     """Nothing to restore: only the rows asked step."""
@@ -195,28 +204,33 @@ class ReplayRows(EpisodeRows):
 class DeviceReplayRows(ReplayRows):
   """The replay with the Warp backend's control step (`step_logic='device'`): thrust,
   orbital force, propellant and masses (`runners.warp.DeviceSpacecraft`), the health rules,
-  the capture test and the state machine (`runners.warp_kernels`) as Warp kernels on
-  `device`, over device arrays of MuJoCo Warp's layout (float32 `qpos`, `qvel`, `xfrc`,
-  per-world masses, the net's contact count) that the replay fills; the host keeps the
-  tracker, the small copies each way and the loop.
-
-  Attributes:
-    kernel_s: Wall time in the kernels' launches and their copies, s (on Warp's CPU device
-      the kernels themselves run on this core: it is CPU-device time).
+  the capture test and the state machine (`runners.warp_kernels`) and the tracker
+  (`runners.warp_tracking`) as Warp kernels on `device`, over device arrays of MuJoCo Warp's
+  layout (float32 `qpos`, `qvel`, `xfrc`, per-world masses, the overflow flags, the net's
+  contact count) that the replay fills. Its step is the Warp runner's own
+  (`WarpGroup.step` and `step_device`: the synchronisations, the overflow flags down, the
+  clock, the failed rows) with the replay in place of `mujoco_warp.step` and of the contact
+  count's kernel; the host keeps the small copies each way and the loop.
   """
 
   def __init__(self, recording: Recording, n: int, device: str = 'cpu'):
     super().__init__(recording, n)
     from debris_suite.runners import warp, warp_kernels, warp_tracking  # pylint: disable=import-outside-toplevel
-    self.wp, _ = warp._modules()  # pylint: disable=protected-access
+    self.wp, self._mjw = warp._modules()  # pylint: disable=protected-access
+    self._runner = warp.WarpGroup
     wp = self.wp
     self.device, self.nworld = device, n
     self.dynamics = types.SimpleNamespace(satellite_ids=self.spacecraft.satellite_body_ids)
     self.timing = collections.Counter()
+    self.host_reads_state = False  # What `WarpGroup.use_device_control` sets.
+    self.overflow = np.zeros(n, int)
+    self.overflow_mask = warp.buffer_overflow_mask(self._mjw)
+    self._previous = self.qpos, self.qvel
     with wp.ScopedDevice(device):
       self.mjw_data = types.SimpleNamespace(
           qpos=wp.array(self.qpos.astype(np.float32)), qvel=wp.array(self.qvel.astype(np.float32)),
-          xfrc_applied=wp.zeros(self.xfrc.shape[:2], dtype=wp.spatial_vector))
+          xfrc_applied=wp.zeros(self.xfrc.shape[:2], dtype=wp.spatial_vector),
+          overflow=wp.zeros(n, dtype=int))
       self.mjw_model = types.SimpleNamespace(
           body_mass=wp.array(self.body_mass.astype(np.float32)),
           body_inertia=wp.array(self.body_inertia.astype(np.float32), dtype=wp.vec3))
@@ -225,6 +239,7 @@ class DeviceReplayRows(ReplayRows):
     propulsion = warp.DeviceSpacecraft(self)
     propulsion.load(self.propellant)
     propulsion.host_masses = False
+    self.device_propulsion = propulsion
     self.control.physics.propulsion = propulsion
     self.control.logic = warp_kernels.DeviceCaptureLogic(self.control.logic, self, propulsion)
     self.control = warp_tracking.use_device_control(self, self.control)
@@ -236,11 +251,26 @@ class DeviceReplayRows(ReplayRows):
       self.net_contacts.assign(self.logic.net_contacts(self.sensordata).astype(np.int32))
 
   def step(self, rows) -> dict:
-    super().step(rows)
+    """`WarpGroup.step` (the runner's own code), over `step_physics` below."""
+    return self._runner.step(self, rows)
+
+  def step_device(self, upload: bool = True) -> None:
+    self._runner.step_device(self, upload)
+
+  def step_physics(self) -> None:
+    """The physics' stand-in: every world (MuJoCo Warp steps them all) on to its next frame,
+    copied to the device; the host's copy is the replay's own (not counted)."""
     tick = time.perf_counter()
+    self._replay(None)
     self._fill_device()
     self.replay_s += time.perf_counter() - tick
-    return {}
+
+  def _count_net_contacts(self) -> None:
+    """The replay filled the net's contact counts (`_fill_device`): the contact kernel's
+    one launch a step is not in the floor."""
+
+  def settle(self, rows) -> None:
+    self._runner.settle(self, rows)
 
 
 def control_steps(rows: ReplayRows, steps: int, phases=None) -> None:
@@ -329,9 +359,10 @@ class Parts:
 
 class LaunchClock:
   """The Warp path's kernel launches while `counting` (every per-step launch goes through
-  `warp_kernels.RecordedLaunches.launch`): the wall time inside them (on the CPU device the
-  kernel runs inside the launch), and what the same launches cost the host without their
-  kernels' work (`overhead_s`: each kernel's recorded launch over one world).
+  `warp_kernels.RecordedLaunches.launch`): the wall time inside them with their kernels' work
+  (on the CPU device the kernel runs inside the launch; on a GPU the timer waits for it), and
+  what the same launches cost the host without their kernels' work (`kernel_costs`: each
+  kernel's recorded launch over one world).
 
   Args:
     wp: The `warp` module.
@@ -342,7 +373,6 @@ class LaunchClock:
     self.wp = wp
     self._launches_class = warp_kernels.RecordedLaunches
     self.inside_s = 0.0
-    self._by_kernel = collections.Counter()
     self.launches = []  # (kernel, dim, inputs, device), one per launch.
 
   @contextlib.contextmanager
@@ -352,27 +382,25 @@ class LaunchClock:
 
     def timed(recorded, kernel, dim, inputs):
       tick = time.perf_counter()
+      device = clock.wp.get_device()
       try:
         return launch(recorded, kernel, dim, inputs)
       finally:
+        if device.is_cuda:
+          clock.wp.synchronize_device(device)  # The kernel's work inside the timer.
         clock.inside_s += time.perf_counter() - tick
-        clock.launches.append((kernel, dim, inputs, clock.wp.get_device()))
+        clock.launches.append((kernel, dim, inputs, device))
     self._launches_class.launch = timed
     try:
       yield self
     finally:
       self._launches_class.launch = launch
 
-  def overhead_by_kernel_s(self, repeats: int = 200) -> dict:
-    """{kernel name: the host's cost of its launches counted, s} (`overhead_s`'s terms)."""
-    self.overhead_s(repeats)
-    return dict(self._by_kernel)
-
-  def overhead_s(self, repeats: int = 200) -> float:
-    """The host's cost of the launches counted: each kernel's launch recorded with its
-    arguments over one world (the first dimension 1) and replayed `repeats` times, median
-    per launch (the replay's call, not the work over the worlds), summed over every launch
-    counted. Launching writes world 0's arrays: call it after the run."""
+  def kernel_costs(self, repeats: int = 200) -> dict:
+    """{id(kernel): s}: each kernel counted launched `repeats` times with its recorded
+    arguments over one world (the first dimension 1), median per launch: the launch's call
+    without the work over the worlds. Launching writes world 0's arrays: call it once every
+    run is done."""
     cost = {}
     for kernel, dim, inputs, device in self.launches:
       if id(kernel) in cost:
@@ -386,10 +414,15 @@ class LaunchClock:
           recorded.launch()
           times.append(time.perf_counter() - tick)
       cost[id(kernel)] = float(np.median(times))
-    self._by_kernel = collections.Counter()
+    return cost
+
+  def overhead_by_kernel_s(self, costs: dict) -> dict:
+    """{kernel name: the host's cost of its launches counted, s}, at `costs`
+    (`kernel_costs`)."""
+    by_kernel = collections.Counter()
     for kernel, *_ in self.launches:
-      self._by_kernel[kernel.func.__name__] += cost[id(kernel)]
-    return sum(self._by_kernel.values())
+      by_kernel[kernel.func.__name__] += costs[id(kernel)]
+    return dict(by_kernel)
 
 
 def measure(recording: Recording, n: int, steps: int, reps: int, device=False):
@@ -405,7 +438,7 @@ def measure(recording: Recording, n: int, steps: int, reps: int, device=False):
     rows = ReplayRows(recording, n)
   control_steps(rows, 3)  # Warm-up.
   per = n * steps * rows.control.physics_steps
-  floors, host_shares, launches = [], [], []
+  floors, clocks = [], []
   for _ in range(reps):
     rows.replay_s = 0.0
     clock = LaunchClock(rows.wp) if device else None
@@ -414,18 +447,7 @@ def measure(recording: Recording, n: int, steps: int, reps: int, device=False):
       control_steps(rows, steps)
       wall = time.perf_counter() - tick - rows.replay_s
     floors.append(wall / per * 1e6)
-    if device:
-      launches.append(clock.overhead_by_kernel_s())
-      host_shares.append((wall - clock.inside_s + sum(launches[-1].values())) / per * 1e6)
-    else:
-      host_shares.append(floors[-1])
-  share = float(np.median(host_shares))
-  if device:  # The share's launches, by kernel (the run whose share is the median's).
-    chosen = launches[int(np.argsort(host_shares)[len(host_shares) // 2])]
-    share_parts = {f'launch: {name}': value / per * 1e6 for name, value in chosen.items()}
-    share_parts['the rest: numpy, copies, loop'] = share - sum(share_parts.values())
-  else:
-    share_parts = {}
+    clocks.append((wall, clock))
   parts = Parts()
   phases = []
   with parts.around(rows):
@@ -433,8 +455,26 @@ def measure(recording: Recording, n: int, steps: int, reps: int, device=False):
   phase = np.stack([p for p, _ in phases])
   shares = [float((phase == k).mean()) for k in range(len(fsm.PHASE_NAMES))]
   contact = float(np.mean([c for _, c in phases]))
+  share, share_parts = _host_share(clocks, per) if device else (float(np.median(floors)), {})
   return (float(np.median(floors)), {k: v / per * 1e6 for k, v in parts.seconds.items()},
           shares, contact, share, share_parts)
+
+
+def _host_share(clocks, per):
+  """The Warp path's host share, us per world-step (the median over the runs of their wall
+  time less the time inside their launches plus the launches' cost without their kernels'
+  work), and its split: each kernel's launches, and the rest. The launches' costs are
+  measured once, after every run (`LaunchClock.kernel_costs` writes world 0)."""
+  costs = clocks[-1][1].kernel_costs()
+  shares, splits = [], []
+  for wall, clock in clocks:
+    by_kernel = clock.overhead_by_kernel_s(costs)
+    shares.append((wall - clock.inside_s + sum(by_kernel.values())) / per * 1e6)
+    splits.append(by_kernel)
+  median = int(np.argsort(shares)[len(shares) // 2])
+  split = {f'launch: {name}': value / per * 1e6 for name, value in splits[median].items()}
+  split['the rest: numpy, copies, loop'] = shares[median] - sum(split.values())
+  return shares[median], split
 
 
 WARP_PATH = 'Warp path (kernels on the CPU device)'
@@ -448,15 +488,17 @@ PATH_NOTES = {
            '`runners.warp_tracking`); the host keeps the loop, the clock, the masks and the '
            'small copies (per physics step the active rows and the clock up; the flags, the '
            'thrust and the propellant down: five ints and 16 float64 a world), and the state stays on '
-           "the device (the runner no longer brings it down after each step). Warp's device is "
+           "the device (the runner no longer brings it down after each step); the step is the "
+           "runner's own (`WarpGroup.step`) around the replay. Warp's device is "
            'the CPU here, so the kernels run on the measured core and their time is in the '
            'floor: an upper bound. The host\'s share is that floor with each kernel launch\'s '
            'time replaced by its cost to the host without the kernel\'s work (the same '
            'recorded launch over one world, `LaunchClock`; the runner replays launches '
-           'recorded once, `warp_kernels.RecordedLaunches`): what the host pays when a GPU runs '
-           'the kernels. '
-           'The copies are host memory here (a GPU adds their transfers, and MuJoCo Warp\'s '
-           'step is device time either way: `benchmarks/gpu.py` section 7).'),
+           'recorded once, `warp_kernels.RecordedLaunches`): the host\'s own work when a GPU '
+           'runs the kernels. '
+           'Left out: the contact count\'s one launch a step, and on a GPU the latency of '
+           'the small blocking transfers (about eleven a physics step; `benchmarks/gpu.py` '
+           'section 7 measures the path there, with MuJoCo Warp\'s step as device time).'),
 }
 
 

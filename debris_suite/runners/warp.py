@@ -11,8 +11,8 @@ round trip between host and device: the forces (`xfrc_applied`) and the satellit
 go up, the state (`qpos`, `qvel`, `sensordata`, the overflow flags) comes down. With
 `step_logic='device'` (the default where the orbit model allows) thrust clipping, orbital
 force, propellant and masses run as Warp kernels instead (`DeviceSpacecraft`, tested equal
-to `apply_forces` / `spend_propellant`): the commands go up and thrust and propellant come
-down (the host's masses from them by `SpacecraftModel.write_masses`, or, with the capture
+to `apply_forces` / `spend_propellant`): the commands (from a host tracker or policy) go up
+and thrust and propellant come down (the host's masses from them by `SpacecraftModel.write_masses`, or, with the capture
 logic on the device too, where worlds start); the health rules, the capture test and the state
 machine run as Warp kernels too where `warp_kernels.DeviceCaptureLogic` covers the task's
 settings (tests/runners/test_warp_kernels.py holds them to the host's numpy on the same
@@ -20,8 +20,8 @@ state); the PID and sliding-mode trackers run as a Warp kernel too where
 `warp_tracking.DeviceTracker` has the law (`use_device_control`). A control step then reads
 nothing of the state on the host, and the state stays on the device: per physics step only
 the clock and the active rows go up and the flags (overflow, captured, in contact), the
-thrust and the propellant come down; the rows that start are written to the device alone
-(`upload_state`). A batched policy, or a law without a kernel, keeps the host's copy of the
+thrust and the propellant come down; where worlds start, only their rows of the state and
+masses go up (`upload_state`), with the tanks (all rows: the host's copy is current). A batched policy, or a law without a kernel, keeps the host's copy of the
 state current after every step (`host_reads_state`).
 
 * **Per-world masses.** `body_mass` and `body_inertia` are Model fields with a leading batch
@@ -489,8 +489,10 @@ def episodes(group: WarpGroup, members: collections.deque, timing: dict | None =
       if group.use_device_logic():
         group.use_device_control()
     # The host's copy of the state after each step: for a policy, or a tracker on the host.
-    group.host_reads_state = policy is not None or not isinstance(
-        group.control, warp_tracking.DeviceControlStep)
+    reads = policy is not None or not isinstance(group.control, warp_tracking.DeviceControlStep)
+    if reads and not group.host_reads_state:
+      group.download_state()  # Worlds a caller started are on the device only.
+    group.host_reads_state = reads
   else:
     group.use_host_logic()
   counted = sum(group.timing[name] for name in _DEVICE_TIMES)

@@ -77,7 +77,7 @@ def _track_kernel(wp, point):
       if law[0] == 0:  # PID: F = m (Kp e + Ki integral(e) dt + Kd de/dt).
         summed = integral[w, i] + error * dt
         out = scale * (kp * error + ki * summed + kd * rate)
-        if law[2] != 0 and wp.length(out) > limit:  # Anti-windup: the integral held.
+        if law[2] != 0 and not (wp.length(out) <= limit):  # Anti-windup: held (NaN too).
           summed = integral[w, i]
           out = scale * (kp * error + ki * summed + kd * rate)
         integral[w, i] = summed

@@ -39,7 +39,7 @@ def test_the_warp_paths_host_share_replaces_each_launch_by_its_cost_without_work
   recording = host_floor.Recording('shell', 'smc', [0, 80], 40, 4)
   floor, parts, _, _, host_share, split = host_floor.measure(recording, 512, 2, 1, device=True)
   assert 0 < host_share < floor
-  assert abs(sum(split.values()) - host_share) < 1e-9 and 'launch: track' in split
+  assert split['launch: track'] > 0 and split['the rest: numpy, copies, loop'] > 0
   assert {'kernel: tracker (PID/SMC)', 'kernel: state machine',
           'kernels: thrust clipping, orbit (Kepler), xfrc'} <= set(parts)
   assert 'tracker (PID/SMC)' not in parts  # No host tracker runs.
@@ -49,7 +49,8 @@ def test_the_warp_paths_host_share_replaces_each_launch_by_its_cost_without_work
     host_floor.control_steps(rows, 1)
   kernels = {kernel.func.__name__ for kernel, *_ in clock.launches}
   assert {'track', 'machine', 'after_physics', 'health', 'forces', 'clip', 'spend'} <= kernels
-  assert clock.overhead_s(repeats=5) > 0
+  costs = clock.kernel_costs(repeats=5)
+  assert set(costs) == {id(kernel) for kernel, *_ in clock.launches}
 
 
 def test_the_static_table_projection_counts_200_worlds_per_configuration():

@@ -333,6 +333,33 @@ def test_step_logic_device_gives_the_host_runs_metrics():
 
 
 @COMPILES
+def test_a_world_that_restarts_beside_a_running_one_gives_the_host_runs_metrics():
+  """Staggered episodes on two worlds: with the tracker on the device the state stays there,
+  and a world that starts writes only its own rows up (`upload_state`), so the episode
+  running beside it goes on from the device's state, not from the host's stale copy."""
+  import collections  # pylint: disable=import-outside-toplevel
+  from debris_suite.runners import warp_tracking  # pylint: disable=import-outside-toplevel
+  warp = _warp()
+  specs = [_spec('edges', start=s, seed=s, time_limit_s=limit)
+           for s, limit in ((0, 1.0), (1, 0.4), (2, 1.0), (3, 0.4))]
+  scene_settings, task_settings = specs[0].settings()
+  outcomes = {}
+  for logic in ('host', 'device'):
+    group = warp.WarpGroup(scene_settings, task_settings, 2, device='cpu')
+    members = collections.deque((spec, spec.settings()[1]) for spec in specs)
+    outcomes[logic] = {o.spec.id: o for o in warp.episodes(group, members, step_logic=logic)}
+    on_device = isinstance(group.control, warp_tracking.DeviceControlStep)
+    assert on_device == (logic == 'device') and group.host_reads_state != on_device
+  for spec_id, outcome in outcomes['host'].items():
+    other = outcomes['device'][spec_id]
+    assert (other.status, other.steps) == (outcome.status, outcome.steps)
+    for name in ('captured', 'retries', 'phase'):
+      assert other.metrics[name] == outcome.metrics[name]
+    np.testing.assert_allclose(other.metrics['propellant_used_kg'],
+                               outcome.metrics['propellant_used_kg'], rtol=1e-5)
+
+
+@COMPILES
 def test_one_group_runs_the_host_step_logic_again_after_the_device_one():
   """The benches run both step logics on one group: after a 'device' run (tracker on the
   device, the state left there), `episodes(..., 'host')` puts the host's numpy back and its
