@@ -704,10 +704,10 @@ class DeviceCaptureLogic:
     wp = self.wp = stepper.wp
     self.launches = RecordedLaunches(wp)
     self.batch = host.batch
-    spacecraft = host._spacecraft  # pylint: disable=protected-access
+    spacecraft = host.spacecraft
     index = spacecraft.index
-    criteria, machine = host._criteria, host._machine_settings  # pylint: disable=protected-access
-    boxes = host._target_boxes  # pylint: disable=protected-access
+    criteria, machine = host.criteria, host.machine_settings
+    boxes = host.target_boxes
     if boxes is None:
       boxes = (np.zeros((1, 3)), np.zeros((1, 3)), np.eye(3)[None])
     satellite_of = np.full(len(stepper.m0_mass), -1)
@@ -716,19 +716,19 @@ class DeviceCaptureLogic:
     satellite = spacecraft.satellite
     capture_f64 = [criteria.max_satellite_spread_m, criteria.max_relative_speed_m_s,
                    _optional(criteria.contact_distance_m),
-                   host._hold_time_s,  # pylint: disable=protected-access
+                   host.hold_time_s,
                    satellite.mass_kg, satellite.propellant_kg]
-    hold_steps = host._hold_steps  # pylint: disable=protected-access
+    hold_steps = host.hold_steps
     capture_int = [hold_steps, int(criteria.spread == 'adjacent'),
                    int(criteria.barycentre == 'system')]
-    side = host._side_length_m  # pylint: disable=protected-access
+    side = host.side_length_m
     machine_f64 = [side, machine.min_area_fraction * side**2,
                    np.deg2rad(machine.max_alignment_deg), machine.closing_depth_m,
                    _optional(machine.envelop_spread_m), _optional(machine.envelop_speed_m_s),
                    machine.envelop_squeeze_m, _optional(machine.loss_distance_m),
                    machine.retreat_m]
-    run_machine = host._run_state_machine  # pylint: disable=protected-access
-    step_s = host._control_timestep_s  # pylint: disable=protected-access
+    run_machine = host.run_state_machine
+    step_s = host.control_timestep_s
     machine_int = ([limits.whole_steps(machine.contact_loss_s, step_s),
                     -1 if machine.closing_timeout_s is None
                     else limits.whole_steps(machine.closing_timeout_s, step_s),
@@ -743,7 +743,7 @@ class DeviceCaptureLogic:
                         ints(spacecraft.corner_rows)]
       self._members = [ints(index.member_body_ids), ints(index.member_starts), ints(ends),
                        f64s(stepper.m0_mass), ints(satellite_of)]
-      self._boxes = [int(host._target_quaternion_addresses[0]),  # pylint: disable=protected-access
+      self._boxes = [int(host.target_quaternion_addresses[0]),
                      wp.array(np.asarray(boxes[0], float), dtype=wp.vec3d),
                      wp.array(np.asarray(boxes[1], float), dtype=wp.vec3d),
                      wp.array(np.asarray(boxes[2], float), dtype=wp.mat33d)]
@@ -766,7 +766,7 @@ class DeviceCaptureLogic:
     """Whether the kernels cover `host`'s settings (a `CaptureLogic`): the centre-of-mass
     capture test, the Hill-frame hold and a closing point the machine kernel has (a point
     registered with `fsm.register_closing_point` runs on the host)."""
-    criteria, machine = host._criteria, host._machine_settings  # pylint: disable=protected-access
+    criteria, machine = host.criteria, host.machine_settings
     return (criteria.reference == 'centre_of_mass' and machine.hold_frame == 'hill'
             and machine.capture_target in CAPTURE_TARGETS)
 

@@ -59,6 +59,12 @@ class CaptureLogic:
   Attributes:
     state: The `CaptureState` (`captured`, `in_contact` and `targets` also read here).
     machine: The state machine's `fsm.MachineState`.
+    spacecraft, criteria, machine_settings, control_timestep_s, run_state_machine,
+    side_length_m, target_boxes: The arguments' and task settings' values (read, not
+      changed: the Warp backend's `DeviceCaptureLogic` builds its kernels' settings from
+      them).
+    hold_steps: The capture hold, physics steps; hold_time_s: the time it spans, s.
+    target_quaternion_addresses: qpos indices of the target's quaternion, (4,).
 
   Args:
     spacecraft: The scene's `SpacecraftModel` (point masses, corner rows).
@@ -73,31 +79,31 @@ class CaptureLogic:
 
   def __init__(self, spacecraft, task_settings, side_length_m, contact_addresses, batch,
                target_boxes=None):
-    self._spacecraft = spacecraft
-    self._criteria = task_settings.criteria
-    self._machine_settings = task_settings.state_machine
-    self._control_timestep_s = task_settings.control_timestep_s  # The machine's step.
-    self._run_state_machine = task_settings.run_state_machine
-    self._side_length_m = side_length_m
+    self.spacecraft = spacecraft
+    self.criteria = task_settings.criteria
+    self.machine_settings = task_settings.state_machine
+    self.control_timestep_s = task_settings.control_timestep_s  # The machine's step.
+    self.run_state_machine = task_settings.run_state_machine
+    self.side_length_m = side_length_m
     self._contact_addresses = np.asarray(contact_addresses)
     # The hold, counted in physics steps, and the time it spans (the start of the hold is
     # the capture time).
-    self._hold_steps = limits.whole_steps(self._criteria.hold_s, spacecraft.timestep_s)
-    self._hold_time_s = self._hold_steps * spacecraft.timestep_s
+    self.hold_steps = limits.whole_steps(self.criteria.hold_s, spacecraft.timestep_s)
+    self.hold_time_s = self.hold_steps * spacecraft.timestep_s
     self.batch = batch
     self.machine = fsm.MachineState.initial(batch)
     self.state = CaptureState.initial(batch)
-    self._target_boxes = target_boxes
+    self.target_boxes = target_boxes
     if target_boxes is not None:  # The boxes' bounding box in the target's frame: (centre,
       centres, half_sizes, axes = (np.asarray(part, dtype=float) for part in target_boxes)
       extent = (np.abs(axes) * half_sizes[:, None, :]).sum(axis=-1)  # half size), (3,) m each.
       low, high = (centres - extent).min(axis=0), (centres + extent).max(axis=0)
       self._target_bounds = ((low + high) / 2, (high - low) / 2)
-    if target_boxes is None and (self._machine_settings.loss_distance_m is not None or
-                                 self._criteria.contact_distance_m is not None):
+    if target_boxes is None and (self.machine_settings.loss_distance_m is not None or
+                                 self.criteria.contact_distance_m is not None):
       raise ValueError('target_boxes are needed when fsm.loss_distance_m or '
                        'capture.contact_distance_m is set')
-    self._target_quaternion_addresses = spacecraft.index.qpos_addresses[0, 0] + np.arange(3, 7)
+    self.target_quaternion_addresses = spacecraft.index.qpos_addresses[0, 0] + np.arange(3, 7)
     # The free joint's angular velocity, in the target's body frame (MuJoCo's convention).
     self._target_spin_addresses = spacecraft.index.qvel_addresses[0, 0] + np.arange(3, 6)
     few = np.concatenate([[0], spacecraft.corner_rows])  # The target, then the corners.
@@ -143,14 +149,14 @@ class CaptureLogic:
     """The net nodes' centres in the target's body frame, R^T (p - c), (B, P - 1, 3) m
     (`positions`: `index.positions(qpos)` if already known)."""
     if positions is None:
-      positions = self._spacecraft.index.positions(qpos)
-    rotation = geometry.quaternion_to_matrix(qpos[:, self._target_quaternion_addresses])
+      positions = self.spacecraft.index.positions(qpos)
+    rotation = geometry.quaternion_to_matrix(qpos[:, self.target_quaternion_addresses])
     relative = positions[:, 1:] - positions[:, :1]
     return _rotate_transposed(relative, rotation)
 
   def net_distance(self, qpos: np.ndarray) -> np.ndarray:
     """Distance from the nearest net node's centre to the target's surface, (B,) m."""
-    return geometry.distance_to_boxes(self._local_nodes(qpos), *self._target_boxes).min(axis=-1)
+    return geometry.distance_to_boxes(self._local_nodes(qpos), *self.target_boxes).min(axis=-1)
 
   def net_within(self, qpos: np.ndarray, distance_m: float, rows=None,
                  positions=None) -> np.ndarray:
@@ -172,9 +178,9 @@ class CaptureLogic:
       qpos, rows = qpos[ids], rows[ids]
       positions = None if positions is None else positions[ids]
     if positions is None:
-      positions = self._spacecraft.index.positions(qpos)
+      positions = self.spacecraft.index.positions(qpos)
     relative = positions[:, 1:] - positions[:, :1]
-    rotation = geometry.quaternion_to_matrix(qpos[:, self._target_quaternion_addresses])
+    rotation = geometry.quaternion_to_matrix(qpos[:, self.target_quaternion_addresses])
     centre, half = self._target_bounds
     reach = np.abs(rotation) @ half + (distance_m + 1e-6)  # 1 um for round-off: never too tight.
     offset = rotation @ centre
@@ -184,14 +190,14 @@ class CaptureLogic:
     row, node = np.nonzero(near)
     if len(row):
       local = _rotate_transposed(relative[row, node], rotation[row])
-      close = geometry.distance_to_boxes(local, *self._target_boxes) <= distance_m
+      close = geometry.distance_to_boxes(local, *self.target_boxes) <= distance_m
       within[row[close] if ids is None else ids[row[close]]] = True
     return within
 
   def off_target(self, qpos: np.ndarray, rows=None) -> np.ndarray:
     """No net node within `loss_distance_m` of the target's surface, (B,) bool (for the rows
     of the mask `rows`, None: all; True elsewhere)."""
-    return ~self.net_within(qpos, self._machine_settings.loss_distance_m, rows)
+    return ~self.net_within(qpos, self.machine_settings.loss_distance_m, rows)
 
   def conditions(self, qpos, qvel, body_mass) -> capture_criteria.Conditions:
     """The capture test's three conditions as the last physics step met them, (B,) each.
@@ -199,26 +205,26 @@ class CaptureLogic:
     For tools that trace an episode (`studies/failure_anatomy/trace_failures.py`): call it
     after a step with that step's state; the test itself (`after_physics`) computes the same.
     """
-    index = self._spacecraft.index
-    corners = index.positions(qpos).take(self._spacecraft.corner_rows, axis=1)
+    index = self.spacecraft.index
+    corners = index.positions(qpos).take(self.spacecraft.corner_rows, axis=1)
     return self._conditions(self.state.in_contact, qpos, qvel, corners,
                             index.velocities(qvel), index.masses(body_mass))
 
   def _conditions(self, in_contact, qpos, qvel, corners, velocities, masses,
                   positions=None) -> capture_criteria.Conditions:
-    net_velocity = capture_criteria.barycentre_velocity(self._criteria.barycentre, velocities,
+    net_velocity = capture_criteria.barycentre_velocity(self.criteria.barycentre, velocities,
                                                         masses)
     touching = in_contact
-    if self._criteria.contact_distance_m is not None:
-      touching = touching | self.net_within(qpos, self._criteria.contact_distance_m,
+    if self.criteria.contact_distance_m is not None:
+      touching = touching | self.net_within(qpos, self.criteria.contact_distance_m,
                                             rows=~touching, positions=positions)
-    return capture_criteria.conditions(self._criteria, touching, corners, net_velocity,
+    return capture_criteria.conditions(self.criteria, touching, corners, net_velocity,
                                        self._reference_velocity(qpos, qvel, velocities, masses))
 
   def _met(self, in_contact, qpos, qvel, body_mass, corners) -> np.ndarray:
     """`_conditions(...).met`, (B,) bool, each condition measured only in the rows where the
     ones before it hold (close, then touching, then slow): the same values, to the bit."""
-    criteria = self._criteria
+    criteria = self.criteria
     met = geometry.spread(corners, criteria.spread) <= criteria.max_satellite_spread_m
     touching = np.asarray(in_contact, dtype=bool)
     if criteria.contact_distance_m is not None:
@@ -227,7 +233,7 @@ class CaptureLogic:
     met &= touching
     ids = np.flatnonzero(met)
     if len(ids):
-      index = self._spacecraft.index
+      index = self.spacecraft.index
       qpos, qvel = qpos[ids], qvel[ids]
       velocities, masses = index.velocities(qvel), index.masses(body_mass[ids])
       net_velocity = capture_criteria.barycentre_velocity(criteria.barycentre, velocities, masses)
@@ -238,13 +244,13 @@ class CaptureLogic:
 
   def _reference_velocity(self, qpos, qvel, velocities, masses) -> np.ndarray:
     """The target velocity the net's is compared with (`CaptureCriteria.reference`), (B, 3)."""
-    if self._criteria.reference == 'centre_of_mass':
+    if self.criteria.reference == 'centre_of_mass':
       return velocities[:, 0]
-    positions = self._spacecraft.index.positions(qpos)
-    rotation = geometry.quaternion_to_matrix(qpos[:, self._target_quaternion_addresses])
+    positions = self.spacecraft.index.positions(qpos)
+    rotation = geometry.quaternion_to_matrix(qpos[:, self.target_quaternion_addresses])
     local = qvel[:, self._target_spin_addresses]
     spin = (rotation * local[:, None, :]).sum(axis=-1)  # R omega_body: the world frame.
-    point = capture_criteria.barycentre_of(self._criteria.barycentre, positions, masses)
+    point = capture_criteria.barycentre_of(self.criteria.barycentre, positions, masses)
     return capture_criteria.material_point_velocity(velocities[:, 0], spin, positions[:, 0], point)
 
   def after_physics(self, qpos, qvel, body_mass, sensordata, time_s, thrust_n,
@@ -266,15 +272,15 @@ class CaptureLogic:
     corners = self.corners(qpos)
     first = np.flatnonzero(state.in_contact & np.isnan(state.first_contact_s))
     if len(first):  # Only the rows touching for the first time (each row's own arithmetic).
-      positions = self._spacecraft.index.positions(qpos[first])
+      positions = self.spacecraft.index.positions(qpos[first])
       state.first_contact_s[first] = np.asarray(time_s)[first]
       state.effective_area_m2[first] = capture_criteria.effective_area(
           corners[first], positions[:, 1:].mean(axis=1), positions[:, 0])
     met = self._met(state.in_contact, qpos, qvel, body_mass, corners)
     state.hold = capture_criteria.update_hold(state.hold, met)
     state.peak_thrust_n = np.maximum(state.peak_thrust_n, geometry.norm(thrust_n).max(axis=-1))
-    done = ~state.captured & (state.hold >= self._hold_steps)
-    state.time_to_capture_s = np.where(done, time_s - self._hold_time_s, state.time_to_capture_s)
+    done = ~state.captured & (state.hold >= self.hold_steps)
+    state.time_to_capture_s = np.where(done, time_s - self.hold_time_s, state.time_to_capture_s)
     state.captured = state.captured | done
 
   def control(self, qpos, qvel, rows=None) -> np.ndarray:
@@ -289,25 +295,25 @@ class CaptureLogic:
     if rows is not None:
       before, machine_before = self.state.copy(), self.machine.copy()
     few = self._target_and_corners(qpos)  # The machine reads no other node.
-    if not self._run_state_machine:  # The agent does the whole job.
+    if not self.run_state_machine:  # The agent does the whole job.
       self.state.targets = few[:, 1:].copy()
       if rows is not None:
         self.state.keep(rows, before)
       return self.state.targets
-    off_target = (None if self._machine_settings.loss_distance_m is None
+    off_target = (None if self.machine_settings.loss_distance_m is None
                   else lambda rows: self.off_target(qpos, rows))  # Only where it decides.
     relative_velocities = None  # The machine reads them only for `envelop_speed_m_s`.
-    if self._machine_settings.envelop_speed_m_s is not None:
+    if self.machine_settings.envelop_speed_m_s is not None:
       velocities = qvel.take(self._few_velocity_addresses, axis=-1)
       relative_velocities = velocities[:, 1:] - velocities[:, :1]
-    rotation = (geometry.quaternion_to_matrix(qpos[:, self._target_quaternion_addresses])
-                if fsm.HOLD_FRAMES[self._machine_settings.hold_frame].reads_rotation
+    rotation = (geometry.quaternion_to_matrix(qpos[:, self.target_quaternion_addresses])
+                if fsm.HOLD_FRAMES[self.machine_settings.hold_frame].reads_rotation
                 else None)
-    self.state.targets = fsm.step(self._machine_settings, self.machine,
+    self.state.targets = fsm.step(self.machine_settings, self.machine,
                                   few[:, 1:], few[:, 0], self.state.in_contact,
-                                  self._side_length_m, self._control_timestep_s,
+                                  self.side_length_m, self.control_timestep_s,
                                   off_target, relative_velocities,
-                                  spread_measure=self._criteria.spread,
+                                  spread_measure=self.criteria.spread,
                                   target_rotation=rotation)
     if rows is not None:
       self.state.keep(rows, before)

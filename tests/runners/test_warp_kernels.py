@@ -121,8 +121,8 @@ def test_settings_without_a_kernel_stay_on_the_host():
   from debris_suite.suite import capture_criteria  # pylint: disable=import-outside-toplevel
 
   def host(criteria=None, **machine):
-    return types.SimpleNamespace(_criteria=criteria or capture_criteria.CaptureCriteria(),
-                                 _machine_settings=dataclasses.replace(
+    return types.SimpleNamespace(criteria=criteria or capture_criteria.CaptureCriteria(),
+                                 machine_settings=dataclasses.replace(
                                      fsm.StateMachineSettings(), **machine))
 
   assert warp_kernels.DeviceCaptureLogic.supports(host())

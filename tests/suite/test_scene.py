@@ -194,7 +194,7 @@ def test_net_distance_to_the_target_surface_follows_its_boxes_and_attitude():
   # Envisat turned about x: its solar array now stands 2.5 m tall, under the net's edge.
   # MuJoCo's own geom distances (node spheres of 5 cm) give the reference.
   angle = np.deg2rad(70.0)
-  qpos[0, logic._target_quaternion_addresses] = [np.cos(angle / 2), np.sin(angle / 2), 0, 0]
+  qpos[0, logic.target_quaternion_addresses] = [np.cos(angle / 2), np.sin(angle / 2), 0, 0]
   physics.data.qpos[:] = qpos[0]
   physics.forward()
   data = physics.data
