@@ -274,6 +274,13 @@ class HostPropulsion:
                                             stepper.body_inertia, rows=rows)
     return left, thrust_n, total_n
 
+  @staticmethod
+  def step_causes(qpos, qvel, time_s, time_before_s, timestep_s, force_n=None,
+                  warnings_before=None, warnings_after=None) -> np.ndarray:
+    """`health.step_causes` on the host's arrays (a device propulsion checks its own)."""
+    return health.step_causes(qpos, qvel, time_s, time_before_s, timestep_s, force_n,
+                              warnings_before, warnings_after)
+
 
 class PhysicsStep:
   """One physics step of B simulations, written once for every runner: thrust and orbital
@@ -337,11 +344,10 @@ class PhysicsStep:
       reasons[row] = (reason, float(before[row]))
     self.propellant, self.thrust, self.total = self.propulsion.after(
         stepper, self.propellant, self.thrust, self.total, rows)
-    # A device propulsion may check the step on its device (the same rules, `step_causes`).
-    step_causes = getattr(self.propulsion, 'step_causes', health.step_causes)
-    causes = step_causes(stepper.qpos, stepper.qvel, stepper.time, before,
-                         self.spacecraft.timestep_s, self.total, self._warnings_before,
-                         stepper.warnings())
+    # The propulsion applies the one rule set where it keeps the state (host or device).
+    causes = self.propulsion.step_causes(stepper.qpos, stepper.qvel, stepper.time, before,
+                                         self.spacecraft.timestep_s, self.total,
+                                         self._warnings_before, stepper.warnings())
     bad = ~failed & (causes != '')
     if rows is not None:
       bad &= rows
