@@ -69,6 +69,19 @@ def _commands(nworld, steps):
   return rng.uniform(-30.0, 30.0, size=(steps, nworld, 4, 3))
 
 
+def _assert_same_outcomes(expected: dict, got: dict) -> None:
+  """Two runs' outcomes, by spec id: the same status, steps, captured, retries and phase,
+  and the propellant used within 1e-5 (the host's and the device's logic on float32 physics)."""
+  assert set(got) == set(expected)
+  for spec_id, outcome in expected.items():
+    other = got[spec_id]
+    assert (other.status, other.steps) == (outcome.status, outcome.steps)
+    for name in ('captured', 'retries', 'phase'):
+      assert other.metrics[name] == outcome.metrics[name]
+    np.testing.assert_allclose(other.metrics['propellant_used_kg'],
+                               outcome.metrics['propellant_used_kg'], rtol=1e-5)
+
+
 def _warp_step(group, command):
   """One physics step of every world under `command`, through the host step path
   (`apply_forces`, the step, `spend_propellant`); (total, orbital) force."""
@@ -322,14 +335,8 @@ def test_step_logic_device_gives_the_host_runs_metrics():
   specs = [_spec('edges', start=s, seed=s, time_limit_s=2.0) for s in range(3)]
   host = {o.spec.id: o for o in warp.run(specs, nworld=2, device='cpu', step_logic='host')}
   device = {o.spec.id: o for o in warp.run(specs, nworld=2, device='cpu', step_logic='device')}
-  for spec_id, outcome in host.items():
-    other = device[spec_id]
-    assert (other.status, other.steps) == (outcome.status, outcome.steps) == ('done', 100)
-    for name in ('captured', 'retries', 'phase'):
-      assert other.metrics[name] == outcome.metrics[name]
-    np.testing.assert_allclose(other.metrics['propellant_used_kg'],
-                               outcome.metrics['propellant_used_kg'], rtol=1e-5)
-
+  _assert_same_outcomes(host, device)
+  assert all((o.status, o.steps) == ('done', 100) for o in host.values())
 
 
 @COMPILES
@@ -350,13 +357,7 @@ def test_a_world_that_restarts_beside_a_running_one_gives_the_host_runs_metrics(
     outcomes[logic] = {o.spec.id: o for o in warp.episodes(group, members, step_logic=logic)}
     on_device = isinstance(group.control, warp_tracking.DeviceControlStep)
     assert on_device == (logic == 'device') and group.host_reads_state != on_device
-  for spec_id, outcome in outcomes['host'].items():
-    other = outcomes['device'][spec_id]
-    assert (other.status, other.steps) == (outcome.status, outcome.steps)
-    for name in ('captured', 'retries', 'phase'):
-      assert other.metrics[name] == outcome.metrics[name]
-    np.testing.assert_allclose(other.metrics['propellant_used_kg'],
-                               outcome.metrics['propellant_used_kg'], rtol=1e-5)
+  _assert_same_outcomes(outcomes['host'], outcomes['device'])
 
 
 @COMPILES
@@ -375,13 +376,7 @@ def test_one_group_runs_the_host_step_logic_again_after_the_device_one():
   again = {o.spec.id: o for o in warp.episodes(group, members(), step_logic='host')}
   assert group.host_reads_state and group.device_propulsion is None
   fresh = {o.spec.id: o for o in warp.run(specs, nworld=2, device='cpu', step_logic='host')}
-  for spec_id, outcome in fresh.items():
-    other = again[spec_id]
-    assert (other.status, other.steps) == (outcome.status, outcome.steps)
-    for name in ('captured', 'retries', 'phase'):
-      assert other.metrics[name] == outcome.metrics[name]
-    np.testing.assert_allclose(other.metrics['propellant_used_kg'],
-                               outcome.metrics['propellant_used_kg'], rtol=1e-5)
+  _assert_same_outcomes(fresh, again)
 
 
 @COMPILES

@@ -57,15 +57,6 @@ def test_the_orbit_kernel_gives_the_host_acceleration(model, eccentricity):
                              atol=1e-12 * np.abs(expected).max())
 
 
-@pytest.fixture(scope='module')
-def recording():
-  recorded = host_floor.Recording('shell', 'smc', [0, 17, 80], 600, 10)
-  # The float32 state MuJoCo Warp holds, read back in float64 by both paths.
-  recorded.qpos = recorded.qpos.astype(np.float32).astype(np.float64)
-  recorded.qvel = recorded.qvel.astype(np.float32).astype(np.float64)
-  return recorded
-
-
 def _compare(device, host):
   """The device's capture and machine state against the host's, after a step."""
   device.download()

@@ -40,14 +40,6 @@ def _modules():
   return warp_tracking
 
 
-@pytest.fixture(scope='module')
-def recording():
-  recorded = host_floor.Recording('shell', 'smc', [0, 17, 80], 600, 10)
-  recorded.qpos = recorded.qpos.astype(np.float32).astype(np.float64)
-  recorded.qvel = recorded.qvel.astype(np.float32).astype(np.float64)
-  return recorded
-
-
 @pytest.mark.parametrize('controller,gains', LAWS)
 def test_the_tracking_kernel_gives_the_host_trackers_commands(recording, controller, gains):
   warp_tracking = _modules()
