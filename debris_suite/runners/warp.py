@@ -12,17 +12,19 @@ go up, the state (`qpos`, `qvel`, `sensordata`, the overflow flags) comes down. 
 `step_logic='device'` (the default where the orbit model allows) thrust clipping, orbital
 force, propellant and masses run as Warp kernels instead (`DeviceSpacecraft`, tested equal
 to `apply_forces` / `spend_propellant`): the commands (from a host tracker or policy) go up
-and thrust and propellant come down (the host's masses from them by `SpacecraftModel.write_masses`, or, with the capture
-logic on the device too, where worlds start); the health rules, the capture test and the state
-machine run as Warp kernels too where `warp_kernels.DeviceCaptureLogic` covers the task's
-settings (tests/runners/test_warp_kernels.py holds them to the host's numpy on the same
-state); the PID and sliding-mode trackers run as a Warp kernel too where
-`warp_tracking.DeviceTracker` has the law (`use_device_control`). A control step then reads
-nothing of the state on the host, and the state stays on the device: per physics step only
-the clock and the active rows go up and the flags (overflow, captured, in contact), the
-thrust and the propellant come down; where worlds start, only their rows of the state and
-masses go up (`upload_state`), with the tanks (all rows: the host's copy is current). A batched policy, or a law without a kernel, keeps the host's copy of the
-state current after every step (`host_reads_state`).
+and thrust and propellant come down (the host's masses from them by
+`SpacecraftModel.write_masses`, or, with the capture logic on the device too, where worlds
+start); the health rules, the capture test and the state machine run as Warp kernels too
+where `warp_kernels.DeviceCaptureLogic` covers the task's settings
+(tests/runners/test_warp_kernels.py holds them to the host's numpy on the same state); the
+PID and sliding-mode trackers run as a Warp kernel too where `warp_tracking.DeviceTracker`
+has the law (`use_device_control`). A control step then reads nothing of the state on the
+host, and the state stays on the device: per physics step only the clock and the active
+rows go up and the flags (overflow, captured, in contact), the thrust and the propellant
+come down; where worlds start, only their rows of the state and masses go up
+(`upload_state`), with the tanks (all rows: the host's copy is current). A batched policy,
+or a law without a kernel, keeps the host's copy of the state current after every step
+(`host_reads_state`, set by `episodes`).
 
 * **Per-world masses.** `body_mass` and `body_inertia` are Model fields with a leading batch
   axis in MuJoCo Warp (array spec `("*", "nbody")`, read as `field[worldid % shape[0]]`).
@@ -202,7 +204,7 @@ class WarpGroup(EpisodeRows):
     self._host_step = (self.control, self.control.logic, self.control.physics.propulsion)
     self.device_propulsion = None  # `use_device_propulsion` sets it.
     # Whether the host's qpos, qvel and sensordata are brought down after every step: not
-    # where the whole control step runs on the device (`use_device_control`).
+    # where the whole control step runs on the device and no policy observes it (`episodes`).
     self.host_reads_state = True
     self._previous = self.qpos, self.qvel
     self.timing = collections.Counter()
@@ -280,14 +282,13 @@ class WarpGroup(EpisodeRows):
   def use_device_control(self) -> bool:
     """The tracker as a Warp kernel from now on (`warp_tracking.use_device_control`; needs
     `use_device_logic` first), where the kernel has its law: the control step then reads
-    nothing of the state on the host, which stops bringing it down after each step
-    (`host_reads_state`; `episodes` keeps it for a batched policy, which observes it). False
-    (the host's tracker) otherwise."""
+    nothing of the state on the host (`episodes` then stops bringing it down after each step
+    unless a batched policy observes it, `host_reads_state`). False (the host's tracker)
+    otherwise."""
     control = warp_tracking.use_device_control(self, self.control)
     if control is self.control:
       return False
     self.control = control
-    self.host_reads_state = False
     return True
 
   @property
@@ -515,8 +516,9 @@ _DEVICE_TIMES = ('physics_s', 'transfer_s', 'device_logic_s')
 # `DeviceSpacecraft` computes what the step path computes around a step
 # (`SpacecraftModel.apply_forces`: thrust clipping, orbital force into `xfrc_applied`;
 # `spend_propellant`: propellant, the satellites' masses) on the device, from the device's
-# state: per step only the commands and the clock go up (the orbit is solved per world on the device), and the thrust
-# and propellant come down for the host's capture logic. tests/runners/test_warp.py holds
+# state: per step only the commands (none with the tracker on the device) and the clock go
+# up (the orbit is solved per world on the device), and the thrust and propellant come down
+# for the host's capture logic and metrics. tests/runners/test_warp.py holds
 # the kernels equal to those host functions. Propellant is float64 on the device too (a
 # float32 tank of 26 kg would lose about 1 % of each 0.16 g step to rounding).
 # benchmarks/gpu.py times it against the host numpy path (section 5; the README has the
