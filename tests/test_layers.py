@@ -101,7 +101,19 @@ def test_no_relative_imports():
                          ids=lambda p: str(p.relative_to(PACKAGE)))
 def test_every_module_imports(path):
   """The fast tier (`-m "not slow"`) at least imports every module (`__main__` runs the CLI:
-  tests/test_cli_errors.py runs it)."""
+  tests/test_cli_errors.py runs it). A module of an extra the test install leaves out
+  (`OPTIONAL_PACKAGES`) is skipped, naming the extra, where its package is missing; any
+  other missing module fails."""
   relative = path.relative_to(PACKAGE.parent).with_suffix('')
   name = '.'.join(part for part in relative.parts if part != '__init__')
-  importlib.import_module(name)
+  try:
+    importlib.import_module(name)
+  except ModuleNotFoundError as error:
+    missing = (error.name or '').split('.')[0]
+    if missing not in OPTIONAL_PACKAGES:
+      raise
+    pytest.skip(f'{name} needs {missing} (extra {OPTIONAL_PACKAGES[missing]!r})')
+
+
+# Packages of extras outside the `test` extra (setup.cfg), by the extra that brings them.
+OPTIONAL_PACKAGES = {'stable_baselines3': 'rl', 'mujoco_warp': 'gpu', 'warp': 'gpu'}
