@@ -59,9 +59,10 @@ class NetSettings:
       (MuJoCo's `selfcollide`; 'auto' lets MuJoCo pick the mid-phase), or True ('auto') /
       False ('none').
     edge_timeconst_s: Time constant of the `edges` and `shell` nets' edge equality
-      constraints (MuJoCo's `solref[0]`), s; MuJoCo's default 0.02 s. Unless
-      `physics.disable_flags` holds 'refsafe', MuJoCo raises it to two physics steps
-      (0.04 s at the paper's 20 ms), so a stiffer edge needs refsafe off.
+      constraints (MuJoCo's `solref[0]`), s; MuJoCo's default 0.02 s. MuJoCo 4's
+      `discrete` integrator treats equality rows implicitly and never raises their time
+      constant to two physics steps (refsafe, on or off, leaves them alone), so a time
+      constant under the step stands as given.
     edge_dampratio: Damping ratio of the edge constraints (`solref[1]`, 1 critical).
     edge_impedance_min: Impedance of the edge constraints at zero violation (`solimp[0]`,
       in (0, 1); 1 is a hard constraint); MuJoCo's default 0.9.

@@ -44,8 +44,8 @@ class PhysicsSettings:
     tolerance: Solver tolerance.
     cone: Friction cone.
     disable_flags: MuJoCo features to switch off, by their `<flag>` names (`DISABLE_FLAGS`,
-      e.g. 'island', 'warmstart'; 'refsafe' lets a constraint time constant under two
-      physics steps stand, as a stiffer `NetSettings.edge_timeconst_s` needs).
+      e.g. 'island', 'warmstart'; 'refsafe' lets a contact's time constant under two
+      physics steps stand; the `discrete` integrator never clamps the net's edge rows).
     enable_flags: MuJoCo features to switch on (`ENABLE_FLAGS`, e.g. 'sleep', 'energy').
   """
 

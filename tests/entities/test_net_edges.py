@@ -51,3 +51,24 @@ def test_the_edge_settings_reach_the_compiled_model():
 def test_a_bad_edge_setting_names_its_parameter(field, value):
   with pytest.raises(ValueError, match=field.replace('.', r'\.')):
     registry.settings_for('static_capture', {'net': 'edges', field: value})
+
+
+@pytest.mark.parametrize('timeconst_s', [0.02, 0.001])
+def test_the_discrete_integrator_never_clamps_the_edge_time_constant(timeconst_s):
+  """MuJoCo 4's `discrete` integrator treats equality rows implicitly and leaves refsafe off
+  them: the edges' spring-damper is the time constant as given, under two physics steps too,
+  refsafe on or off (K = 1 / (dmax tc)^2, B = 2 / (dmax tc) in `efc_KBIP`)."""
+  rows = []
+  for flags in ([], ['refsafe']):
+    scene, _ = registry.settings_for('static_capture', {
+        'net': 'edges', 'net.edge_timeconst_s': timeconst_s, 'physics.disable_flags': flags})
+    physics = build_scene(scene).compile()
+    mujoco.mj_forward(physics.model.ptr, physics.data.ptr)
+    data = physics.data.ptr
+    edge_rows = data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+    assert edge_rows.sum() == 261  # Every edge of the 10 x 10 net: 180 sides, 81 diagonals.
+    rows.append(data.efc_KBIP[edge_rows, :2].copy())
+  dmax = net_module.EDGE_IMPEDANCE[1]
+  np.testing.assert_allclose(rows[0][:, 0], 1 / (dmax * timeconst_s) ** 2, rtol=1e-12)
+  np.testing.assert_allclose(rows[0][:, 1], 2 / (dmax * timeconst_s), rtol=1e-12)
+  np.testing.assert_array_equal(rows[0], rows[1])
