@@ -1,0 +1,27 @@
+"""`studies/net_stretch/front.py`: the `edges` work-precision front is what its committed
+records and the side-by-side bench make of it, and its paired test counts flips each way."""
+
+import pathlib
+
+import pytest
+
+from scripts import load
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+front = load(ROOT / 'studies' / 'net_stretch' / 'front.py')
+
+
+def test_the_committed_front_is_what_the_records_and_the_bench_give():
+  committed = (ROOT / 'studies' / 'net_stretch' / 'results' / 'front.md').read_text()
+  assert committed == '\n'.join(front.front_lines()) + '\n'
+
+
+def test_the_paired_test_counts_each_direction_and_gives_the_exact_p():
+  base = {('pid', 0): True, ('pid', 10): False, ('smc', 0): False, ('smc', 10): True}
+  other = {('pid', 0): False, ('pid', 10): True, ('smc', 0): True, ('smc', 10): True}
+  to_capture, to_failure, p = front.paired(base, other)
+  assert (to_capture, to_failure) == (2, 1)
+  assert p == pytest.approx(1.0)  # 2 against 1 of 3 discordant pairs: p = 1.
+  assert front.paired(base, base) == (0, 0, 1.0)
+  many = {(c, s): False for c in ('pid', 'smc') for s in range(10)}
+  assert front.paired(many, {k: True for k in many})[2] == pytest.approx(2 * 0.5 ** 20)
