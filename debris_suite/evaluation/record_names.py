@@ -7,6 +7,7 @@ with; new ones are written with today's names.
 
 from __future__ import annotations
 
+from debris_suite.suite import parameters
 from debris_suite.suite.capture_criteria import CaptureCriteria
 
 # The one translation of names and values records were written with before they changed,
@@ -28,6 +29,10 @@ from debris_suite.suite.capture_criteria import CaptureCriteria
 #   overrides as `smc_printed.`); `smc.printed_law = False` is the 'smc' law itself.
 # * Both trackers' gains (`task.pid_gains`, `task.smc_gains`) became the running
 #   controller's own (`task.controller_gains`): the other tracker's never ran.
+# * A net material gained its own defaults (`suite.parameters.MATERIAL_DEFAULTS`: the `edges`
+#   net's physics step and edge constraint): a record whose params leave one out ran the
+#   settings' value before the table, which its params gain (from its stored settings, or
+#   the dataclass default where it stored none).
 STEPS_TO_SECONDS = {'contact_loss_steps': 'contact_loss_s',
                     'closing_timeout_steps': 'closing_timeout_s'}
 PRINTED_LAW = ('smc', 'printed_law', 'smc_printed')  # Old controller, flag, new controller.
@@ -59,6 +64,7 @@ def translated(record: dict) -> dict:
   params = _in_seconds_of(params, STEPS_TO_SECONDS, dt, 'fsm.')
   params = _in_seconds_of(params, PHYSICS_STEPS_TO_SECONDS, physics_dt, 'capture.')
   params = _booleans(params)
+  params = _material_defaults_named(params, settings)
   held = task and task['criteria'].get('hold_steps')  # Stored in steps: an old record.
   if held is not None and 'capture.hold_s' not in params and (
       held * physics_dt != CaptureCriteria().hold_s):
@@ -68,6 +74,20 @@ def translated(record: dict) -> dict:
     out['settings'] = dict(settings, task=_translated_task(
         task, settings['scene']['physics']['timestep_s']))
   return out
+
+
+def _material_defaults_named(params: dict, settings: dict) -> dict:
+  """`params` with every field its material defaults otherwise named as the record ran it."""
+  scene = settings.get('scene') if settings else None
+  params = dict(params)
+  for key in parameters.material_defaults(params.get('net', parameters.DEFAULTS['common']['net'])):
+    if key in params:
+      continue
+    group, _, field = parameters.SCENE_ALIASES.get(key, key).partition('.')
+    stored = scene.get(group, {}).get(field) if scene else None
+    params[key] = stored if stored is not None else getattr(getattr(
+        parameters.SceneSettings(), group), field)
+  return params
 
 
 def _in_seconds_of(group: dict, table: dict, timestep_s: float, prefix: str = '') -> dict:

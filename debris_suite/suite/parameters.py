@@ -100,6 +100,25 @@ DEFAULTS = {
 }
 
 
+# A net material's own defaults, over DEFAULTS (parameter names as `load` takes them): what a
+# parameter left out means for that material. The `edges` net is inextensible, and MuJoCo's
+# constraint defaults at the paper's 20 ms step let its worst edge stretch 3.8 % (median, PID)
+# through a capture; the knee of its work-precision front within 1.5x the wall time
+# (studies/net_stretch/results/front.md) is a stiff edge constraint (1 ms, solimp
+# 0.999-0.9999) at a 10 ms physics step, two per 20 ms control step. A SceneSettings built
+# by hand keeps the dataclasses' defaults; records made before this table name none of its
+# dotted fields and read back as what they ran (`evaluation.record_names`).
+MATERIAL_DEFAULTS = {
+    'edges': {'physics_timestep_s': 0.01, 'net.edge_timeconst_s': 0.001,
+              'net.edge_impedance_min': 0.999, 'net.edge_impedance_max': 0.9999},
+}
+
+
+def material_defaults(material) -> dict:
+  """The parameters net `material` defaults otherwise than DEFAULTS (empty for most)."""
+  return dict(MATERIAL_DEFAULTS.get(material, {})) if isinstance(material, str) else {}
+
+
 @dataclasses.dataclass(frozen=True)
 class StartKind:
   """How a registered task starts its episodes.
@@ -328,12 +347,20 @@ class TaskParameters:
 
   @property
   def canonical(self) -> dict:
-    """The parameters that differ from their defaults (`canonical_params`)."""
+    """The parameters that differ from their defaults (`canonical_params`), the net
+    material's own (`MATERIAL_DEFAULTS`) included."""
     defaults = _normalised_defaults(self.name)
     defaults.update({key: _normalised_scene(key, _scene_default(key))
                      for key in self.params if _is_dotted(key, SCENE_GROUPS)})
+    defaults.update(_material_params(self.params['net']))
     return {key: value for key, value in self.params.items()
             if key not in defaults or value != defaults[key]}
+
+
+def _material_params(material) -> dict:
+  """The material's own defaults, normalised as `_parsed` gives them."""
+  return {key: _normalised_scene(key, value) if '.' in key else _normalised(key, value)
+          for key, value in material_defaults(material).items()}
 
 
 def _normalised_defaults(name: str) -> dict:
@@ -367,6 +394,10 @@ def _parsed(name: str, params: dict):
   ones given, the guidance with its dotted overrides): the names and types checked."""
   plain, dotted, scene = _split(name, params)
   defaults = {**DEFAULTS['common'], **DEFAULTS[name]}
+  material = {key: value for key, value in material_defaults(plain.get('net', defaults['net']))
+              .items() if key not in plain and key not in scene}
+  defaults.update({key: value for key, value in material.items() if '.' not in key})
+  scene = {**{key: value for key, value in material.items() if '.' in key}, **scene}
   full = {key: _normalised(key, plain.get(key, defaults[key])) for key in sorted(defaults)}
   if full.get('preset') is not None and 'spin_deg_s' not in plain:
     del full['spin_deg_s']

@@ -68,7 +68,7 @@ def test_the_discrete_integrator_never_clamps_the_edge_time_constant(timeconst_s
     edge_rows = data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
     assert edge_rows.sum() == 261  # Every edge of the 10 x 10 net: 180 sides, 81 diagonals.
     rows.append(data.efc_KBIP[edge_rows, :2].copy())
-  dmax = net_module.EDGE_IMPEDANCE[1]
+  dmax = scene.net.edge_impedance_max  # The `edges` net's own (MATERIAL_DEFAULTS).
   np.testing.assert_allclose(rows[0][:, 0], 1 / (dmax * timeconst_s) ** 2, rtol=1e-12)
   np.testing.assert_allclose(rows[0][:, 1], 2 / (dmax * timeconst_s), rtol=1e-12)
   np.testing.assert_array_equal(rows[0], rows[1])

@@ -56,8 +56,8 @@ def test_import_keeps_every_committed_record(tmp_path, folder):
   assert len(results.read(out)) == len(original)
 
 
-@pytest.mark.parametrize('name', ['static_sphere_paper', 'static_sphere_10m',
-                                  'static_sphere_improved_random_sample'])
+@pytest.mark.parametrize('name', ['static_sphere_paper_side_14', 'static_sphere_10m',
+                                  'static_sphere_paper_contact_centroid'])
 def test_imported_results_resume_under_their_protocol(tmp_path, name):
   folder = next(ROOT.glob(f'studies/*/results/{name}'))
   path = next(ROOT.glob(f'studies/*/protocols/{name}.toml'))
@@ -69,6 +69,20 @@ def test_imported_results_resume_under_their_protocol(tmp_path, name):
   with results.ResultStore(out, protocol=loaded) as store:  # Every id found, nothing to do.
     assert {spec.id for spec in loaded.episodes()} == store.done_ids
   assert len(faults.evaluate_fake(path, out)) == loaded.count()
+
+
+def test_edges_records_from_before_the_material_defaults_do_not_resume_under_them(tmp_path):
+  """The `edges` net's own defaults (`suite.parameters.MATERIAL_DEFAULTS`) changed what its
+  protocol cells mean: a folder run before them is refused, not mixed with new episodes."""
+  name = 'static_sphere_paper'
+  out = tmp_path / name
+  out.mkdir()
+  shutil.copy(next(ROOT.glob(f'studies/*/results/{name}')) / results.FILE_NAME,
+              out / results.FILE_NAME)
+  results.import_jsonl(out)
+  loaded = protocol.load(next(ROOT.glob(f'studies/*/protocols/{name}.toml')))
+  with pytest.raises(results.ProtocolChangedError, match=r'net=edges.*other parameters'):
+    results.ResultStore(out, protocol=loaded).__enter__()
 
 
 def test_import_skips_a_torn_last_line_and_refuses_a_bad_one(tmp_path):
@@ -200,7 +214,8 @@ def test_bounded_inputs_refused_before_building(params, message):
 
 def test_a_diverged_row_reports_the_start_of_the_failing_step(monkeypatch):
   specs = [batch.EpisodeSpec.make('static_capture', seed=s, net='edges', controller='pid',
-                                  time_limit_s=1.0, start=s) for s in range(2)]
+                                  time_limit_s=1.0, start=s, physics_timestep_s=0.02)
+           for s in range(2)]
   real_step = batch.mujoco.batch.Batch.step
   calls = {'n': 0}
 

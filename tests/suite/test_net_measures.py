@@ -18,9 +18,10 @@ NEW = ('peak_edge_strain_pct', 'peak_edge_strain_s', 'peak_penetration_mm')
 @pytest.fixture(scope='module')
 def traced():
   """An `edges` PID episode through its first contacts (at 15.5 s), MuJoCo's own edge
-  lengths and target contacts read after every step (on a copy of the state)."""
+  lengths and target contacts read after every step (on a copy of the state); at the paper's
+  20 ms physics step, one per control step, so that every physics step is read here."""
   env = debris_suite.load('static_capture', net='edges', controller='pid', start=17,
-                          time_limit_s=24.0)
+                          time_limit_s=24.0, physics_timestep_s=0.02)
   agent = debris_suite.make_agent(env)
   physics = env.physics
   model = physics.model.ptr
@@ -47,7 +48,23 @@ def test_the_peak_edge_strain_is_mujocos_own_edge_length(traced):
   assert env.task.settings.control_timestep_s == env.physics.model.opt.timestep  # Every step.
   assert metrics['peak_edge_strain_pct'] == pytest.approx(100 * strains.max(), rel=1e-12)
   assert metrics['peak_edge_strain_s'] == pytest.approx(times[strains.argmax()])
-  assert metrics['peak_edge_strain_pct'] > 0.5  # The default `edges` net does stretch.
+  assert metrics['peak_edge_strain_pct'] > 0.1  # Stiff edges at 20 ms still stretch.
+
+
+def test_the_edges_default_takes_two_physics_steps_per_control_step_and_reads_both():
+  """The `edges` net's own defaults (a 10 ms step, the stiff edge constraint): the peak is
+  read after every physics step, so it is at least what a reader of control steps sees."""
+  env = debris_suite.load('static_capture', net='edges', controller='pid', start=17,
+                          time_limit_s=20.0)
+  assert env.physics.model.opt.timestep == 0.01
+  assert list(env.physics.model.eq_solref[0]) == [0.001, 1.0]
+  agent, step, seen = debris_suite.make_agent(env), env.reset(), []
+  while not step.last():
+    step = env.step(agent(step))
+    data = env.physics.data
+    seen.append(float(np.max(data.flexedge_length / env.physics.model.flexedge_length0)) - 1)
+  peak = env.task.metrics()['peak_edge_strain_pct']
+  assert 100 * max(seen) <= peak < 2.0
 
 
 def test_the_peak_penetration_is_the_deepest_contact_and_no_node_passes_through(traced):

@@ -303,7 +303,8 @@ def test_the_traced_capture_conditions_are_the_ones_the_hold_counts():
   """`CaptureLogic.conditions` after a step: the hold grows exactly while all three are met."""
   env = debris_suite.load('static_capture', net='edges', controller='pid',
                           start_direction=(0.0, 0.0, 1.0), start_distance_m=0.5, seed=0,
-                          time_limit_s=20.0, **{'capture.contact_distance_m': None,  # MuJoCo's.
+                          time_limit_s=20.0, physics_timestep_s=0.02,  # One per control step.
+                          **{'capture.contact_distance_m': None,  # MuJoCo's.
                                                'capture.max_satellite_spread_m': 30.0,
                                                'capture.max_relative_speed_m_s': 1.0,
                                                'capture.hold_s': 20.0})
