@@ -32,10 +32,16 @@ from matplotlib.colors import ListedColormap  # noqa: E402
 
 from debris_suite.checks import stability  # noqa: E402
 from debris_suite.entities.net import MATERIALS  # noqa: E402
+from debris_suite.suite.scene import material_scene  # noqa: E402
 
 # The paper's defaults of the swept settings (scene defaults; impact speed: the net at rest).
 DEFAULTS = {'young_pa': 1e4, 'damping': 1e-2, 'timestep_s': 0.02, 'net_mass_kg': 10.0,
             'thrust_n': 20.0, 'impact_speed_m_s': 0.0, 'nodes_per_side': 10}
+
+
+def defaults(material: str) -> dict:
+  """The swept settings' defaults for `material`: its own physics step (`edges`: 10 ms)."""
+  return dict(DEFAULTS, timestep_s=material_scene(material).physics.timestep_s)
 SWEEPS = {
     'young_pa': (1e3, 1e4, 1e5, 1e6, 1e7),
     'damping': (0.0, 1e-3, 1e-2, 1e-1, 1.0),
@@ -71,7 +77,7 @@ class Runner:
     self._cache = {}
 
   def __call__(self, material: str, parameters: dict) -> stability.CellResult:
-    moved = {k: v for k, v in parameters.items() if v != DEFAULTS[k]}
+    moved = {k: v for k, v in parameters.items() if v != defaults(material)[k]}
     key = (material, tuple(sorted(moved.items())))
     if key not in self._cache:
       result = stability.run_cell(material, moved)
@@ -129,7 +135,7 @@ def margin(rows: list, material: str, parameter: str) -> tuple:
     return None, None, False
   largest, first_bad = None, None
   for value, stable in values:
-    if value < DEFAULTS[parameter]:
+    if value < defaults(material)[parameter]:
       continue
     if not stable:
       first_bad = value
@@ -139,11 +145,11 @@ def margin(rows: list, material: str, parameter: str) -> tuple:
 
 
 def margins_table(line_rows: list, map_rows: list) -> list:
-  lines = ['| material | largest stable time step s (default 0.02) | first unstable time step s | '
+  lines = ['| material | default time step s | largest stable time step s | first unstable time step s | '
            "largest stable Young's modulus Pa (default 1e4) | first unstable Young's modulus Pa | "
-           'largest stable time step over the map, per E |', '|---|---|---|---|---|---|']
+           'largest stable time step over the map, per E |', '|---|---|---|---|---|---|---|']
   for material in MATERIALS:
-    cells = []
+    cells = [_format(defaults(material)['timestep_s'])]
     for parameter in ('timestep_s', 'young_pa'):
       if not applies(material, parameter):
         cells += ['n/a (no elasticity)', '-']

@@ -46,7 +46,7 @@ from debris_suite.checks.rig import Rig
 from debris_suite.entities.net import MATERIALS
 from debris_suite.physics import contacts, health
 from debris_suite.physics.dynamics import SpacecraftDynamics
-from debris_suite.suite.scene import SceneSettings
+from debris_suite.suite.scene import SceneSettings, material_scene
 
 STABLE, UNSTABLE = 'stable', 'unstable'
 DIVERGED = 'diverged'
@@ -188,19 +188,22 @@ def _require_parameter(material: str, name: str, value) -> None:
 
 
 def cell_settings(material: str, parameters: Mapping[str, float] | None = None,
-                  base: SceneSettings = SceneSettings()) -> SceneSettings:
+                  base: SceneSettings | None = None) -> SceneSettings:
   """The scene of one cell: `base` with the material and the moved settings.
 
   Args:
     material: Net material, one of `MATERIALS`.
     parameters: Settings to move, name (a key of `PARAMETERS`) -> value in its unit.
-    base: Scene to start from (the paper's defaults).
+    base: Scene to start from; None: the material's defaults (`scene.material_scene`: the
+      paper's, and the `edges` net's own physics step and edge constraint).
 
   Raises:
     ValueError: For an unknown material or parameter, a parameter that does not affect the
       material, or a value out of range; the message names the parameter.
   """
   validation.require_choice('material', material, MATERIALS)
+  if base is None:
+    base = material_scene(material)
   if not isinstance(base, SceneSettings):
     raise ValueError(f'base must be a SceneSettings, got {base!r}')
   parameters = dict(parameters or {})
@@ -322,7 +325,7 @@ class _CellMonitor:
 
 
 def run_cell(material: str, parameters: Mapping[str, float] | None = None, *,
-             base: SceneSettings = SceneSettings(), phases: Phases = Phases(),
+             base: SceneSettings | None = None, phases: Phases = Phases(),
              limits: StabilityLimits = StabilityLimits(),
              disturbance: Disturbance | None = None) -> CellResult:
   """Runs one cell's wrap-then-coast scenario and classifies it stable or unstable.

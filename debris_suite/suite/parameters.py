@@ -48,6 +48,7 @@ from debris_suite.jsondata import jsonable
 from debris_suite.entities import debris as debris_lib
 from debris_suite.entities.net import NetSettings
 from debris_suite.suite import composer_task, starts
+from debris_suite.suite import scene as scene_lib
 from debris_suite.suite import guidance as guidance_presets
 from debris_suite.suite.composer_task import TaskSettings
 from debris_suite.suite.scene import SceneSettings
@@ -100,23 +101,15 @@ DEFAULTS = {
 }
 
 
-# A net material's own defaults, over DEFAULTS (parameter names as `load` takes them): what a
-# parameter left out means for that material. The `edges` net is inextensible, and MuJoCo's
-# constraint defaults at the paper's 20 ms step let its worst edge stretch 3.8 % (median, PID)
-# through a capture; the knee of its work-precision front within 1.5x the wall time
-# (studies/net_stretch/results/front.md) is a stiff edge constraint (1 ms, solimp
-# 0.999-0.9999) at a 10 ms physics step, two per 20 ms control step. A SceneSettings built
-# by hand keeps the dataclasses' defaults; records made before this table name none of its
-# dotted fields and read back as what they ran (`evaluation.record_names`).
-MATERIAL_DEFAULTS = {
-    'edges': {'physics_timestep_s': 0.01, 'net.edge_timeconst_s': 0.001,
-              'net.edge_impedance_min': 0.999, 'net.edge_impedance_max': 0.9999},
-}
-
-
 def material_defaults(material) -> dict:
-  """The parameters net `material` defaults otherwise than DEFAULTS (empty for most)."""
-  return dict(MATERIAL_DEFAULTS.get(material, {})) if isinstance(material, str) else {}
+  """The parameters net `material` defaults otherwise than DEFAULTS, by the names `load`
+  takes (`scene.MATERIAL_DEFAULTS`, short names for fields that have one; empty for most).
+  Records made before a material had its own defaults name none of its dotted fields and
+  read back as what they ran (`evaluation.record_names`)."""
+  if not isinstance(material, str):
+    return {}
+  return {_ALIAS_OF.get(dotted, dotted): value
+          for dotted, value in scene_lib.MATERIAL_DEFAULTS.get(material, {}).items()}
 
 
 @dataclasses.dataclass(frozen=True)

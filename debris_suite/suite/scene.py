@@ -124,6 +124,33 @@ class SceneSettings:
                        "'discrete'")
 
 
+# A net material's own defaults, over the dataclasses' (dotted scene fields): what a field
+# left unset means for that material, in every path that builds a scene for one
+# (`material_scene`; `suite.parameters` for `load`, the CLI and protocols). The `edges` net is
+# inextensible, and MuJoCo's constraint defaults at the paper's 20 ms step let its worst edge
+# stretch 3.8 % (median, PID) through a capture; the knee of its work-precision front within
+# 1.5x the wall time per episode (`studies/net_stretch/results/front.md`) is a stiff edge
+# constraint (1 ms, solimp 0.999-0.9999) at a 10 ms physics step, two per 20 ms control step.
+MATERIAL_DEFAULTS = {
+    'edges': {'physics.timestep_s': 0.01, 'net.edge_timeconst_s': 0.001,
+              'net.edge_impedance_min': 0.999, 'net.edge_impedance_max': 0.9999},
+}
+
+
+def material_scene(material: str, base: SceneSettings = SceneSettings()) -> SceneSettings:
+  """`base` with net `material` and that material's own defaults (`MATERIAL_DEFAULTS`).
+
+  Raises:
+    ValueError: For an unknown material (named).
+  """
+  groups = {'net': {'material': material}}
+  for dotted, value in MATERIAL_DEFAULTS.get(material, {}).items():
+    group, _, field = dotted.partition('.')
+    groups.setdefault(group, {})[field] = value
+  return dataclasses.replace(base, **{group: dataclasses.replace(getattr(base, group), **fields)
+                                      for group, fields in groups.items()})
+
+
 class SpaceArena(composer.Arena):
   """Empty space: no gravity (orbital forces are applied explicitly), no floor."""
 

@@ -34,3 +34,23 @@ def test_a_rerun_that_differs_says_how():
 def test_the_spec_of_a_record_has_its_id():
   record = results.read(SCREEN)[0]
   assert reproduce.spec_of(record).id == record['id']
+
+
+def test_an_edges_record_from_before_its_material_defaults_reruns_what_it_ran():
+  """The `edges` net gained its own defaults (a 10 ms step, a stiff edge constraint); a
+  record made before names none of them and reads back as the 20 ms, MuJoCo-default net it
+  ran, while a record made since is read as it is."""
+  old = next(r for r in results.read(ROOT / 'studies/paper_fidelity/results/static_sphere_paper')
+             if r['params']['net'] == 'edges')
+  assert 'net.edge_timeconst_s' not in old['params']
+  params = reproduce.translated(old)['params']
+  assert (params['physics_timestep_s'], params['net.edge_timeconst_s'],
+          params['net.edge_impedance_min'], params['net.edge_impedance_max']) == (
+              0.02, 0.02, 0.9, 0.95)
+  assert reproduce.check_settings(old) == []
+  assert reproduce.spec_of(old).settings()[0].physics.timestep_s == 0.02
+  bare = dict(old, params={k: v for k, v in old['params'].items()
+                           if k != 'physics_timestep_s'})
+  assert reproduce.translated(bare)['params']['physics_timestep_s'] == 0.02  # Stored settings.
+  new = results.read(ROOT / 'studies/net_stretch/results/edges_front_10ms')[0]
+  assert reproduce.translated(new)['params'] == new['params']

@@ -208,3 +208,26 @@ def test_net_distance_to_the_target_surface_follows_its_boxes_and_attitude():
   distance = logic.net_distance(qpos)[0]
   assert distance < 1.9  # The array came closer than the bus.
   np.testing.assert_allclose(distance, reference, atol=1e-6)
+
+
+def test_a_material_s_own_defaults_are_one_table_for_load_and_for_scenes_built_by_hand():
+  """`scene.MATERIAL_DEFAULTS`: `load`'s parameters and `material_scene` give one scene; the
+  `edges` net takes two 10 ms physics steps per control step and the stiff edge constraint,
+  the other materials the dataclasses' defaults."""
+  from debris_suite.suite import parameters, scene as scene_lib
+  for material in ('edges', 'shell', 'elasticity'):
+    built = parameters.build('static_capture', {'net': material})
+    assert built.scene == scene_lib.material_scene(material)
+    assert built.canonical == ({} if material == 'shell' else {'net': material})
+  edges = scene_lib.material_scene('edges')
+  assert (edges.physics.timestep_s, edges.net.edge_timeconst_s,
+          edges.net.edge_impedance_min, edges.net.edge_impedance_max) == (0.01, 0.001, 0.999,
+                                                                          0.9999)
+  assert scene_lib.material_scene('shell') == scene_lib.SceneSettings()
+  # A parameter given says what it says, and names itself in the id.
+  paper_step = parameters.build('static_capture', {'net': 'edges', 'physics_timestep_s': 0.02})
+  assert paper_step.scene.physics.timestep_s == 0.02
+  assert paper_step.scene.net.edge_timeconst_s == 0.001
+  assert paper_step.canonical == {'net': 'edges', 'physics_timestep_s': 0.02}
+  with pytest.raises(ValueError, match='net.material'):
+    scene_lib.material_scene('rope')
