@@ -8,7 +8,8 @@ environment (one episode at a time, as `debris-suite run`) and through the batch
 in one batch, one thread, as a sweep), settings interleaved round by round so all see the same
 machine; the best round of each is kept. The figure is control steps per wall second (a control
 step is 20 ms of simulated time at every setting), so a setting's wall time per simulated
-second against the default's is the ratio of the rates.
+second against the reference's (the `edges` net before it had its own defaults) is the ratio
+of the rates.
 
 Run: `python benchmarks/edge_front.py [--episodes 4] [--seconds 40] [--rounds 3]`.
 Writes `benchmarks/results/edge_front.{md,jsonl}`.
@@ -30,10 +31,15 @@ from debris_suite.runners.episode import run_episode
 STIFF = {'net.edge_timeconst_s': 0.001, 'net.edge_impedance_min': 0.999,
          'net.edge_impedance_max': 0.9999}
 CONTROL_TIMESTEP_S = 0.02
-# The front's settings, by name (studies/net_stretch/front.py reads the same names).
+# The front's settings, by name (studies/net_stretch/front.py reads the same names), each
+# spelled out whatever today's defaults: `mujoco_20ms` is the `edges` net before it had its
+# own defaults (MuJoCo's constraint defaults at the paper's 20 ms step), the reference of
+# every ratio; `stiff_10ms` is its default since (`scene.MATERIAL_DEFAULTS`).
+REFERENCE = 'mujoco_20ms'
 SETTINGS = {
-    'default': {},
-    'stiff_20ms': dict(STIFF),
+    REFERENCE: {'physics_timestep_s': 0.02, 'net.edge_timeconst_s': 0.02,
+                'net.edge_impedance_min': 0.9, 'net.edge_impedance_max': 0.95},
+    'stiff_20ms': {**STIFF, 'physics_timestep_s': 0.02},
     'stiff_10ms': {**STIFF, 'physics_timestep_s': 0.01},
     'stiff_5ms': {**STIFF, 'physics_timestep_s': 0.005},
     'stiff_2p5ms': {**STIFF, 'physics_timestep_s': 0.0025},
@@ -58,7 +64,7 @@ def _batch(specs):
   start = time.perf_counter()
   outcomes = list(batch.run(specs, nsim=len(specs), nthread=1))
   physics_steps = sum(o.steps for o in outcomes)  # The batch runner counts physics steps.
-  timestep_s = dict(specs[0].params).get('physics_timestep_s', CONTROL_TIMESTEP_S)
+  timestep_s = specs[0].settings()[0].physics.timestep_s
   return physics_steps * timestep_s / CONTROL_TIMESTEP_S / (time.perf_counter() - start)
 
 
@@ -83,14 +89,15 @@ def main():
     for runner, _ in runners:
       best = max(rates[(name, runner)])
       row[runner] = {'steps_per_s': best,
-                     'wall_ratio': max(rates[('default', runner)]) / best}
+                     'wall_ratio': max(rates[(REFERENCE, runner)]) / best}
     rows.append(row)
   lines = ['# What a stiffer `edges` net costs', '',
            f'Made by `{command}` on {os.cpu_count()} cores: control steps (20 ms) per wall '
            f'second, {args.episodes} episodes of {args.seconds:g} simulated s per setting '
            '(the `edges` net, `paper`, PID and SMC alternating, starts 0, 10, ...), '
            'interleaved round by round, the best round of each; the ratio is the wall time '
-           'per simulated second against the default\'s.', '',
+           f'per simulated second against `{REFERENCE}`\'s (the `edges` net before it had its '
+           'own defaults; `stiff_10ms` is its default since).', '',
            '| setting | overrides | composer, steps/s | ratio | batch (1 thread), steps/s '
            '| ratio |', '|---|---|---|---|---|---|']
   for row in rows:

@@ -268,8 +268,8 @@ def figure(line_rows: list, map_rows: list, path: pathlib.Path) -> None:
   for axis, material in zip(axes[1], MAP_MATERIALS):
     _map_panel(axis, [row for row in map_rows if row['material'] == material], material)
   _legend(axes[1][2])
-  fig.suptitle('Numerical stability of the capture scene (defaults: dt 20 ms, E 10 kPa, '
-               'damping 1e-2 s, 20 N, 10 kg net of 10 x 10)')
+  fig.suptitle('Numerical stability of the capture scene (defaults: dt 20 ms, edges 10 ms, '
+               'E 10 kPa, damping 1e-2 s, 20 N, 10 kg net of 10 x 10)')
   fig.tight_layout()
   fig.savefig(path, dpi=110)
   plt.close(fig)
@@ -358,8 +358,9 @@ def main():
            f'or coast kinetic energy (barycentric) > {limits.energy_growth_factor:g} x its '
            f'largest value in the first {limits.settle_s:g} s of the coast + '
            f'{limits.energy_floor_j:g} J (energy growth). Defaults: discrete integrator, '
-           'Newton, dt 20 ms, E 10 kPa, damping 1e-2 s, 10 kg net of 10 x 10 nodes, 350 kg '
-           'satellites at 20 N, net at rest.', '', '## Margins of the defaults', '']
+           'Newton, dt 20 ms (`edges`: 10 ms and its stiff edge constraint, '
+           '`suite.scene.MATERIAL_DEFAULTS`), E 10 kPa, damping 1e-2 s, 10 kg net of 10 x 10 '
+           'nodes, 350 kg satellites at 20 N, net at rest.', '', '## Margins of the defaults', '']
   lines += margins_table(line_rows, map_rows)
   lines += ['', '## Unstable cells', ''] + unstable_list(line_rows, map_rows)
   lines += ['', '## One setting at a time', '',

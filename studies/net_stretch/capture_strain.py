@@ -47,9 +47,15 @@ FIXED = {'net': 'edges', 'guidance': 'paper', 'time_limit_s': 600.0, 'start_dist
 # step (4 per control step; protocols/edges_stiff_5ms.toml runs its rates).
 _STIFF = {'physics.disable_flags': ['refsafe'], 'net.edge_impedance_min': 0.999,
           'net.edge_impedance_max': 0.9999}
+# MuJoCo's constraint defaults, the `edges` net's before it had its own (a stiff constraint at
+# 10 ms, `suite.scene.MATERIAL_DEFAULTS`): every setting below spells out its step and
+# constraint, so that it runs what it ran. (refsafe off changes no edge row under the discrete
+# integrator; it is kept as the settings ran.)
+_MUJOCO = {'physics_timestep_s': 0.02, 'net.edge_timeconst_s': 0.02,
+           'net.edge_impedance_min': 0.9, 'net.edge_impedance_max': 0.95}
 SETTINGS = {
-    'default': {},
-    'stiff_20ms': {**_STIFF, 'net.edge_timeconst_s': 0.0005},
+    'default': dict(_MUJOCO),
+    'stiff_20ms': {**_STIFF, 'net.edge_timeconst_s': 0.0005, 'physics_timestep_s': 0.02},
     # Run with the capture hold of 200 physics steps it had then (1 s at 5 ms), as the
     # edges_stiff_5ms protocol it is checked against.
     'stiff_5ms': {**_STIFF, 'net.edge_timeconst_s': 0.001, 'physics_timestep_s': 0.005,
@@ -57,7 +63,7 @@ SETTINGS = {
     # What the step does and what the constraint does, apart (the paper's 4 s hold): the
     # stiff constraint of stiff_5ms at half its step, and the default constraint at 5 ms.
     'stiff_2p5ms': {**_STIFF, 'net.edge_timeconst_s': 0.001, 'physics_timestep_s': 0.0025},
-    'default_5ms': {'physics_timestep_s': 0.005},
+    'default_5ms': {**_MUJOCO, 'physics_timestep_s': 0.005},
 }
 THRESHOLDS = (0.001, 0.01)  # Strains whose share of steps the table reports: 0.1 %, 1 %.
 
