@@ -155,6 +155,41 @@ def front_lines() -> list:
   return lines
 
 
+LABELS = {'mujoco_20ms': 'before (MuJoCo\'s constraint)', 'stiff_20ms': 'stiff constraint',
+          'stiff_10ms': 'stiff constraint, **the default now**', 'stiff_5ms': 'stiff constraint',
+          'stiff_2p5ms': 'stiff constraint'}
+
+
+def _figure(value: float) -> str:
+  return f'{value:.3f}' if value < 0.1 else f'{value:.2f}'
+
+
+def readme_block() -> list:
+  """The study README's table between `<!-- front -->` and `<!-- /front -->`."""
+  bench, _ = _bench()
+  sources = _sources()
+  base = _base_outcomes(BASE)
+  default_length = statistics.mean(
+      length for _, _, length in sources['mujoco_20ms'][0].values())
+  lines = ['| setting | physics step | peak strain PID, median / largest % | SMC | within 0.1 % '
+           '| captured | flips to capture / to failure, p | wall / episode |',
+           '|---|---|---|---|---|---|---|---|']
+  for name, (rows, _) in sources.items():
+    cells = []
+    for controller in ('pid', 'smc'):
+      strains = [s for (c, _), (s, _, _) in rows.items() if c == controller]
+      cells.append(f'{_figure(statistics.median(strains))} / {_figure(max(strains))}')
+    to_capture, to_failure, p = paired(base, {k: c for k, (_, c, _) in rows.items()})
+    length = statistics.mean(length for _, _, length in rows.values())
+    per_episode = bench[name]['composer']['wall_ratio'] * length / default_length
+    flips = 'base' if name == 'mujoco_20ms' else f'{to_capture} / {to_failure}, {p:.2f}'
+    lines.append(f'| {LABELS[name]} | {PHYSICS_STEP_MS[name]:g} ms | {cells[0]} | {cells[1]} | '
+                 f'{sum(s <= 0.1 for s, _, _ in rows.values())} of {len(rows)} | '
+                 f'{sum(c for _, c, _ in rows.values())} of {len(rows)} | {flips} | '
+                 f'{per_episode:.2f} |')
+  return lines
+
+
 def main():
   lines = front_lines()
   (RESULTS / 'front.md').write_text('\n'.join(lines) + '\n', encoding='utf-8')

@@ -25,3 +25,15 @@ def test_the_paired_test_counts_each_direction_and_gives_the_exact_p():
   assert front.paired(base, base) == (0, 0, 1.0)
   many = {(c, s): False for c in ('pid', 'smc') for s in range(10)}
   assert front.paired(many, {k: True for k in many})[2] == pytest.approx(2 * 0.5 ** 20)
+
+
+def test_the_study_readme_quotes_the_front():
+  text = (ROOT / 'studies' / 'net_stretch' / 'README.md').read_text()
+  block = text.split('<!-- front -->\n')[1].split('\n<!-- /front -->')[0]
+  assert block.splitlines() == front.readme_block()
+  bench, _ = front._bench()  # pylint: disable=protected-access
+  for runner in ('composer', 'batch, 1 thread'):
+    assert f"{bench['stiff_10ms'][runner]['wall_ratio']:.2f}x" in text
+  committed = (ROOT / 'studies' / 'net_stretch' / 'results' / 'front.md').read_text()
+  pooled = committed.split('is `stiff_10ms`: ')[1].split(' %')[0]
+  assert f'to {float(pooled):.2f} % pooled' in text
