@@ -23,10 +23,9 @@ import os
 import time
 
 import _output
+import throughput
 
-import debris_suite
 from debris_suite.runners import batch
-from debris_suite.runners.episode import run_episode
 
 STIFF = {'net.edge_timeconst_s': 0.001, 'net.edge_impedance_min': 0.999,
          'net.edge_impedance_max': 0.9999}
@@ -52,14 +51,6 @@ def _specs(settings, episodes, seconds):
                                  start=10 * k, **settings) for k in range(episodes)]
 
 
-def _composer(specs):
-  steps, start = 0, time.perf_counter()
-  for spec in specs:
-    env = debris_suite.load(spec.task, seed=spec.seed, **dict(spec.params))
-    steps += run_episode(env, debris_suite.make_agent(env)).steps
-  return steps / (time.perf_counter() - start)
-
-
 def _batch(specs):
   start = time.perf_counter()
   outcomes = list(batch.run(specs, nsim=len(specs), nthread=1))
@@ -74,7 +65,8 @@ def main():
   parser.add_argument('--seconds', type=float, default=40.0, help='simulated s per episode')
   parser.add_argument('--rounds', type=int, default=3)
   args = parser.parse_args()
-  runners = (('composer', _composer), ('batch, 1 thread', _batch))
+  runners = (('composer', throughput._composer),  # pylint: disable=protected-access
+             ('batch, 1 thread', _batch))
   rates = {(name, runner): [] for name in SETTINGS for runner, _ in runners}
   for _ in range(args.rounds):
     for name, settings in SETTINGS.items():

@@ -3,11 +3,14 @@ that hold its output to what is committed."""
 
 import importlib.util
 import pathlib
+import sys
 
 
 def load(path: pathlib.Path, name: str | None = None):
-  """The module in the file `path` (named `name`, default its stem), executed once."""
+  """The module in the file `path` (named `name`, default its stem), executed once and
+  entered in `sys.modules` (which dataclasses and pickling look the module up in)."""
   spec = importlib.util.spec_from_file_location(name or path.stem, path)
   module = importlib.util.module_from_spec(spec)
+  sys.modules[spec.name] = module
   spec.loader.exec_module(module)
   return module
