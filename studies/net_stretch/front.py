@@ -29,6 +29,9 @@ Outcomes: each setting's captures against the committed base's on the same 40 ep
 and an exact McNemar p (two-sided binomial on the discordant pairs); beside them the base's
 own 1 um replicate (`static_sphere_paper_r1`), the chaos band on the same starts.
 
+Tumbling: the new default through `protocols/edges_default_tumbling.toml`, paired with the
+committed `tumbling_paper` episodes of the net before its own defaults.
+
 Run: `python studies/net_stretch/front.py` -> `results/front.md`.
 """
 
@@ -47,6 +50,7 @@ HERE = pathlib.Path(__file__).parent
 RESULTS = HERE / 'results'
 BENCH = HERE.parents[1] / 'benchmarks' / 'results' / 'edge_front.jsonl'
 BASE = HERE.parents[1] / 'studies' / 'paper_fidelity' / 'results' / 'static_sphere_paper'
+TUMBLING_BASE = HERE.parents[1] / 'studies' / 'tumbling' / 'results' / 'tumbling_paper'
 BUDGET = 1.5
 PHYSICS_STEP_MS = {'mujoco_20ms': 20, 'stiff_20ms': 20, 'stiff_10ms': 10, 'stiff_5ms': 5,
                    'stiff_2p5ms': 2.5}
@@ -192,6 +196,52 @@ def front_lines() -> list:
   return lines
 
 
+def _tumbling_key(record):
+  params = record['params']
+  return (params['controller'], params['spin_deg_s'], params['alpha_deg'], params['beta_deg'])
+
+
+def _tumbling_rows():
+  """Per controller: (episodes, peak strains, captured, base captured, paired flips)."""
+  new = {_tumbling_key(r): r['metrics'] for r in results.read(RESULTS / 'edges_default_tumbling')}
+  base = {_tumbling_key(r): r['metrics']['captured'] for r in results.read(TUMBLING_BASE)
+          if r['params']['net'] == 'edges' and _tumbling_key(r) in new}
+  for controller in ('pid', 'smc'):
+    keys = [k for k in new if k[0] == controller]
+    yield (controller, len(keys), [new[k]['peak_edge_strain_pct'] for k in keys],
+           sum(new[k]['captured'] for k in keys), sum(base[k] for k in keys),
+           paired({k: base[k] for k in keys}, {k: new[k]['captured'] for k in keys}))
+
+
+def tumbling_readme_block() -> list:
+  """The study README's table between `<!-- tumbling -->` and `<!-- /tumbling -->`."""
+  lines = ['| controller | peak strain median / largest % | within 0.1 % | captured, new / '
+           'before | flips to capture / to failure, p |', '|---|---|---|---|---|']
+  for controller, count, strains, captured, before, (up, down, p) in _tumbling_rows():
+    lines.append(f'| {controller.upper()} | {_spread(strains, "{:.3f}".format)} | '
+                 f'{sum(s <= 0.1 for s in strains)} of {count} | {captured} / {before} | '
+                 f'{up} / {down}, {p:.2f} |')
+  return lines
+
+
+def tumbling_lines() -> list:
+  """The new default through the tumbling sample (`protocols/edges_default_tumbling.toml`),
+  paired with the committed `tumbling_paper` run of the net before its own defaults."""
+  lines = ['', '## Tumbling: the `edges` default through 48 tumbling captures', '',
+           '`protocols/edges_default_tumbling.toml` (spin 1, 2, 3 deg/s x alpha 30, 60 deg x 4 '
+           'beta x PID and SMC, `paper`) against the same episodes of the committed '
+           '`studies/tumbling/results/tumbling_paper` (the net before its own defaults; its '
+           'records predate the strain).', '',
+           '| controller | episodes | peak strain median / largest % | within 0.1 % | captured '
+           '| base captured | flips to capture / to failure, McNemar p |',
+           '|---|---|---|---|---|---|---|']
+  for controller, count, strains, captured, before, (up, down, p) in _tumbling_rows():
+    lines.append(f'| {controller} | {count} | {_spread(strains, "{:.3f}".format)} | '
+                 f'{sum(s <= 0.1 for s in strains)} | {captured} | {before} | '
+                 f'{up} / {down}, {p:.2f} |')
+  return lines
+
+
 LABELS = {'mujoco_20ms': 'before (MuJoCo\'s constraint)', 'stiff_20ms': 'stiff constraint',
           'stiff_10ms': 'stiff constraint, **the default now**', 'stiff_5ms': 'stiff constraint',
           'stiff_2p5ms': 'stiff constraint'}
@@ -219,7 +269,7 @@ def readme_block() -> list:
 
 
 def main():
-  lines = front_lines()
+  lines = front_lines() + tumbling_lines()
   (RESULTS / 'front.md').write_text('\n'.join(lines) + '\n', encoding='utf-8')
   print('\n'.join(lines))
 
