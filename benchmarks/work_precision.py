@@ -46,6 +46,7 @@ import numpy as np
 from debris_suite.checks import open_loop
 from debris_suite.runners import batch
 from debris_suite.suite import registry
+from debris_suite.suite.scene import material_scene
 
 DEFAULT = dict(physics_timestep_s=0.02, integrator='discrete', solver='Newton',
                solver_iterations=100, solver_tolerance=1e-8, cone='pyramidal', nodes=10,
@@ -76,12 +77,20 @@ CAPTURE_START = (0.0, 0.0, 1.0)
 NOISE_START = (5e-9 / 5.0, 0.0, 1.0)  # Tilts the start ray by 1e-9 rad: ~5 nm at 5 m.
 
 
-def _params(change: dict) -> dict:
-  return {k: v for k, v in dict(DEFAULT, **change).items() if DEFAULT.get(k) != v or k == 'nodes'}
+def _defaults(material: str) -> dict:
+  """DEFAULT for `material`: its own physics step (`edges`: 10 ms, `scene.MATERIAL_DEFAULTS`;
+  the registry fills in its edge constraint)."""
+  return dict(DEFAULT, physics_timestep_s=material_scene(material).physics.timestep_s)
+
+
+def _params(change: dict, material: str = 'shell') -> dict:
+  defaults = _defaults(material)
+  return {k: v for k, v in dict(defaults, **change).items()
+          if defaults.get(k) != v or k == 'nodes'}
 
 
 def _run_drop(material: str, change: dict) -> dict:
-  params = dict(_params(change), net=material)
+  params = dict(_params(change, material), net=material)
   # No controller runs here; a control step no shorter than the physics step keeps the
   # registry's whole-multiple check satisfied at 40 ms.
   params['control_timestep_s'] = max(0.02, params.get('physics_timestep_s', 0.02))
@@ -291,6 +300,7 @@ def _measure(scenario, families, store, noise) -> list:
     noise: Capture scenario name -> the noise floor's errors; this scenario's is added.
   """
   name, runner, errors_of, _ = scenario
+  material = name.split('/')[1] if name.startswith('drop/') else 'shell'
   default = store.get(f'{name}/default', lambda: runner({}))
   references = {None: store.get(f'{name}/reference', lambda: runner(REFERENCE))}
   scenario_families = {k: v for k, v in families.items() if k not in SKIPPED.get(name, ())}
@@ -307,12 +317,12 @@ def _measure(scenario, families, store, noise) -> list:
   for family, changes in scenario_families.items():
     reference = references.get(family, references[None])
     for change in changes:
-      if _params(change) == _params({}):
+      if _params(change, material) == _params({}, material):
         row = default
       else:
         row = store.get(f'{name}/{family}/{_label(change)}', lambda c=change: runner(c))
       table.append(TableRow(name, family, _label(change), row, errors_of(row, reference),
-                            _params(change) == _params({})))
+                            _params(change, material) == _params({}, material)))
   return table
 
 
