@@ -19,7 +19,7 @@ import pytest
 
 from debris_suite.checks import open_loop, stability
 from debris_suite.entities.net import MATERIALS, NetSettings
-from debris_suite.suite.scene import PhysicsSettings, SceneSettings
+from debris_suite.suite.scene import PhysicsSettings, SceneSettings, material_scene
 
 # Largest edge stretch allowed: inextensible edges hold to a few percent even next to the
 # 350 kg corners; the 11 kPa membrane stretches by design.
@@ -68,10 +68,11 @@ def _envisat_id(physics):
 @pytest.mark.slow
 @pytest.mark.parametrize('material', MATERIALS)
 def test_classifies_the_default_cell_stable(material):
-  result = stability.run_cell(material)  # 10 x 10 net, 20 s wrap + 10 s coast at 20 ms.
+  result = stability.run_cell(material)  # 10 x 10 net, 20 s wrap + 10 s coast.
   assert result.status == stability.STABLE, result.detail
   assert result.reason is None and result.trouble_s is None and result.detail == ''
-  assert result.steps == 1500 and result.simulated_s == pytest.approx(30.0)
+  step_s = material_scene(material).physics.timestep_s  # The material's own (edges: 10 ms).
+  assert result.steps == round(30.0 / step_s) and result.simulated_s == pytest.approx(30.0)
   assert result.first_contact_s is not None  # It did hit Envisat.
   assert 0 < result.max_penetration_m < 0.1
   assert result.max_strain < 0.5
