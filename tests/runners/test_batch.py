@@ -9,6 +9,7 @@ import pytest
 import debris_suite
 from debris_suite.runners import batch
 from debris_suite.runners.episode import run_episode
+from debris_suite.suite import composer_task
 
 
 def _composer(spec):
@@ -44,7 +45,9 @@ def test_batch_metrics_equal_the_composer_environment_bit_for_bit():
     assert outcome.status == 'done'
     assert outcome.metrics == reference.metrics, spec.id
     assert outcome.metrics['peak_edge_strain_pct'] is not None  # The net's measures too.
-    assert outcome.steps == reference.steps
+    scene, task = spec.settings()  # Records count physics steps, the dm_env loop control steps.
+    assert outcome.steps == reference.steps * composer_task.physics_steps_per_control_step(
+        task.control_timestep_s, scene.physics.timestep_s)
     captured += reference.metrics['captured']
   assert captured >= 2  # The comparison covers episodes that end on capture.
 

@@ -273,11 +273,18 @@ FIRST_READING = {'fsm.envelop_spread_m': None, 'fsm.envelop_speed_m_s': None,
                  'pid.anti_windup': False, 'capture.contact_distance_m': None}
 
 
+# The `edges` net before it had its own defaults (MuJoCo's constraint at 20 ms): an episode
+# known to bounce and come back, which tests the retry, not the net.
+MUJOCO_EDGES = {'physics_timestep_s': 0.02, 'net.edge_timeconst_s': 0.02,
+                'net.edge_impedance_min': 0.9, 'net.edge_impedance_max': 0.95}
+
+
 @pytest.mark.slow
 def test_a_lost_contact_is_retried():
   """From 5 m above, the edges net bounces off the bus once and comes back (a retry)."""
   env = debris_suite.load('static_capture', net='edges', controller='pid',
-                          start_direction=(0.0, 0.0, 1.0), seed=0, **FIRST_READING)
+                          start_direction=(0.0, 0.0, 1.0), seed=0, **FIRST_READING,
+                          **MUJOCO_EDGES)
   result = run_episode(env, debris_suite.make_agent(env), record_phases=True)
   changes = [b for a, b in zip(result.phases, result.phases[1:]) if a != b]
   assert changes.count(fsm.CAPTURING) >= 2  # Captured, lost, captured again.
