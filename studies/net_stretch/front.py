@@ -213,6 +213,29 @@ def _tumbling_rows():
            paired({k: base[k] for k in keys}, {k: new[k]['captured'] for k in keys}))
 
 
+def _net_rows():
+  """Per (net, controller) at the defaults: (episodes, peak strains %, penetrations mm)."""
+  folders = {'edges': ['edges_front_10ms'], 'shell': ['nets_strain_sample'],
+             'elasticity': ['nets_strain_sample']}
+  for net, names in folders.items():
+    records = [r for name in names for r in results.read(RESULTS / name)
+               if r['params']['net'] == net]
+    for controller in ('pid', 'smc'):
+      chosen = [r['metrics'] for r in records if r['params']['controller'] == controller]
+      yield (net, controller, len(chosen), [m['peak_edge_strain_pct'] for m in chosen],
+             [m['peak_penetration_mm'] for m in chosen])
+
+
+def nets_block() -> list:
+  """Every net at its defaults: the study README's `<!-- nets -->` table and front.md's."""
+  lines = ['| net | controller | episodes | peak edge strain median / largest % | within 0.1 % '
+           '| deepest penetration median / largest mm |', '|---|---|---|---|---|---|']
+  for net, controller, count, strains, depths in _net_rows():
+    lines.append(f'| {net} | {controller.upper()} | {count} | {_spread(strains, _figure)} | '
+                 f'{sum(s <= 0.1 for s in strains)} | {_spread(depths, "{:.1f}".format)} |')
+  return lines
+
+
 def tumbling_readme_block() -> list:
   """The study README's table between `<!-- tumbling -->` and `<!-- /tumbling -->`."""
   lines = ['| controller | peak strain median / largest % | within 0.1 % | captured, new / '
@@ -268,8 +291,17 @@ def readme_block() -> list:
   return lines
 
 
+def all_lines() -> list:
+  """The whole of `results/front.md`."""
+  return (front_lines() + tumbling_lines() +
+          ['', '## Every net at its defaults', '',
+           'The unbiased sample (every 10th start x PID and SMC, static, `paper`): `edges` from '
+           '`edges_front_10ms` (its default), `shell` and `elasticity` from '
+           '`nets_strain_sample`.', ''] + nets_block())
+
+
 def main():
-  lines = front_lines() + tumbling_lines()
+  lines = all_lines()
   (RESULTS / 'front.md').write_text('\n'.join(lines) + '\n', encoding='utf-8')
   print('\n'.join(lines))
 

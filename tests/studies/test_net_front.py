@@ -13,7 +13,7 @@ front = load(ROOT / 'studies' / 'net_stretch' / 'front.py')
 
 def test_the_committed_front_is_what_the_records_and_the_bench_give():
   committed = (ROOT / 'studies' / 'net_stretch' / 'results' / 'front.md').read_text()
-  assert committed == '\n'.join(front.front_lines() + front.tumbling_lines()) + '\n'
+  assert committed == '\n'.join(front.all_lines()) + '\n'
 
 
 def test_the_paired_test_counts_each_direction_and_gives_the_exact_p():
@@ -30,7 +30,7 @@ def test_the_paired_test_counts_each_direction_and_gives_the_exact_p():
 def test_the_study_readme_quotes_the_front():
   text = (ROOT / 'studies' / 'net_stretch' / 'README.md').read_text()
   for marker, lines in (('front', front.readme_block()),
-                        ('tumbling', front.tumbling_readme_block())):
+                        ('tumbling', front.tumbling_readme_block()), ('nets', front.nets_block())):
     block = text.split(f'<!-- {marker} -->\n')[1].split(f'\n<!-- /{marker} -->')[0]
     assert block.splitlines() == lines
   bench, _ = front._bench()  # pylint: disable=protected-access
