@@ -8,8 +8,9 @@ import sys
 
 def load(path: pathlib.Path, name: str | None = None):
   """The module in the file `path` (named `name`, default its stem), executed once and
-  entered in `sys.modules` (which dataclasses and pickling look the module up in)."""
-  spec = importlib.util.spec_from_file_location(name or path.stem, path)
+  entered in `sys.modules` (where dataclasses look their module up) under `script_` + its
+  name, which no test package shadows (a bench named like a test folder would)."""
+  spec = importlib.util.spec_from_file_location(f'script_{name or path.stem}', path)
   module = importlib.util.module_from_spec(spec)
   sys.modules[spec.name] = module
   spec.loader.exec_module(module)
