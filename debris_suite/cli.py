@@ -282,17 +282,17 @@ def _evaluate_command(args) -> int:
   return 0
 
 
+# `evaluate`'s flags with a default: the parser's defaults, which a resume command leaves out.
+EVALUATE_DEFAULTS = {'backend': 'local', 'nsim': 32, 'threads': 0, 'chunk': 16}
+
+
 def _resume_command(args, out) -> list:
   """The evaluate command that goes on where this one stops (the folder made explicit)."""
   command = ['debris-suite', 'evaluate', str(args.protocol), '--out', str(out)]
-  for flag, value, default in (('--guidance', args.guidance, None),
-                               ('--agent', args.agent, None),
-                               ('--backend', args.backend, 'local'),
-                               ('--address', args.address, None),
-                               ('--nsim', args.nsim, 32), ('--threads', args.threads, 0),
-                               ('--chunk', args.chunk, 16)):
-    if value != default:
-      command += [flag, str(value)]
+  for name in ('guidance', 'agent', 'backend', 'address', 'nsim', 'threads', 'chunk'):
+    value = getattr(args, name)
+    if value != EVALUATE_DEFAULTS.get(name):
+      command += [f'--{name}', str(value)]
   return command
 
 
@@ -513,12 +513,15 @@ def _add_evaluate_parser(commands) -> None:
   evaluate.add_argument('--guidance', choices=tuple(GUIDANCE_PRESETS),
                         help='run the protocol under this guidance preset instead of its own '
                              '(results and ids under NAME_GUIDANCE)')
-  evaluate.add_argument('--backend', choices=('local', 'ray', 'warp'), default='local')
+  evaluate.add_argument('--backend', choices=('local', 'ray', 'warp'),
+                        default=EVALUATE_DEFAULTS['backend'])
   evaluate.add_argument('--address', help='Ray cluster address (default: start Ray here)')
-  evaluate.add_argument('--nsim', type=int, default=32, help='simulations per batch')
-  evaluate.add_argument('--threads', type=int, default=0,
+  evaluate.add_argument('--nsim', type=int, default=EVALUATE_DEFAULTS['nsim'],
+                        help='simulations per batch')
+  evaluate.add_argument('--threads', type=int, default=EVALUATE_DEFAULTS['threads'],
                         help='threads in all (0: all CPUs), as up to 4 streams of batches')
-  evaluate.add_argument('--chunk', type=int, default=16, help='episodes per Ray task')
+  evaluate.add_argument('--chunk', type=int, default=EVALUATE_DEFAULTS['chunk'],
+                        help='episodes per Ray task')
   evaluate.add_argument('--agent', metavar='MODULE:FACTORY',
                         help="a user's agent instead of the built-in controllers: a dm_env "
                              'agent factory (env -> TimeStep -> action), run in the composer '

@@ -136,3 +136,20 @@ def test_read_only_output_folders(tmp_path):
   finally:
     folder.chmod(0o755)
   assert list(folder.iterdir()) == []
+
+
+def test_the_resume_command_leaves_out_exactly_the_parsers_defaults():
+  """`evaluate`'s resume line names a flag only when it differs from the parser's default,
+  read from one table (`cli.EVALUATE_DEFAULTS`), not restated."""
+  import argparse
+  from debris_suite import cli
+  parser = argparse.ArgumentParser()
+  cli._add_evaluate_parser(parser.add_subparsers(dest='command'))  # pylint: disable=protected-access
+  defaults = parser.parse_args(['evaluate', 'p.toml'])
+  for name, value in cli.EVALUATE_DEFAULTS.items():
+    assert getattr(defaults, name) == value
+  assert cli._resume_command(defaults, 'out') == [  # pylint: disable=protected-access
+      'debris-suite', 'evaluate', 'p.toml', '--out', 'out']
+  moved = parser.parse_args(['evaluate', 'p.toml', '--nsim', '8', '--chunk', '4'])
+  assert cli._resume_command(moved, 'out')[-4:] == [  # pylint: disable=protected-access
+      '--nsim', '8', '--chunk', '4']
