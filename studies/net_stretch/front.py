@@ -44,7 +44,7 @@ import statistics
 
 from scipy import stats
 
-from debris_suite.evaluation import results
+from debris_suite.evaluation import results, stats as rates
 
 HERE = pathlib.Path(__file__).parent
 RESULTS = HERE / 'results'
@@ -181,7 +181,8 @@ def front_lines() -> list:
     lines.append(
         f'| {point.name} | {PHYSICS_STEP_MS[point.name]:g} | {point.read} | '
         f'{_spread(point.strains["pid"], three)} | {_spread(point.strains["smc"], three)} | '
-        f'{point.within_0p1} of {point.episodes} | {point.captured} of {point.episodes} | '
+        f'{point.within_0p1} of {point.episodes} | {point.captured} of {point.episodes}, '
+        f'{rates.format_rate(point.captured, point.episodes)} | '
         f'{to_capture} / {to_failure}, {p:.2f} | {point.mean_length_s:.1f} | '
         f'{point.composer_ratio:.2f} | {point.batch_ratio:.2f} | '
         f'{point.per_episode_ratio:.2f} |')
@@ -242,7 +243,8 @@ def tumbling_readme_block() -> list:
            'before | flips to capture / to failure, p |', '|---|---|---|---|---|']
   for controller, count, strains, captured, before, (up, down, p) in _tumbling_rows():
     lines.append(f'| {controller.upper()} | {_spread(strains, "{:.3f}".format)} | '
-                 f'{sum(s <= 0.1 for s in strains)} of {count} | {captured} / {before} | '
+                 f'{sum(s <= 0.1 for s in strains)} of {count} | '
+                 f'{rates.format_rate(captured, count)} / {rates.format_rate(before, count)} | '
                  f'{up} / {down}, {p:.2f} |')
   return lines
 
@@ -260,7 +262,8 @@ def tumbling_lines() -> list:
            '|---|---|---|---|---|---|---|']
   for controller, count, strains, captured, before, (up, down, p) in _tumbling_rows():
     lines.append(f'| {controller} | {count} | {_spread(strains, "{:.3f}".format)} | '
-                 f'{sum(s <= 0.1 for s in strains)} | {captured} | {before} | '
+                 f'{sum(s <= 0.1 for s in strains)} | {rates.format_rate(captured, count)} | '
+                 f'{rates.format_rate(before, count)} | '
                  f'{up} / {down}, {p:.2f} |')
   return lines
 
@@ -286,7 +289,8 @@ def readme_block() -> list:
                  f'{_spread(point.strains["pid"], _figure)} | '
                  f'{_spread(point.strains["smc"], _figure)} | '
                  f'{point.within_0p1} of {point.episodes} | '
-                 f'{point.captured} of {point.episodes} | {flips} | '
+                 f'{point.captured} of {point.episodes}, '
+                 f'{rates.format_rate(point.captured, point.episodes)} | {flips} | '
                  f'{point.per_episode_ratio:.2f} |')
   return lines
 
