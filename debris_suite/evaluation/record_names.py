@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from debris_suite.suite import parameters
 from debris_suite.suite.capture_criteria import CaptureCriteria
+from debris_suite.suite.scene import SceneSettings
 
 # The one translation of names and values records were written with before they changed,
 # applied when a record is read back for a rerun or a settings check (committed records
@@ -29,7 +30,7 @@ from debris_suite.suite.capture_criteria import CaptureCriteria
 #   overrides as `smc_printed.`); `smc.printed_law = False` is the 'smc' law itself.
 # * Both trackers' gains (`task.pid_gains`, `task.smc_gains`) became the running
 #   controller's own (`task.controller_gains`): the other tracker's never ran.
-# * A net material gained its own defaults (`suite.parameters.MATERIAL_DEFAULTS`: the `edges`
+# * A net material gained its own defaults (`suite.scene.MATERIAL_DEFAULTS`: the `edges`
 #   net's physics step and edge constraint): a record whose params leave one out ran the
 #   settings' value before the table, which its params gain (from its stored settings, or
 #   the dataclass default where it stored none).
@@ -80,13 +81,14 @@ def _material_defaults_named(params: dict, settings: dict) -> dict:
   """`params` with every field its material defaults otherwise named as the record ran it."""
   scene = settings.get('scene') if settings else None
   params = dict(params)
-  for key in parameters.material_defaults(params.get('net', parameters.DEFAULTS['common']['net'])):
+  material = params.get('net', parameters.DEFAULTS['common']['net'])
+  for key in parameters.material_defaults(material):
     if key in params:
       continue
     group, _, field = parameters.SCENE_ALIASES.get(key, key).partition('.')
     stored = scene.get(group, {}).get(field) if scene else None
-    params[key] = stored if stored is not None else getattr(getattr(
-        parameters.SceneSettings(), group), field)
+    params[key] = stored if stored is not None else getattr(getattr(SceneSettings(), group),
+                                                            field)
   return params
 
 

@@ -39,3 +39,18 @@ def test_the_study_readme_quotes_the_front():
   committed = (ROOT / 'studies' / 'net_stretch' / 'results' / 'front.md').read_text()
   pooled = committed.split('is `stiff_10ms`: ')[1].split(' %')[0]
   assert f'to {float(pooled):.2f} % pooled' in text
+
+
+def test_the_study_readme_quotes_the_whip_from_its_results():
+  """Section 4's whip figures (start 120) are `results/whip.md`'s."""
+  text = ' '.join((ROOT / 'studies' / 'net_stretch' / 'README.md').read_text().split())
+  rows = {}
+  for line in (ROOT / 'studies' / 'net_stretch' / 'results' / 'whip.md').read_text().splitlines():
+    if line.startswith('| mujoco_20ms') or line.startswith('| stiff_'):
+      cells = [cell.strip() for cell in line.strip('|').split('|')]
+      strain, speed = cells[1].split(' / ')  # Start 120, the first column.
+      rows[cells[0]] = (float(strain.split()[0]), float(speed.split()[0]))
+  old, stiff, fine = rows['mujoco_20ms'], rows['stiff_20ms'], rows['stiff_2p5ms']
+  assert (f'{stiff[0]:.1f} against {old[0]:.1f} % on that start, {stiff[1]:.1f} against '
+          f'{old[1]:.1f} m/s') in text
+  assert f'as fast ({fine[1]:.1f} m/s) and the strain {fine[0]:.2f} %' in text
