@@ -111,3 +111,35 @@ def spread(points_m: np.ndarray, measure: str = 'pairwise') -> np.ndarray:
   """
   validation.require_choice('measure', measure, SPREAD_MEASURES)
   return max_side_length(points_m) if measure == 'adjacent' else max_pairwise_distance(points_m)
+
+
+def quaternion_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+  """The Hamilton products a b of quaternions (w, x, y, z), (..., 4) each."""
+  aw, ax, ay, az = np.moveaxis(np.asarray(a, dtype=float), -1, 0)
+  bw, bx, by, bz = np.moveaxis(np.asarray(b, dtype=float), -1, 0)
+  return np.stack([aw * bw - ax * bx - ay * by - az * bz,
+                   aw * bx + ax * bw + ay * bz - az * by,
+                   aw * by - ax * bz + ay * bw + az * bx,
+                   aw * bz + ax * by - ay * bx + az * bw], -1)
+
+
+def quaternion_conjugate(q: np.ndarray) -> np.ndarray:
+  """(w, -x, -y, -z): the inverse of a unit quaternion."""
+  q = np.asarray(q, dtype=float)
+  return np.concatenate([q[..., :1], -q[..., 1:]], -1)
+
+
+def small_rotation(vectors: np.ndarray) -> np.ndarray:
+  """The unit quaternions (1, v / 2) / |(1, v / 2)| of rotation vectors v, (..., 3) rad: the
+  rotation by about |v| about v, exact to second order, in exactly rounded operations."""
+  half = 0.5 * np.asarray(vectors, dtype=float)
+  quaternion = np.concatenate([np.ones(half.shape[:-1] + (1,)), half], -1)
+  return quaternion / norm(quaternion, keepdims=True)
+
+
+def rotation_vector_of(q: np.ndarray) -> np.ndarray:
+  """2 (x, y, z) of the quaternion w >= 0 of a small rotation (the inverse of
+  `small_rotation` to first order), (..., 4) -> (..., 3) rad."""
+  q = np.asarray(q, dtype=float)
+  sign = np.where(q[..., :1] < 0.0, -1.0, 1.0)
+  return 2.0 * sign * q[..., 1:]

@@ -326,6 +326,41 @@ def expm1(x):
   return _elementwise(_expm1, x)
 
 
+# --- log: fdlibm's (e_log.c): x = 2^k (1 + f) with sqrt(2)/2 <= 1 + f < sqrt(2), then
+# log(1 + f) = f - s (f - R), s = f / (2 + f), R a polynomial in s^2.
+_LOG = (6.666666666666735130e-01, 3.999999999940941908e-01, 2.857142874366239149e-01,
+        2.222219843214978396e-01, 1.818357216161805012e-01, 1.531383769920937332e-01,
+        1.479819860511658591e-01)
+_SQRT_HALF = 7.07106781186547524401e-01
+
+
+def _log(ops, x):
+  finite = ops.isfinite(x) & (x > 0.0)
+  safe = ops.where(finite, x, 1.0)
+  k = ops.exponent(safe) * 1.0  # safe = m 2^k, 0.5 <= m < 1.
+  m = ops.ldexp(safe, -k)
+  low = m < _SQRT_HALF
+  m = ops.where(low, m + m, m)
+  k = ops.where(low, k - 1.0, k)
+  f = m - 1.0  # Exact (Sterbenz).
+  s = ops.div(f, 2.0 + f)
+  z = s * s
+  w = z * z
+  t1 = w * (_LOG[1] + w * (_LOG[3] + w * _LOG[5]))
+  t2 = z * (_LOG[0] + w * (_LOG[2] + w * (_LOG[4] + w * _LOG[6])))
+  r = t2 + t1
+  hfsq = 0.5 * f * f
+  result = k * _LN2_HI - ((hfsq - (s * (hfsq + r) + k * _LN2_LO)) - f)
+  result = ops.where(x == 0.0, -math.inf, result)
+  result = ops.where(x == math.inf, math.inf, result)
+  return ops.where((x < 0.0) | (x != x), math.nan, result)
+
+
+def log(x):
+  """The natural logarithm elementwise (fdlibm's; -inf at 0, nan below 0)."""
+  return _elementwise(_log, x)
+
+
 def _tanh(ops, x):
   a = ops.abs(x)
   below_one = a < 1.0

@@ -37,12 +37,15 @@ def _inputs(seed=0):
       'expm1': (portable.expm1, math.expm1, np.concatenate([
           rng.uniform(-50, 50, 20000), rng.uniform(-1e-6, 1e-6, 2000),
           rng.uniform(700, 709.7, 200), [0.0, -0.0, -745.0, -np.inf]]), 1.0),
+      'log': (portable.log, math.log, np.concatenate([
+          rng.uniform(0, 1, 20000), np.exp(rng.uniform(-700, 700, 5000)),
+          [1.0, 0.5, 2.0, 5e-324, 1e-310, math.sqrt(0.5)]]), 1.0),
       'arccos': (portable.arccos, math.acos, np.concatenate([
           rng.uniform(-1, 1, 20000), 1 - rng.uniform(0, 1e-8, 1000), [1.0, -1.0, 0.0]]), 2.0),
   }
 
 
-@pytest.mark.parametrize('name', ['sin', 'cos', 'tanh', 'expm1', 'arccos'])
+@pytest.mark.parametrize('name', ['sin', 'cos', 'tanh', 'expm1', 'log', 'arccos'])
 def test_each_function_is_within_its_ulps_of_libm_and_its_paths_agree_to_the_bit(name):
   function, reference, values, bound = _inputs()[name]
   expected = np.array([reference(v) for v in values])
@@ -88,6 +91,9 @@ def test_nan_and_inf_give_nan_and_a_huge_angle_is_refused_naming_the_bound():
   assert np.isnan(portable.sin(np.array([np.inf, np.nan]))).all()
   assert np.isnan(portable.cos(np.full(60, np.nan))).all()
   assert np.isnan(portable.tanh(np.array([np.nan]))).all()
+  assert np.array_equal(portable.log(np.array([0.0, -1.0, np.nan, np.inf])),
+                        [-np.inf, np.nan, np.nan, np.inf],
+                        equal_nan=True)
   with pytest.raises(ValueError, match='portable sin and cos take'):
     portable.sin(np.array([1e7]))
 
@@ -127,7 +133,7 @@ def test_matrix_vector_and_dot_are_the_products_in_index_order():
 
 
 # The episode path: what runs between reset and the last step in every CPU runner.
-PATH = ('agents', 'physics', 'suite', 'entities', 'geometry.py', 'batch_state.py',
+PATH = ('agents', 'physics', 'suite', 'world', 'entities', 'geometry.py', 'batch_state.py',
         'runners/batch.py', 'runners/rows.py', 'runners/episode.py', 'runners/spec.py')
 # numpy calls whose last bit is the CPU's choice (a BLAS kernel, a dispatched loop).
 MACHINE_DEPENDENT = {'sin', 'cos', 'tan', 'arcsin', 'arccos', 'arctan', 'arctan2', 'sinh',

@@ -48,7 +48,7 @@ def settings_group_key(scene_settings, task_settings):
   """Episodes that can share one compiled model and one tracker law."""
   return (scene_settings, task_settings.controller, task_settings.controller_gains,
           task_settings.control_timestep_s, task_settings.criteria, task_settings.state_machine,
-          task_settings.run_state_machine)
+          task_settings.run_state_machine, task_settings.uncertainty)
 
 
 def grouped(specs: Iterable[EpisodeSpec]) -> list:
@@ -87,9 +87,9 @@ class _Group(EpisodeRows):
     self.sensordata = self.batch.bind('sensordata')
     self.body_mass = self.batch.expand('body_mass')
     self.body_inertia = self.batch.expand('body_inertia')
-    self.init_rows(scene_settings, task_settings, nsim)
     self.m0_mass = self.mj_model.body_mass.copy()
     self.m0_inertia = self.mj_model.body_inertia.copy()
+    self.init_rows(scene_settings, task_settings, nsim)
     self.timing = timing
 
   def load_row(self, row: int) -> None:

@@ -21,6 +21,7 @@ from debris_suite.runners.spec import EpisodeSpec
 from debris_suite.suite import composer_task, parameters, starts
 from debris_suite.suite.episode_rules import CaptureLogic
 from debris_suite.suite.control_step import ControlStep
+from debris_suite.world import noise
 
 
 @dataclasses.dataclass
@@ -61,7 +62,9 @@ class EpisodeRows:
         PhysicsStep(self.spacecraft, n, propulsion), logic, tracker,
         composer_task.physics_steps_per_control_step(task_settings.control_timestep_s,
                                                      scene_settings.physics.timestep_s),
-        task_settings.control_timestep_s)
+        task_settings.control_timestep_s, task_settings.uncertainty, self.m0_mass,
+        self.m0_inertia)
+    self.world_seeds = np.zeros(n, np.int64)  # Each row's `world.noise.episode_seed`.
     self.specs = [None] * n
     self.limits = np.zeros(n)
     self.starts = np.zeros((n, 3))
@@ -113,8 +116,11 @@ class EpisodeRows:
     (`load_row`); `begin` then starts the row's control step."""
     physics = self.physics
     physics.reset()
+    random_state = np.random.RandomState(spec.seed)
     self.starts[row] = starts.initialize(physics, self.scene, task_settings.start,
-                                         np.random.RandomState(spec.seed))
+                                         random_state)
+    if not task_settings.uncertainty.perfect:  # As the composer task draws it.
+      self.world_seeds[row] = noise.episode_seed(random_state)
     self.body_mass[row] = self.m0_mass
     self.body_inertia[row] = self.m0_inertia
     self.specs[row] = spec
@@ -152,7 +158,7 @@ class EpisodeRows:
   def begin(self, started: np.ndarray, restarted: np.ndarray, reset_policy=None) -> None:
     """After rows started (`started`) or parked (`restarted` includes both), (B,) masks."""
     if started.any():
-      self.control.begin(self, started)
+      self.control.begin(self, started, self.world_seeds[started])
       if reset_policy is not None:
         reset_policy(started.copy())
     self.upload(restarted)

@@ -419,6 +419,9 @@ def run(specs: Iterable[EpisodeSpec], nworld: int = 256, device: str | None = No
   if int(nworld) < 1:
     raise ValueError(f'nworld must be an integer >= 1, got {nworld!r}')
   for scene_settings, task_settings, members in batch.grouped(specs):
+    if not task_settings.uncertainty.perfect:
+      raise ValueError("the Warp backend runs the perfect world only (uncertainty 'none'); "
+                       'run an uncertain world on the local or ray backend')
     yield from _run_group(scene_settings, task_settings, collections.deque(members),
                           int(nworld), device, timing, nconmax, njmax, step_logic, policy)
 

@@ -35,6 +35,8 @@ from debris_suite.suite import capture_criteria, control_step, starts
 from debris_suite.suite.episode_rules import CaptureLogic
 from debris_suite.suite.metrics import EpisodeMetrics
 from debris_suite.suite.scene import Scene
+from debris_suite.world import noise, stages
+from debris_suite.world.settings import Uncertainty
 
 REWARDS = ('sparse', 'shaped')
 SHAPED_CONTACT_REWARD = 1e-2  # Per control step while the net touches the target.
@@ -60,6 +62,8 @@ class TaskSettings:
     run_state_machine: Run the paper's state machine inside the task, publishing corner
       targets (False: the agent does the whole job; see the module docstring).
     reward: The paper's sparse reward or a shaped one (see the module docstring).
+    uncertainty: What is uncertain (`world.settings.Uncertainty`: sensing, estimation,
+      actuation, a failed satellite, the target's model); the default is the perfect world.
   """
 
   start: object = starts.StaticStart()
@@ -74,10 +78,14 @@ class TaskSettings:
   run_state_machine: bool = fields.setting(True, bound=fields.BOOLEAN,
                                            alias='run_state_machine')
   reward: str = fields.setting('sparse', bound=fields.choice(REWARDS), alias='reward')
+  uncertainty: Uncertainty = Uncertainty()
 
   def __post_init__(self):
     if not isinstance(self.start, (starts.StaticStart, starts.TumblingStart)):
       raise ValueError(f'start must be a StaticStart or TumblingStart, got {self.start!r}')
+    if not isinstance(self.uncertainty, Uncertainty):
+      raise ValueError(f'uncertainty must be a world.settings.Uncertainty, got '
+                       f'{self.uncertainty!r}')
     fields.check_bounds(self)
     gains_class = tracking.CONTROLLERS[self.controller].gains
     if self.controller_gains is None:  # Normalised once, here: the class's defaults.
@@ -178,30 +186,45 @@ class CaptureTask(composer.Task):
                                nearest_contact_address=self._scene.nearest_contact_address(
                                    physics))
     self.start_position_m = np.asarray(self._scene.settings.net_position_m, dtype=float)
-    self._reset_episode_state(physics)  # Observables are read once right after compiling.
+    # The target's nominal model (the uncertain world draws each episode's about it).
+    self._nominal_mass = physics.model.body_mass.copy()
+    self._nominal_inertia = physics.model.body_inertia.copy()
+    self._reset_episode_state(physics, seed=0)  # Observables are read once after compiling.
 
   def initialize_episode(self, physics, random_state):
     self.start_position_m = starts.initialize(physics, self._scene, self._settings.start,
                                               random_state)
-    self._reset_episode_state(physics)
+    # Drawn after the start, as the batch runners draw it, and only in an uncertain world
+    # (a perfect world's random state stays where it was).
+    seed = (None if self._settings.uncertainty.perfect
+            else noise.episode_seed(random_state))
+    self._reset_episode_state(physics, seed)
 
-  def _reset_episode_state(self, physics):
+  def _reset_episode_state(self, physics, seed=None):
     self.healthy_time_s = float(physics.data.time)
+    target = stages.target_bodies_of(self._dynamics.spacecraft.index)  # Its nominal model
+    physics.model.body_mass[target] = self._nominal_mass[target]  # (the same values in a
+    physics.model.body_inertia[target] = self._nominal_inertia[target]  # perfect world).
     self._dynamics.reset(physics)
     # The agent is outside (the action is the thrust): no tracker here.
     self._control = control_step.ControlStep(
         self._dynamics.physics_step, self._logic, None,
         physics_steps_per_control_step(self._settings.control_timestep_s,
                                        self._scene.settings.physics.timestep_s),
-        self._settings.control_timestep_s)
-    self._control.begin(self._dynamics.stepper(physics), np.array([True]))
+        self._settings.control_timestep_s, self._settings.uncertainty, self._nominal_mass,
+        self._nominal_inertia)
+    self._control.begin(self._dynamics.stepper(physics), np.array([True]),
+                        None if seed is None else [seed])
+    self._delivered = None
 
   def before_step(self, physics, action, random_state):
-    """The action is thrust, applied per physics step in `before_substep` (no actuators)."""
+    """The action is thrust: what the thrusters deliver of it this control step
+    (`ControlStep.actuate`), applied per physics step in `before_substep`."""
+    command = np.asarray(action, dtype=float).reshape(4, 3)
+    self._delivered = self._control.actuate(self._dynamics.stepper(physics), command[None])
 
   def before_substep(self, physics, action, random_state):
-    command = np.asarray(action, dtype=float).reshape(4, 3)
-    self._control.before_physics(self._dynamics.stepper(physics), command[None])
+    self._control.before_physics(self._dynamics.stepper(physics), self._delivered)
 
   def after_substep(self, physics, random_state):
     failed, reasons = self._control.after_physics(self._dynamics.stepper(physics), {})

@@ -27,6 +27,7 @@ from debris_suite.entities.net import NetSettings
 from debris_suite.suite import guidance as guidance_presets
 from debris_suite.suite.composer_task import TaskSettings
 from debris_suite.suite.scene import SceneSettings
+from debris_suite.world import settings as uncertainty_presets
 
 
 @dataclasses.dataclass(frozen=True)
@@ -156,7 +157,20 @@ def _preset_parameters(tasks: tuple) -> list:
       "The reading of the paper's controller (`suite.guidance`): 'paper', our faithful "
       "reading, or 'improved', ours, beyond the paper; `fsm.`, `capture.` and "
       "`<controller>.` dotted fields override single settings.", tasks)
-  return [nodes, guidance]
+  uncertainty = preset_parameter(
+      'uncertainty', (str,), uncertainty_presets.DEFAULT,
+      fields.choice(uncertainty_presets.PRESETS),
+      "What is uncertain (`world.settings`): 'none', the perfect world, or 'realistic' "
+      "(sensing, estimation, actuation and the target's model at levels from the "
+      "literature; docs/uncertainty.md), or one source of it ('realistic_sensing', "
+      "'realistic_actuation', 'realistic_target'); `sensing.`, `estimation.`, "
+      "`actuation.`, `fault.` and `target_model.` dotted fields override single settings.",
+      tasks)
+  scale = preset_parameter(
+      'uncertainty_scale', (float,), 1.0, fields.NON_NEGATIVE,
+      "Multiplies every level of the uncertainty preset (noise, biases, errors, the minimum "
+      "on-time; delays rounded to whole control steps), before dotted overrides.", tasks)
+  return [nodes, guidance, uncertainty, scale]
 
 
 def table(starts: dict, presets: tuple = ()) -> tuple:
@@ -195,6 +209,19 @@ def guidance_parameters(controllers: tuple | None = None) -> tuple:
     for field in dataclasses.fields(settings):
       dotted = f'{group}.{field.name}'
       out.append(_from_field(type(settings), field, dotted, '', dotted, ()))
+  return tuple(out)
+
+
+def uncertainty_parameters() -> tuple:
+  """The dotted uncertainty parameters ('sensing.x', 'actuation.x', ...), their defaults
+  the perfect world's (a preset changes several: `world.settings.PRESETS`)."""
+  out = []
+  for group in uncertainty_presets.GROUPS:
+    settings = getattr(uncertainty_presets.Uncertainty(), group)
+    for field in dataclasses.fields(settings):
+      dotted = f'{group}.{field.name}'
+      out.append(_from_field(type(settings), field, dotted, f'task.uncertainty.{dotted}',
+                             dotted, ()))
   return tuple(out)
 
 

@@ -28,6 +28,7 @@ from debris_suite.suite import guidance as guidance_presets
 from debris_suite.suite.composer_task import TaskSettings
 from debris_suite.suite.parameter_table import SCENE_GROUPS
 from debris_suite.suite.scene import SceneSettings
+from debris_suite.world import settings as uncertainty_presets
 
 _SCENE = SceneSettings()
 
@@ -250,11 +251,20 @@ def _normalised_scene(key: str, value):
   return value
 
 
+def _is_uncertainty(key) -> bool:
+  return _is_dotted(key, uncertainty_presets.GROUPS)
+
+
 def _normalised_dotted(key: str, value):
-  """A dotted guidance override's value: floats for float fields (5 -> 5.0), others as given."""
-  field = guidance_presets.dotted_field(key)
+  """A dotted guidance or uncertainty override's value: floats for float fields (5 -> 5.0),
+  others as given."""
   group = key.partition('.')[0]
-  owner = type(guidance_presets.group_settings(guidance_presets.Guidance(), group))
+  if _is_uncertainty(key):
+    field = uncertainty_presets.dotted_field(key)
+    owner = type(getattr(uncertainty_presets.Uncertainty(), group))
+  else:
+    field = guidance_presets.dotted_field(key)
+    owner = type(guidance_presets.group_settings(guidance_presets.Guidance(), group))
   if _is_number(value) and isinstance(value, int) and float in _field_type(owner, field.name):
     return float(value)
   return value
@@ -334,7 +344,8 @@ def _parsed(name: str, params: dict):
   full = {key: _normalised(key, plain.get(key, given[key])) for key in sorted(given)}
   if full.get('preset') is not None and 'spin_deg_s' not in plain:
     del full['spin_deg_s']
-  guidance = guidance_presets.resolve(full['guidance'], dotted)  # Names each bad field.
+  guidance = guidance_presets.resolve(full['guidance'], {  # Names each bad field.
+      key: value for key, value in dotted.items() if not _is_uncertainty(key)})
   full.update({key: _normalised_dotted(key, value) for key, value in sorted(dotted.items())})
   full.update({key: _normalised_scene(key, value) for key, value in sorted(scene.items())})
   return full, plain, scene, guidance
@@ -386,9 +397,12 @@ def _task_settings(name: str, full: dict, given: set, guidance) -> TaskSettings:
   make = kind.make or (lambda fields_, params, given_: kind.settings(**fields_))
   start = make(start_fields, full, given.__contains__)
   own = {row.field: full[row.name] for row in table() if row.owner is TaskSettings}
+  uncertainty = uncertainty_presets.resolve(
+      full['uncertainty'], full['uncertainty_scale'],
+      {key: value for key, value in full.items() if _is_uncertainty(key)})
   return TaskSettings(start=start, criteria=guidance.capture, state_machine=guidance.fsm,
                       controller_gains=guidance.gains.get(full['controller']),  # None: defaults.
-                      **own)
+                      uncertainty=uncertainty, **own)
 
 
 def full_params(name: str, params: dict) -> dict:
@@ -488,5 +502,6 @@ def markdown(controllers: tuple | None = None, flag_of=None) -> str:
   guidance fields (`parameter_table.markdown`) of `controllers` (None: every registered one;
   `docs/parameters.md` has the package's own, `agents.tracking.BUILT_IN`), with the command
   line's flags when `flag_of(row)` gives them."""
-  return parameter_table.markdown(table(), parameter_table.guidance_parameters(controllers),
+  return parameter_table.markdown(table(), parameter_table.guidance_parameters(controllers) +
+                                  parameter_table.uncertainty_parameters(),
                                   flag_of)
