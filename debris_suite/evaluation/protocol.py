@@ -167,12 +167,13 @@ class Protocol:
     return dict(description, meshes=meshes) if meshes else description
 
   def fingerprint(self) -> str:
-    """SHA-256 of the expanded episodes: every id with its full parameters (defaults in),
-    and the content of every mesh they name (a protocol without meshes: as before)."""
+    """SHA-256 of the expanded episodes: every id with its full parameters (defaults in,
+    less those added later at their former behaviour, `parameters.ADDED_LATER`), and the
+    content of every mesh they name (a protocol without meshes: as before)."""
     digest = hashlib.sha256()
     for planned in self.expanded():
-      digest.update(json.dumps([planned.spec.id, jsonable(planned.params)],
-                               sort_keys=True).encode() + b'\n')
+      digest.update(json.dumps([planned.spec.id, jsonable(parameters.without_added_later(
+          planned.params))], sort_keys=True).encode() + b'\n')
     episodes = digest.hexdigest()
     meshes = self.meshes()
     if not meshes:

@@ -34,6 +34,8 @@ from debris_suite.suite.scene import SceneSettings
 #   net's physics step and edge constraint): a record whose params leave one out ran the
 #   settings' value before the table, which its params gain (from its stored settings, or
 #   the dataclass default where it stored none).
+# * Parameters came after the record (`parameters.ADDED_LATER`: `uncertainty`,
+#   `uncertainty_scale`): its params gain the value that is what it ran, the perfect world.
 STEPS_TO_SECONDS = {'contact_loss_steps': 'contact_loss_s',
                     'closing_timeout_steps': 'closing_timeout_s'}
 PRINTED_LAW = ('smc', 'printed_law', 'smc_printed')  # Old controller, flag, new controller.
@@ -66,6 +68,7 @@ def translated(record: dict) -> dict:
   params = _in_seconds_of(params, PHYSICS_STEPS_TO_SECONDS, physics_dt, 'capture.')
   params = _booleans(params)
   params = _material_defaults_named(params, settings)
+  params = {**parameters.ADDED_LATER, **params}  # What it ran before they existed.
   held = task and task['criteria'].get('hold_steps')  # Stored in steps: an old record.
   if held is not None and 'capture.hold_s' not in params and (
       held * physics_dt != CaptureCriteria().hold_s):

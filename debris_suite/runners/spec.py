@@ -9,7 +9,9 @@ from __future__ import annotations
 import dataclasses
 import json
 
+from debris_suite.jsondata import jsonable
 from debris_suite.suite import parameters
+from debris_suite.world.settings import Uncertainty
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,13 +50,19 @@ class EpisodeSpec:
     return parameters.settings_for(self.task, dict(self.params))
 
 
+_PERFECT_WORLD = jsonable(dataclasses.asdict(Uncertainty()))
+
+
 def replaced_settings(settings: dict) -> dict:
   """A record's `settings` less what a user's agent replaces: the controller and every
   tracker's gains (`task.controller`, `task.*_gains`), and with `run_state_machine` False
-  the state machine (`task.state_machine`), which then does not run. Two episodes of one agent
+  the state machine (`task.state_machine`), which then does not run; a perfect world's
+  `task.uncertainty` is left out too, as records made before it existed have none. Two episodes of one agent
   with the same task, seed and these settings are one and the same episode."""
   task = {key: value for key, value in settings['task'].items()
           if key != 'controller' and not key.endswith('_gains')}
+  if task.get('uncertainty') == _PERFECT_WORLD:  # As records made before it existed.
+    task.pop('uncertainty')
   if task.get('run_state_machine') is False:
     task.pop('state_machine', None)
   return dict(settings, task=task)

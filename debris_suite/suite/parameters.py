@@ -131,6 +131,18 @@ def _tumbling_start(fields_, params, given):
   return starts.TumblingStart(**fields_)
 
 
+# Parameters added after results were stored, with the value that is the behaviour from
+# before them: a protocol's fingerprint leaves them out at that value (stores made before
+# them resume), and a record read back without them gains it (`evaluation.record_names`).
+ADDED_LATER = {'uncertainty': 'none', 'uncertainty_scale': 1.0}
+
+
+def without_added_later(params: dict) -> dict:
+  """`params` less the `ADDED_LATER` parameters at their former behaviour's value."""
+  return {key: value for key, value in params.items()
+          if key not in ADDED_LATER or value != ADDED_LATER[key]}
+
+
 STATIC_START = StartKind(starts.StaticStart)
 TUMBLING_START = StartKind(starts.TumblingStart, _tumbling_start, presets=(
     parameter_table.preset_parameter(
