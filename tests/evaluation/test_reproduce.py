@@ -3,6 +3,7 @@
 import copy
 import pathlib
 
+from debris_suite.suite import parameters
 from debris_suite.evaluation import reproduce, results
 
 ROOT = pathlib.Path(__file__).parents[2]
@@ -53,4 +54,7 @@ def test_an_edges_record_from_before_its_material_defaults_reruns_what_it_ran():
                            if k != 'physics_timestep_s'})
   assert reproduce.translated(bare)['params']['physics_timestep_s'] == 0.02  # Stored settings.
   new = results.read(ROOT / 'studies/net_stretch/results/edges_front_10ms')[0]
-  assert reproduce.translated(new)['params'] == new['params']
+  # Made since the material defaults, before the uncertain world: it gains only that.
+  assert reproduce.translated(new)['params'] == {**parameters.ADDED_LATER, **new['params']}
+  today = dict(new, params=reproduce.translated(new)['params'])
+  assert reproduce.translated(today)['params'] == today['params']
