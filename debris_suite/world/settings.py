@@ -172,26 +172,23 @@ class TargetModel:
   by a bias drawn once per episode.
 
   Attributes:
-    mass_error: The simulated target's mass is the nominal times (1 + e), 1 sigma (a
-      fraction).
-    inertia_error: Its inertia about each principal axis is the nominal times (1 + e), drawn
-      per axis, 1 sigma (a fraction).
+    mass_error: The simulated target's mass is the nominal times exp(e), e of this 1 sigma
+      (about a fraction of the nominal; a log-normal factor, never zero).
+    inertia_error: Its inertia about each principal axis is the nominal times exp(e), drawn
+      per axis, e of this 1 sigma.
     centre_of_mass_offset_m: Where the controller believes the centre of mass lies, off the
       true one by a fixed offset in the target's body frame, m (1 sigma per axis).
     spin_bias_rad_s: A bias on the target's angular velocity as the controller reads it,
       held for the episode, rad/s (1 sigma per body axis).
   """
 
-  mass_error: float = fields.setting(0.0, bound=fields.NON_NEGATIVE, unit='')
-  inertia_error: float = fields.setting(0.0, bound=fields.NON_NEGATIVE, unit='')
+  mass_error: float = fields.setting(0.0, bound=fields.half_open(0.0, 1.0), unit='')
+  inertia_error: float = fields.setting(0.0, bound=fields.half_open(0.0, 1.0), unit='')
   centre_of_mass_offset_m: float = fields.setting(0.0, bound=fields.NON_NEGATIVE)
   spin_bias_rad_s: float = fields.setting(0.0, bound=fields.NON_NEGATIVE)
 
   def __post_init__(self):
     fields.check_bounds(self, 'target_model.')
-    if self.mass_error >= 0.2 or self.inertia_error >= 0.2:
-      raise ValueError('target_model.mass_error and inertia_error must be below 0.2 (a '
-                       'draw of 5 sigma would leave no mass)')
 
 
 @dataclasses.dataclass(frozen=True)

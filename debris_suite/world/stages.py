@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from debris_suite import portable
 from debris_suite.world import estimators, noise, sensing
 from debris_suite.world.actuation import Thrusters
 from debris_suite.world.sensing import Layout, Sensors
@@ -76,8 +77,10 @@ class World:
   def _draw_target(self, stepper, index, draws) -> None:
     model = self.uncertainty.target_model
     bodies = self.target_bodies
-    mass = self.nominal_mass[bodies] * (1.0 + model.mass_error * draws[:, :1])
-    inertia = self.nominal_inertia[bodies] * (1.0 + model.inertia_error * draws[:, None, 1:4])
+    # Log-normal factors exp(sigma z) (`portable.expm1`: the same bits on every CPU).
+    mass = self.nominal_mass[bodies] * (1.0 + portable.expm1(model.mass_error * draws[:, :1]))
+    inertia = self.nominal_inertia[bodies] * (
+        1.0 + portable.expm1(model.inertia_error * draws[:, None, 1:4]))
     for i, row in enumerate(index):
       stepper.body_mass[row, bodies] = mass[i]
       stepper.body_inertia[row, bodies] = inertia[i]

@@ -65,7 +65,7 @@ def test_load_parameters_resolve_preset_scale_then_dotted_overrides():
     ({'fault.satellite': 1, 'fault.mode': 'wobbly'}, 'fault.mode'),
     ({'fault.satellite': 1, 'fault.from_phase': 'capturing', 'fault.from_s': 3.0},
      'give one of them'),
-    ({'target_model.mass_error': 0.5}, 'target_model.mass_error'),
+    ({'target_model.mass_error': 1.0}, 'target_model.mass_error'),
 ])
 def test_a_bad_value_is_refused_naming_its_parameter(params, named):
   with pytest.raises(ValueError, match=named.replace('(', r'\(').replace('.', r'\.')):
