@@ -236,9 +236,33 @@ def _print_result(args, params, result, env):
 
 def _run_command(args) -> int:
   from debris_suite.runners.episode import run_episode
+  if args.record is not None:
+    from debris_suite.evaluation import files
+    files.check_new_file(args.record, args.force, key='record')  # Before any work.
   env, agent, params = _load(args)
-  _print_result(args, params, run_episode(env, agent), env)
+  result = run_episode(env, agent)
+  _print_result(args, params, result, env)
+  if args.record is not None:
+    _write_record(args, params, result, env)
   return 0
+
+
+def _write_record(args, params, result, env) -> None:
+  """The episode's record, as the results store keeps it, in one JSON file."""
+  import json
+  from debris_suite.evaluation import files, results
+  from debris_suite.runners.rows import EpisodeOutcome
+  from debris_suite.runners.spec import EpisodeSpec
+  from debris_suite.suite import composer_task, parameters
+  settings, scene = env.task.settings, env.task.scene.settings
+  steps = result.steps * composer_task.physics_steps_per_control_step(  # Physics steps.
+      settings.control_timestep_s, scene.physics.timestep_s)
+  spec = EpisodeSpec.make(args.task, seed=args.seed,
+                          **parameters.canonical_params(args.task, params))
+  record = results.record_of(EpisodeOutcome(spec, 'done', result.metrics, steps))
+  files.write_file(args.record, lambda handle: handle.write(json.dumps(record, indent=1)
+                                                            + '\n'), args.force, key='record')
+  print(f'wrote its record to {args.record}')
 
 
 def _render_command(args) -> int:
@@ -527,6 +551,10 @@ def _add_run_parser(commands) -> None:
   """`run`: one episode, its metrics printed."""
   run = commands.add_parser('run', help='run one episode of a task and print its metrics')
   _add_episode_arguments(run)
+  run.add_argument('--record', default=None, metavar='FILE',
+                   help="write the episode's record (parameters, resolved settings, versions, "
+                        'metrics: what the results store keeps) to this JSON file')
+  run.add_argument('--force', action='store_true', help='replace an existing --record file')
   run.set_defaults(handler=_run_command)
 
 
@@ -753,7 +781,7 @@ _FOREIGN_ADVICE = re.compile(r';? *run again with --pymjcf_debug for additional 
 _OPTIONS = {'out': '--out', 'force': '--force', 'agent': '--agent', 'guidance': '--guidance',
             'nsim': '--nsim', 'address': '--address', 'backend': '--backend',
             'nthread': '--threads', 'chunk_size': '--chunk', 'frame_stride': '--frame-stride',
-            'new_folder': '--new-folder'}
+            'new_folder': '--new-folder', 'record': '--record'}
 _ARGUMENT = re.compile(r'`(' + '|'.join(_OPTIONS) + r')(=True)?`')
 
 

@@ -259,7 +259,10 @@ def _holder(lock_path) -> str:
   return text or 'another process'
 
 
-def _record(outcome) -> dict:
+def record_of(outcome) -> dict:
+  """The record the store keeps of an episode's outcome (`runners.rows.EpisodeOutcome`:
+  spec, status, metrics, physics steps, reason): every parameter with its default, the
+  resolved settings, the versions and arithmetic that ran it."""
   from debris_suite.suite import parameters  # Imported here so readers stay light.
   spec = outcome.spec
   params = jsonable(parameters.full_params(spec.task, dict(spec.params)))
@@ -590,7 +593,7 @@ class ResultStore:
 
   def append(self, outcome) -> dict:
     """Commits one finished episode (a `runners.batch.EpisodeOutcome`); returns its record."""
-    return self.insert(_record(outcome))
+    return self.insert(record_of(outcome))
 
   def close(self) -> None:
     if self._connection is not None:

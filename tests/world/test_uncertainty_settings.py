@@ -116,3 +116,29 @@ def test_gymnasium_ids_take_the_uncertainty():
   env = gymnasium.make('debris_suite/StaticCapture-v0', uncertainty='realistic',
                        time_limit_s=1.0)
   assert env.unwrapped.dm_env.task.settings.uncertainty == ws.PRESETS['realistic']
+
+
+def test_the_run_command_writes_a_record_that_carries_every_uncertainty_field(tmp_path, capsys):
+  import json
+  from debris_suite import cli
+  from debris_suite.evaluation import reproduce
+  from debris_suite.jsondata import jsonable
+  path = tmp_path / 'episode.json'
+  assert cli.main(['run', 'static_capture', '--uncertainty', 'realistic', '--guidance',
+                   'improved', '--start', '17', '--time-limit', '0.5', '--record',
+                   str(path)]) == 0
+  record = json.loads(path.read_text())
+  stored = record['settings']['task']['uncertainty']
+  assert stored == jsonable(dataclasses.asdict(ws.PRESETS['realistic']))
+  for group in ws.GROUPS:
+    assert set(stored[group]) == {f.name for f in dataclasses.fields(getattr(ws.Uncertainty,
+                                                                             group))}
+  physics_step_s = record['settings']['scene']['physics']['timestep_s']
+  assert record['params']['uncertainty'] == 'realistic'
+  assert record['steps'] == round(0.5 / physics_step_s)  # Physics steps, as the store counts.
+  assert reproduce.check_settings(record) == []  # It reruns from itself.
+  assert reproduce.spec_of(record).id == record['id']
+  with pytest.raises(SystemExit) as refused:  # Never over an existing file without --force.
+    cli.main(['run', 'static_capture', '--time-limit', '0.1', '--record', str(path)])
+  assert refused.value.code == 2
+  assert '--force' in capsys.readouterr().err
