@@ -17,6 +17,7 @@ for protocol in "$@"; do
   name=$(basename "$protocol" .toml)
   echo "$(date -u +%FT%TZ) start $name"
   debris-suite evaluate "$protocol" --out "$root/$name" --threads "$threads"
+  rm -f "$root/$name/episodes.jsonl"  # The last export (the store is the truth): made anew.
   debris-suite export "$root/$name" --force
   debris-suite report "$root/$name"
   echo "$(date -u +%FT%TZ) done $name"
