@@ -1,0 +1,214 @@
+"""The robustness study's tables and figure, from its committed records.
+
+Run: `python studies/robustness/analysis.py` -> `studies/robustness/results.md` and
+`studies/robustness/rate_against_scale.png` (`tests/studies/test_robustness_analysis.py`
+checks the table against the records). Every rate has its 95 % Wilson interval. A cell
+(guidance, controller, source, scale) is compared with the perfect world on the same starts
+pair by pair, by the exact McNemar test of the outcomes that flip (`stats.compare`). The
+perfect world is the headline's live static run under the same guidance, read on the same
+starts, when it is in. Propellant is per captured episode (mean / max, kg).
+"""
+
+from __future__ import annotations
+
+import collections
+import pathlib
+import re
+
+from debris_suite.evaluation import results, stats
+
+ROOT = pathlib.Path(__file__).parent
+RESULTS = ROOT / 'results'
+OUT = ROOT / 'results.md'
+FIGURE = ROOT / 'rate_against_scale.png'
+PERFECT = {guidance: ROOT.parent / 'headline' / 'results' / f'static_sphere_{guidance}'
+           for guidance in ('paper', 'improved')}
+SOURCES = ('realistic', 'realistic_sensing', 'realistic_actuation', 'realistic_target')
+_SOURCES_RUN = re.compile(r'sources_(paper|improved)_x([0-9p]+)$')
+
+
+def _folders(pattern: str) -> list:
+  return sorted(folder for folder in RESULTS.glob(pattern)
+                if (folder / results.FILE_NAME).exists())
+
+
+def _static_key(record) -> tuple:
+  p = record['params']
+  return p['controller'], p['net'], int(p['start'])
+
+
+def perfect_world(guidance: str) -> dict:
+  """(controller, net, start) -> captured in the perfect world under `guidance` ({} until the
+  headline's live run is in)."""
+  folder = PERFECT[guidance]
+  if not (folder / results.FILE_NAME).exists():
+    return {}
+  return {_static_key(r): bool(r['metrics']['captured']) for r in results.read(folder)}
+
+
+class Cell:
+  """One cell's episodes: start -> (captured, propellant kg)."""
+
+  def __init__(self):
+    self.episodes = {}
+
+  def add(self, key, record) -> None:
+    self.episodes[key] = (bool(record['metrics']['captured']),
+                          record['metrics']['total_propellant_kg'])
+
+  @property
+  def captured(self) -> int:
+    return sum(captured for captured, _ in self.episodes.values())
+
+  def propellant_text(self) -> str:
+    spent = [kg for captured, kg in self.episodes.values() if captured]
+    return f'{sum(spent) / len(spent):.2f} / {max(spent):.2f}' if spent else 'none captured'
+
+
+def source_cells() -> dict:
+  """(guidance, controller, source, scale) -> `Cell`, from the `sources_*` runs."""
+  cells = collections.defaultdict(Cell)
+  for folder in _folders('sources_*'):
+    guidance, scale = _SOURCES_RUN.match(folder.name).groups()
+    scale = float(scale.replace('p', '.'))
+    for record in results.read(folder):
+      p = record['params']
+      cells[(guidance, p['controller'], p['uncertainty'], scale)].add(_static_key(record),
+                                                                    record)
+  return cells
+
+
+def _against_perfect(cell: Cell, perfect: dict) -> str:
+  keys = sorted(key for key in cell.episodes if key in perfect)
+  if not keys:
+    return 'not yet run'
+  paired = stats.compare([perfect[k] for k in keys], [cell.episodes[k][0] for k in keys])
+  return (f'{sum(perfect[k] for k in keys)}/{len(keys)}; {paired.flips}; '
+          f'{"differs" if paired.differ else "no difference shown"}')
+
+
+def sources_table() -> list:
+  cells = source_cells()
+  lines = ['## Each source alone and all together, static 5 m, shell net, 40 starts', '',
+           '| guidance | controller | uncertainty | scale | captured % [95 % interval] | '
+           'propellant per capture, mean / max kg | perfect world on the same starts; '
+           'flips to capture / to failure, exact McNemar |',
+           '|---|---|---|---|---|---|---|']
+  perfect = {guidance: perfect_world(guidance) for guidance in PERFECT}
+  order = {source: i for i, source in enumerate(SOURCES)}
+  for key in sorted(cells, key=lambda k: (k[0], k[1], order.get(k[2], 9), k[3])):
+    guidance, controller, source, scale = key
+    cell = cells[key]
+    lines.append(f'| {guidance} | {controller} | {source} | {scale:g} | '
+                 f'{stats.format_rate(cell.captured, len(cell.episodes))} | '
+                 f'{cell.propellant_text()} | {_against_perfect(cell, perfect[guidance])} |')
+  return lines if cells else []
+
+
+def fault_table() -> list:
+  runs = {}
+  for folder in _folders('fault_stuck_off_*'):
+    guidance = folder.name.rsplit('_', 1)[1]
+    runs[guidance] = {(r['params']['controller'], int(r['params']['start']),
+                       int(r['params']['fault.satellite'])): r for r in results.read(folder)}
+  if not runs:
+    return []
+  lines = ['## One satellite stuck off from the capture phase, static 5 m, shell net', '',
+           '| guidance | controller | captured % [95 % interval] | propellant per capture, '
+           'mean / max kg |', '|---|---|---|---|']
+  for guidance, records in sorted(runs.items()):
+    for controller in ('pid', 'smc'):
+      cell = Cell()
+      for key, record in records.items():
+        if key[0] == controller:
+          cell.add(key, record)
+      lines.append(f'| {guidance} | {controller} | '
+                   f'{stats.format_rate(cell.captured, len(cell.episodes))} | '
+                   f'{cell.propellant_text()} |')
+  if {'paper', 'improved'} <= set(runs):
+    shared = sorted(set(runs['paper']) & set(runs['improved']))
+    paired = stats.compare([runs['paper'][k]['metrics']['captured'] for k in shared],
+                           [runs['improved'][k]['metrics']['captured'] for k in shared])
+    lines += ['', f'`improved` against `paper` on the same {len(shared)} episodes: '
+              f'{paired.verdict}.']
+  return lines
+
+
+def tumbling_table() -> list:
+  lines = []
+  for folder in _folders('tumbling_realistic_*'):
+    if not lines:
+      lines = ['## Tumbling up to 3 deg/s at the realistic preset, shell net', '',
+               '| guidance | controller | captured % [95 % interval] | propellant per '
+               'capture, mean / max kg |', '|---|---|---|---|']
+    guidance = folder.name.rsplit('_', 1)[1]
+    for controller in ('pid', 'smc'):
+      cell = Cell()
+      for record in results.read(folder):
+        p = record['params']
+        alpha = float(p['alpha_deg'])
+        if p['controller'] == controller:  # alpha 0: every beta is one episode.
+          cell.add((p['spin_deg_s'], alpha, None if alpha in (0.0, 180.0) else p['beta_deg']),
+                   record)
+      lines.append(f'| {guidance} | {controller} | '
+                   f'{stats.format_rate(cell.captured, len(cell.episodes))} | '
+                   f'{cell.propellant_text()} |')
+  return lines
+
+
+def text() -> str:
+  lines = ['# Robustness results', '',
+           'Generated by `python studies/robustness/analysis.py` from the committed records '
+           '(`results/`).', '']
+  for table in (sources_table(), fault_table(), tumbling_table()):
+    lines += table + ([''] if table else [])
+  if len(lines) == 4:
+    lines.append('No run is in yet.')
+  return '\n'.join(lines).rstrip('\n')
+
+
+def figure() -> bool:
+  """Rate against scale, one panel per guidance, a line per controller and source; False
+  when no source run is in."""
+  cells = source_cells()
+  if not cells:
+    return False
+  import matplotlib
+  matplotlib.use('Agg')
+  from matplotlib import pyplot
+  guidances = sorted({key[0] for key in cells})
+  figure_, axes = pyplot.subplots(1, len(guidances), figsize=(6 * len(guidances), 4.2),
+                                  squeeze=False, sharey=True)
+  for axis, guidance in zip(axes[0], guidances):
+    perfect = perfect_world(guidance)
+    for controller, style in (('pid', '-'), ('smc', '--')):
+      for source in SOURCES:
+        points = sorted((key[3], cells[key]) for key in cells
+                        if key[:3] == (guidance, controller, source))
+        if not points:
+          continue
+        keys = sorted(points[0][1].episodes)
+        scales = ([0.0] if perfect else []) + [scale for scale, _ in points]
+        rates = ([100.0 * sum(perfect.get(k, False) for k in keys) / len(keys)]
+                 if perfect else []) + [100.0 * cell.captured / len(cell.episodes)
+                                        for _, cell in points]
+        axis.plot(scales, rates, style, marker='o', label=f'{controller}, {source}')
+    axis.set_title(f'{guidance}')
+    axis.set_xlabel('times the realistic level')
+    axis.grid(alpha=0.3)
+  axes[0][0].set_ylabel('captured %')
+  axes[0][-1].legend(fontsize=7)
+  figure_.tight_layout()
+  figure_.savefig(FIGURE, dpi=110)
+  return True
+
+
+def main() -> None:
+  OUT.write_text(text() + '\n')
+  print(text())
+  if figure():
+    print(f'wrote {FIGURE}')
+
+
+if __name__ == '__main__':
+  main()
