@@ -32,6 +32,7 @@ class Thrusters:
     self._carried = np.zeros((batch, 4, 3))  # On-off: impulse not yet delivered, N s.
     self._queue = [np.zeros((batch, 4, 3))] * self.settings.delay_steps
     self._failed = np.zeros(batch, bool)
+    self._latched = np.zeros(batch, bool)  # The failed valve's thrust is set.
     self._stuck = np.zeros((batch, 3))  # Stuck on: the thrust it fires, N.
     bit_s = self.settings.minimum_on_time_s
     self.impulse_bit_n_s = self.thrust_limit_n * bit_s
@@ -51,6 +52,7 @@ class Thrusters:
     self._failed[index] = self.fault.satellite is not None and (
         self.fault.from_phase is None and not self.fault.from_s)
     self._stuck[index] = 0.0
+    self._latched[index] = False
 
   def deliver(self, command_n: np.ndarray, rows: np.ndarray, phase: np.ndarray,
               time_s: np.ndarray) -> np.ndarray:
@@ -63,26 +65,28 @@ class Thrusters:
       self._queue = [np.where(mask, new, old) for new, old in zip(shifted, self._queue)]
       command = late
     thrust = portable.matrix_vector(self._rotation, self._scale * command)
-    thrust = self._fail(thrust, rows, phase, time_s)
-    return self._pulses(thrust, rows)
+    return self._fail(self._pulses(thrust, rows), thrust, rows, phase, time_s)
 
-  def _fail(self, thrust, rows, phase, time_s):
+  def _fail(self, delivered, thrust, rows, phase, time_s):
+    """`delivered` with the failed satellite's thrust: none (stuck off), or its limit along
+    `thrust`, its command at the failure (stuck on: a valve open, not pulsed)."""
     fault = self.fault
     if fault.satellite is None:
-      return thrust
+      return delivered
     if fault.from_phase is not None:
       comes = phase >= fault.phase_index
     else:
       comes = time_s >= (fault.from_s or 0.0)
-    new = rows & comes & ~self._failed
-    if new.any() and fault.mode == 'stuck_on':  # Along its command at the failure.
+    self._failed |= rows & comes
+    failed = self._failed & rows
+    new = failed & ~self._latched  # Its first step failed: the valve sticks as commanded.
+    if new.any() and fault.mode == 'stuck_on':
       self._stuck = np.where(new[:, None], self.thrust_limit_n * geometry.unit(
           thrust[:, fault.satellite]), self._stuck)
-    self._failed |= new
-    failed = self._failed & rows
-    delivered = self._stuck if fault.mode == 'stuck_on' else 0.0
-    out = thrust.copy()
-    out[:, fault.satellite] = np.where(failed[:, None], delivered, thrust[:, fault.satellite])
+    self._latched |= new
+    stuck = self._stuck if fault.mode == 'stuck_on' else 0.0
+    out = delivered.copy()
+    out[:, fault.satellite] = np.where(failed[:, None], stuck, delivered[:, fault.satellite])
     return out
 
   def _pulses(self, thrust, rows):

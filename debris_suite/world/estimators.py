@@ -5,8 +5,11 @@ An estimator takes each control step's measurement (`Measurement`: what the sens
 same form. `none` passes the measurements through; `kalman` filters each corner's and the
 target's position and velocity per axis (a constant-velocity model driven by the commanded
 acceleration, both position and velocity measured) and the target's attitude and spin (the
-same two-state filter per body axis on the attitude error, a multiplicative filter). Every
-product is written out elementwise (no BLAS on the episode path).
+same two-state filter per body axis on the attitude error, a multiplicative filter). Its
+measurements are `sensing.delay_steps` control steps old: it filters the state of then,
+driven by the commands of then, and predicts it forward to now through the commands given
+since (the target on its estimated velocity and spin). Every product is written out
+elementwise (no BLAS on the episode path).
 
 `register_estimator(name, factory)` adds one: `factory(settings, batch, timestep_s)` -> an
 object with `reset(rows, measurement)` and `update(rows, measurement, acceleration_m_s2)`.
@@ -136,6 +139,10 @@ class Kalman:
                                estimation.target_angular_acceleration_noise_rad_s2)
     self._quaternion = np.tile([1.0, 0.0, 0.0, 0.0], (batch, 1))
     self.dt = float(timestep_s)
+    self.delay_steps = sensing.delay_steps
+    # The commanded accelerations of the last delay_steps + 1 control steps, the oldest
+    # first: the oldest drives the filter to the measurement's time, the rest predict on.
+    self._accelerations = [np.zeros((batch, 4, 3))] * (self.delay_steps + 1)
 
   def reset(self, rows, measurement: Measurement) -> Measurement:
     m = measurement
@@ -143,11 +150,16 @@ class Kalman:
     self._target.reset(rows, m.target_position, m.target_velocity, *self._target_r)
     self._attitude.reset(rows, np.zeros_like(m.target_spin), m.target_spin, *self._attitude_r)
     self._quaternion[rows] = m.target_quaternion[rows]
-    return self.estimate(m)
+    self._accelerations = [np.where(rows[:, None, None], 0.0, a) for a in self._accelerations]
+    return self.estimate()
 
   def update(self, rows, measurement: Measurement, acceleration_m_s2) -> Measurement:
     m = measurement
-    predicted = self._corners.predict(rows, acceleration_m_s2)
+    mask = rows[:, None, None]
+    history = self._accelerations
+    self._accelerations = [np.where(mask, later, earlier) for earlier, later in
+                           zip(history, [*history[1:], np.asarray(acceleration_m_s2)])]
+    predicted = self._corners.predict(rows, self._accelerations[0])
     self._corners.correct(rows, predicted, m.corner_positions - predicted[0],
                           m.corner_velocities - predicted[1], *self._corner_r)
     predicted = self._target.predict(rows)
@@ -166,11 +178,23 @@ class Kalman:
                            *self._attitude_r)
     corrected = geometry.quaternion_multiply(turned, geometry.small_rotation(self._attitude.x))
     self._quaternion = np.where(rows[:, None], corrected, self._quaternion)
-    return self.estimate(m)
+    return self.estimate()
 
-  def estimate(self, measurement: Measurement) -> Measurement:
-    return Measurement(self._corners.x.copy(), self._corners.v.copy(), self._target.x.copy(),
-                       self._target.v.copy(), self._quaternion.copy(), self._attitude.v.copy())
+  def estimate(self) -> Measurement:
+    """The state now: the filtered state of the measurements' time, predicted forward
+    through the `delay_steps` commands given since."""
+    dt = self.dt
+    x, v = self._corners.x.copy(), self._corners.v.copy()
+    for acceleration in self._accelerations[1:]:
+      x = x + v * dt + 0.5 * acceleration * (dt * dt)
+      v = v + acceleration * dt
+    ahead_s = self.delay_steps * dt
+    quaternion = self._quaternion.copy()
+    if self.delay_steps:
+      quaternion = geometry.quaternion_multiply(
+          quaternion, geometry.small_rotation(self._attitude.v * ahead_s))
+    return Measurement(x, v, self._target.x + self._target.v * ahead_s, self._target.v.copy(),
+                       quaternion, self._attitude.v.copy())
 
 
 ESTIMATORS: dict = {'none': PassThrough, 'kalman': Kalman}

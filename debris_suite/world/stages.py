@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from debris_suite import portable
+from debris_suite import geometry, portable
 from debris_suite.world import estimators, noise, sensing
 from debris_suite.world.actuation import Thrusters
 from debris_suite.world.sensing import Layout, Sensors
@@ -48,6 +48,7 @@ class World:
         uncertainty, batch, timestep_s) if uncertainty.measures else None)
     self.thrusters = (Thrusters(uncertainty, batch, timestep_s, thrust_limit_n)
                       if uncertainty.actuates else None)
+    self.thrust_limit_n = float(thrust_limit_n)
     self.target_bodies = np.asarray(target_bodies)
     self.nominal_mass = np.array(nominal_mass, dtype=float)
     self.nominal_inertia = np.array(nominal_inertia, dtype=float)
@@ -109,9 +110,14 @@ class World:
               masses_kg: np.ndarray) -> np.ndarray:
     """What the thrusters deliver this control step for `command_n` (B, 4, 3) N (the
     command itself where actuation is perfect); `masses_kg` (B, 4) the satellites' masses,
-    for the estimator's commanded acceleration."""
+    for the estimator's commanded acceleration (the command within the thrust limit over
+    the mass)."""
     command = np.asarray(command_n, dtype=float)
-    self._acceleration = np.where(rows[:, None, None], command / masses_kg[..., None],
+    # What the controller knows it asked for: the command within the thrust limit.
+    size = geometry.norm(command, keepdims=True)
+    within = command * np.where(size > self.thrust_limit_n,
+                                self.thrust_limit_n / np.where(size > 0, size, 1.0), 1.0)
+    self._acceleration = np.where(rows[:, None, None], within / masses_kg[..., None],
                                   self._acceleration)
     if self.thrusters is None:
       return command

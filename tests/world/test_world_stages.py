@@ -105,9 +105,13 @@ def test_a_delay_gives_the_reading_of_that_many_control_steps_before():
       LAYOUT, stepper.qpos, stepper.qvel)).corner_positions[0, 0, 0] == 4.0
 
 
-def test_the_kalman_filter_tracks_a_thrusting_corner_better_than_its_raw_readings():
+@pytest.mark.parametrize('delay_steps', [0, 5])
+def test_the_kalman_filter_tracks_a_thrusting_corner_better_than_its_raw_readings(delay_steps):
+  """Better than the raw readings, and unbiased now even when they are late: it predicts
+  the measurements' state forward through the commands given since."""
   uncertainty = ws.Uncertainty(sensing=ws.Sensing(corner_position_noise_m=0.05,
-                                                  corner_velocity_noise_m_s=0.01),
+                                                  corner_velocity_noise_m_s=0.01,
+                                                  delay_steps=delay_steps),
                                estimation=ws.Estimation(estimator='kalman'))
   dt, rows = 0.02, np.array([True])
   sensors, streams = sensing.Sensors(uncertainty, LAYOUT, 1), noise.Streams(1)
@@ -130,7 +134,10 @@ def test_the_kalman_filter_tracks_a_thrusting_corner_better_than_its_raw_reading
       raw.append(measured.corner_positions - truth.corner_positions)
       filtered.append(estimate.corner_positions - truth.corner_positions)
   assert np.std(filtered) < 0.3 * np.std(raw)
-  assert abs(np.mean(filtered)) < 0.01  # Unbiased under the known thrust.
+  assert abs(np.mean(filtered)) < 0.01  # Unbiased under the known thrust, late or not.
+  if delay_steps:  # The late readings lag behind the motion along x by v d dt (0.085 m).
+    assert np.mean(np.array(raw)[..., 0]) < -0.05
+    assert abs(np.mean(np.array(filtered)[..., 0])) < 0.01
 
 
 def _thrusters(batch=1, **actuation):
@@ -250,3 +257,11 @@ def test_the_warp_backend_refuses_an_uncertain_world():
   from debris_suite.runners import warp
   with pytest.raises(ValueError, match='perfect world only'):
     next(warp.run(UNCERTAIN[:1], nworld=1, device='cpu'))
+
+
+def test_a_satellite_stuck_on_is_a_valve_held_open_even_among_on_off_thrusters():
+  thrusters = _thrusters(minimum_on_time_s=0.02, on_off=True,
+                         fault=ws.Fault(satellite=3, mode='stuck_on'))
+  delivered = _deliver(thrusters, np.tile([6.0, 0.0, 8.0], (4, 1)))
+  assert np.allclose(delivered[3], [12.0, 0.0, 16.0])  # Not pulsed.
+  assert set(np.unique(delivered[:3])) <= {0.0, 20.0}  # The others are.
