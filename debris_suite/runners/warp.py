@@ -410,7 +410,8 @@ def run(specs: Iterable[EpisodeSpec], nworld: int = 256, device: str | None = No
       capture test, state machine and tracker as Warp kernels too where they cover the
       task's settings (`use_device_logic`, `use_device_control`); 'auto' (default):
       'device' where the orbit model has kernels, the faster on Warp's CPU device
-      (benchmarks/gpu.py section 3), else 'host'.
+      (benchmarks/gpu.py section 3), else 'host'. An uncertain world (`world/`) runs on
+      the host: 'auto' picks it, 'device' is refused.
     policy: A batched policy's factory (`runners.user_agent`), as for `runners.batch.run`:
       its policy commands the thrust instead of the tracker. None: the tracker.
   """
@@ -419,9 +420,10 @@ def run(specs: Iterable[EpisodeSpec], nworld: int = 256, device: str | None = No
   if int(nworld) < 1:
     raise ValueError(f'nworld must be an integer >= 1, got {nworld!r}')
   for scene_settings, task_settings, members in batch.grouped(specs):
-    if not task_settings.uncertainty.perfect:
-      raise ValueError("the Warp backend runs the perfect world only (uncertainty 'none'); "
-                       'run an uncertain world on the local or ray backend')
+    if not task_settings.uncertainty.perfect and step_logic == 'device':
+      raise ValueError("step_logic='device' runs the perfect world only (uncertainty "
+                       "'none'): its kernels have no twin of the uncertain world's stages; "
+                       "step_logic='host' (or 'auto') runs them on the host")
     yield from _run_group(scene_settings, task_settings, collections.deque(members),
                           int(nworld), device, timing, nconmax, njmax, step_logic, policy)
 
@@ -441,9 +443,9 @@ def episodes(group: WarpGroup, members: collections.deque, timing: dict | None =
   The loop is the batched runners' one (`runners.rows.run_episodes`, the control step of
   `suite.control_step`); `timing` (if given) gets `group.timing`'s counts and 'host_s', the
   wall time outside the device's physics, copies and kernels."""
-  if step_logic == 'auto':
+  if step_logic == 'auto':  # An uncertain world's stages run on the host.
     step_logic = ('device' if group.spacecraft.orbit.model in DeviceSpacecraft.MODELS
-                  else 'host')
+                  and group.control.world is None else 'host')
   if step_logic == 'device':
     if group.device_propulsion is None:  # Else set by an earlier call.
       group.use_device_propulsion()

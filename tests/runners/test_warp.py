@@ -344,6 +344,26 @@ def test_step_logic_device_gives_the_host_runs_metrics():
 
 
 @COMPILES
+def test_an_uncertain_world_runs_its_stages_on_the_host_beside_warp_physics():
+  """`auto` picks the host step logic for an uncertain world: the same stages and draws as
+  the batch runner's (float32 physics apart); `device` refuses it in one line."""
+  warp = _warp()
+  specs = [_spec('shell', start=s, seed=s, uncertainty='realistic') for s in range(2)]
+  on_warp = {o.spec.id: o for o in warp.run(specs, nworld=2, device='cpu')}
+  on_batch = {o.spec.id: o for o in batch.run(specs, nsim=2, nthread=1)}
+  perfect = {o.spec.seed: o for o in batch.run(
+      [_spec('shell', start=s, seed=s) for s in range(2)], nsim=2, nthread=1)}
+  for spec in specs:
+    kg, reference = (on_warp[spec.id].metrics['total_propellant_kg'],
+                     on_batch[spec.id].metrics['total_propellant_kg'])
+    assert kg == pytest.approx(reference, rel=0.05)
+    assert abs(kg - reference) < 0.5 * abs(
+        reference - perfect[spec.seed].metrics['total_propellant_kg'])
+  with pytest.raises(ValueError, match="step_logic='device' runs the perfect world only"):
+    next(warp.run(specs, nworld=2, device='cpu', step_logic='device'))
+
+
+@COMPILES
 def test_a_world_that_restarts_beside_a_running_one_gives_the_host_runs_metrics():
   """Staggered episodes on two worlds: with the tracker on the device the state stays there,
   and a world that starts writes only its own rows up (`upload_state`), so the episode

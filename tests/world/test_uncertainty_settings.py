@@ -136,8 +136,10 @@ def test_the_run_command_writes_a_record_that_carries_every_uncertainty_field(tm
   physics_step_s = record['settings']['scene']['physics']['timestep_s']
   assert record['params']['uncertainty'] == 'realistic'
   assert record['steps'] == round(0.5 / physics_step_s)  # Physics steps, as the store counts.
-  assert reproduce.check_settings(record) == []  # It reruns from itself.
+  assert reproduce.check_settings(record) == []  # It reruns from itself,
   assert reproduce.spec_of(record).id == record['id']
+  again, = reproduce.rerun([record], nsim=1, nthread=1)  # on the batch runner, bit for bit.
+  assert again.identical, again.difference()
   with pytest.raises(SystemExit) as refused:  # Never over an existing file without --force.
     cli.main(['run', 'static_capture', '--time-limit', '0.1', '--record', str(path)])
   assert refused.value.code == 2

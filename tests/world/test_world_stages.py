@@ -252,13 +252,6 @@ def test_each_episode_draws_its_target_about_the_nominal_model_not_the_last_draw
   assert not np.array_equal(second, first)
 
 
-def test_the_warp_backend_refuses_an_uncertain_world():
-  pytest.importorskip('mujoco_warp')
-  from debris_suite.runners import warp
-  with pytest.raises(ValueError, match='perfect world only'):
-    next(warp.run(UNCERTAIN[:1], nworld=1, device='cpu'))
-
-
 def test_a_satellite_stuck_on_is_a_valve_held_open_even_among_on_off_thrusters():
   thrusters = _thrusters(minimum_on_time_s=0.02, on_off=True,
                          fault=ws.Fault(satellite=3, mode='stuck_on'))
