@@ -54,7 +54,6 @@ class World:
     self.nominal_inertia = np.array(nominal_inertia, dtype=float)
     self.belief = None
     self._acceleration = np.zeros((batch, 4, 3))  # Commanded, m/s^2, for the estimator.
-    self._batch = batch
 
   def reset(self, stepper, rows: np.ndarray, seeds) -> None:
     """New episodes in the (B,) mask `rows`, seeded with `seeds` (one integer per row in

@@ -9,7 +9,6 @@ import pytest
 import debris_suite
 from debris_suite.runners import batch
 from debris_suite.runners.episode import run_episode
-from debris_suite.suite import parameters
 from debris_suite.world import estimators, noise, sensing, settings as ws
 from debris_suite.world.actuation import Thrusters
 
