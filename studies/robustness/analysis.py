@@ -21,8 +21,12 @@ ROOT = pathlib.Path(__file__).parent
 RESULTS = ROOT / 'results'
 OUT = ROOT / 'results.md'
 FIGURE = ROOT / 'rate_against_scale.png'
-PERFECT = {guidance: ROOT.parent / 'headline' / 'results' / f'static_sphere_{guidance}'
-           for guidance in ('paper', 'improved')}
+# The perfect world under each guidance: the headline's live static run, else (until it is
+# in) the run the guidance's own study committed, made on the earlier arithmetic (its bits
+# differ, its outcomes are a replicate's: `studies/one_result/`).
+PERFECT = {'paper': (ROOT.parent / 'headline/results/static_sphere_paper',),
+           'improved': (ROOT.parent / 'headline/results/static_sphere_improved',
+                        ROOT.parent / 'improved_guidance/results/static_sphere_improved')}
 SOURCES = ('realistic', 'realistic_sensing', 'realistic_actuation', 'realistic_target')
 _SOURCES_RUN = re.compile(r'sources_(paper|improved)_x([0-9p]+)$')
 
@@ -37,13 +41,27 @@ def _static_key(record) -> tuple:
   return p['controller'], p['net'], int(p['start'])
 
 
+def perfect_folder(guidance: str):
+  """The first of `PERFECT[guidance]` that is in, or None."""
+  return next((folder for folder in PERFECT[guidance]
+               if (folder / results.FILE_NAME).exists()), None)
+
+
 def perfect_world(guidance: str) -> dict:
-  """(controller, net, start) -> captured in the perfect world under `guidance` ({} until the
-  headline's live run is in)."""
-  folder = PERFECT[guidance]
-  if not (folder / results.FILE_NAME).exists():
+  """(controller, net, start) -> (captured, propellant kg) in the perfect world under
+  `guidance` ({} when no run of it is in)."""
+  folder = perfect_folder(guidance)
+  if folder is None:
     return {}
-  return {_static_key(r): bool(r['metrics']['captured']) for r in results.read(folder)}
+  return {_static_key(r): (bool(r['metrics']['captured']), r['metrics']['total_propellant_kg'])
+          for r in results.read(folder)}
+
+
+def _shown(folder) -> str:
+  try:
+    return f'`{folder.relative_to(ROOT.parent)}`'
+  except ValueError:
+    return f'`{folder}`'
 
 
 class Cell:
@@ -82,17 +100,28 @@ def _against_perfect(cell: Cell, perfect: dict) -> str:
   keys = sorted(key for key in cell.episodes if key in perfect)
   if not keys:
     return 'not yet run'
-  paired = stats.compare([perfect[k] for k in keys], [cell.episodes[k][0] for k in keys])
-  return (f'{sum(perfect[k] for k in keys)}/{len(keys)}; {paired.flips}; '
+  base = [perfect[k][0] for k in keys]
+  paired = stats.compare(base, [cell.episodes[k][0] for k in keys])
+  spent = [perfect[k][1] for k in keys if perfect[k][0]]
+  kg = f', {sum(spent) / len(spent):.2f} kg' if spent else ''
+  return (f'{sum(base)}/{len(keys)}{kg}; {paired.flips}; '
           f'{"differs" if paired.differ else "no difference shown"}')
 
 
 def sources_table() -> list:
   cells = source_cells()
+  if not cells:
+    return []
+  notes = []
+  for guidance in sorted({key[0] for key in cells}):
+    folder = perfect_folder(guidance)
+    notes.append(f'- The perfect world under `{guidance}`: '
+                 f'{"none in yet" if folder is None else _shown(folder)}.')
   lines = ['## Each source alone and all together, static 5 m, shell net, 40 starts', '',
+           *notes, '',
            '| guidance | controller | uncertainty | scale | captured % [95 % interval] | '
-           'propellant per capture, mean / max kg | perfect world on the same starts; '
-           'flips to capture / to failure, exact McNemar |',
+           'propellant per capture, mean / max kg | the perfect world on the same starts '
+           '(captured, kg per capture); flips to capture / to failure, exact McNemar |',
            '|---|---|---|---|---|---|---|']
   perfect = {guidance: perfect_world(guidance) for guidance in PERFECT}
   order = {source: i for i, source in enumerate(SOURCES)}
@@ -102,7 +131,7 @@ def sources_table() -> list:
     lines.append(f'| {guidance} | {controller} | {source} | {scale:g} | '
                  f'{stats.format_rate(cell.captured, len(cell.episodes))} | '
                  f'{cell.propellant_text()} | {_against_perfect(cell, perfect[guidance])} |')
-  return lines if cells else []
+  return lines
 
 
 def fault_table() -> list:
@@ -189,7 +218,7 @@ def figure() -> bool:
           continue
         keys = sorted(points[0][1].episodes)
         scales = ([0.0] if perfect else []) + [scale for scale, _ in points]
-        rates = ([100.0 * sum(perfect.get(k, False) for k in keys) / len(keys)]
+        rates = ([100.0 * sum(perfect.get(k, (False,))[0] for k in keys) / len(keys)]
                  if perfect else []) + [100.0 * cell.captured / len(cell.episodes)
                                         for _, cell in points]
         axis.plot(scales, rates, style, marker='o', label=f'{controller}, {source}')

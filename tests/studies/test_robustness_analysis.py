@@ -34,11 +34,51 @@ def test_a_cell_is_paired_with_the_perfect_world_on_its_own_starts(tmp_path, mon
   clean = [_record('pid', s, True, 0.4) for s in range(0, 200, 5)]  # More starts than run.
   (perfect / 'episodes.jsonl').write_text(''.join(json.dumps(r) + '\n' for r in clean))
   monkeypatch.setattr(analysis, 'RESULTS', tmp_path / 'results')
-  monkeypatch.setattr(analysis, 'PERFECT', {'improved': perfect, 'paper': tmp_path / 'none'})
-  rows = [line for line in analysis.sources_table() if line.startswith('| improved')]
+  monkeypatch.setattr(analysis, 'PERFECT', {'improved': (tmp_path / 'absent', perfect),
+                                            'paper': (tmp_path / 'none',)})
+  table = analysis.sources_table()
+  assert f'- The perfect world under `improved`: `{perfect}`.' in table  # The first in.
+  rows = [line for line in table if line.startswith('| improved')]
   assert len(rows) == 1
   cells = [cell.strip() for cell in rows[0].split('|')[1:-1]]
   assert cells[:4] == ['improved', 'pid', 'realistic', '2']
   assert cells[4].startswith('75.0 %')  # 6 of 8.
   assert cells[5] == '0.70 / 0.85'  # The captured ones' kg.
-  assert cells[6] == '8/8; 0 / 2, p = 0.5; no difference shown'  # Its 8 starts only.
+  assert cells[6] == '8/8, 0.40 kg; 0 / 2, p = 0.5; no difference shown'  # Its 8 starts.
+
+
+README = ROOT / 'studies' / 'robustness' / 'README.md'
+
+
+def _kg(cell) -> str:
+  spent = [kg for captured, kg in cell.episodes.values() if captured]
+  return f'{sum(spent) / len(spent):.2f}'
+
+
+def test_the_readmes_figures_are_the_records():
+  text = ' '.join(README.read_text().split())
+  cells = analysis.source_cells()
+  x1 = {key[1:3]: cell for key, cell in cells.items() if key[0] == 'improved' and key[3] == 1}
+  if not x1:
+    return
+  assert len(x1) == 8 and all(cell.captured == len(cell.episodes) == 40 for cell in x1.values())
+  assert 'Every cell of `sources_improved_x1` captured 40 of 40 (100.0 % [91.2, 100.0])' in text
+  together = [x1[(c, 'realistic')] for c in ('pid', 'smc')]
+  assert (f'All sources together cost PID {_kg(together[0])} kg and SMC {_kg(together[1])} kg '
+          'per capture') in text
+  worst = [max(kg for got, kg in cell.episodes.values() if got) for cell in together]
+  assert f'({worst[0]:.2f} and {worst[1]:.2f} kg)' in text
+  perfect = analysis.perfect_world('improved')
+  base = [[perfect[k][1] for k in sorted(x1[(c, 'realistic')].episodes)] for c in ('pid', 'smc')]
+  assert (f'The perfect world spends {sum(base[0]) / 40:.2f} and {sum(base[1]) / 40:.2f} kg on '
+          'these starts') in text
+  alone = {source: [_kg(x1[(c, source)]) for c in ('pid', 'smc')] for source in
+           ('realistic_actuation', 'realistic_sensing', 'realistic_target')}
+  assert (f'the thrusters cost most (PID {alone["realistic_actuation"][0]} kg, SMC '
+          f'{alone["realistic_actuation"][1]} kg), then sensing '
+          f'({", ".join(alone["realistic_sensing"])} kg), then the target\'s model '
+          f'({", ".join(alone["realistic_target"])} kg)') in text
+  means = {source: [float(v) for v in values] for source, values in alone.items()}
+  assert all(means['realistic_actuation'][i] >= max(means['realistic_sensing'][i],
+                                                    means['realistic_target'][i])
+             for i in (0, 1))
