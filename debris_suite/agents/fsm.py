@@ -54,7 +54,9 @@ class StateMachineSettings:
       their mean position, and they are propelled toward such a centroid"), 'debris' (the
       target's centre of mass) or 'beyond' (a point `closing_depth_m` past the target's
       centre of mass along the approach direction at contact, so the corners close behind
-      it, drawing the net round it like a bag).
+      it, drawing the net round it like a bag) or 'failed_corner' (the target's centre of
+      mass, or with a satellite failed halfway from it to that satellite's corner:
+      `toward_failed_corner`).
     closing_depth_m: How far past the target's centre the 'beyond' point lies, m.
     envelop_spread_m: Once capturing, in contact and with the satellites within this spread
       (m, measured as the capture test measures it: `step`'s `spread_measure`), the net
@@ -137,6 +139,8 @@ class MachineState(batch_state.BatchState):
     backing_off: (B,) an abandoned attempt: contact does not start capturing, nor does
       orienting turn into approaching, until the net has been out of contact for
       `contact_loss_s`.
+    failed_corner_m: (B, 3) m, the position of a corner whose satellite has failed (NaN:
+      none has), as the machine read it this step (`step`'s `failed_corners`).
   """
 
   phase: np.ndarray = batch_state.field(ORIENTING)
@@ -148,6 +152,7 @@ class MachineState(batch_state.BatchState):
   hold_offsets_m: np.ndarray = batch_state.field(0.0, (4, 3))
   capturing_steps: np.ndarray = batch_state.field(0)
   backing_off: np.ndarray = batch_state.field(False)
+  failed_corner_m: np.ndarray = batch_state.field(np.nan, (3,))
 
 
 _EYE = np.eye(3)
@@ -319,6 +324,18 @@ register_closing_point('contact_centroid', latched_point,
 register_closing_point('debris', lambda settings, state, centroid_m, target_m: target_m)
 register_closing_point('beyond', latched_point, latch=lambda settings, centroid_m, target_m: (
     settings.closing_depth_m * geometry.unit(target_m - centroid_m)))
+
+
+def toward_failed_corner(settings, state, centroid_m, target_m):
+  """'failed_corner': with a satellite failed, halfway from the target's centre of mass to
+  its corner, so the three that work close the net on the side the dead one holds and drag
+  it in; with none failed, the target's centre of mass ('debris')."""
+  del settings, centroid_m
+  failed = state.failed_corner_m
+  return np.where(np.isnan(failed), target_m, 0.5 * (target_m + failed))
+
+
+register_closing_point('failed_corner', toward_failed_corner)
 register_hold_frame('hill', _unchanged, _unchanged)
 register_hold_frame('target', _in_body_frame, _out_of_body_frame, reads_rotation=True)
 
@@ -441,7 +458,7 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
          target_m: np.ndarray, in_contact: np.ndarray, stretched_side_m: float,
          control_timestep_s: float, off_target: np.ndarray | None = None,
          corner_velocities_m_s: np.ndarray | None = None, spread_measure: str = 'pairwise',
-         target_rotation: np.ndarray | None = None):
+         target_rotation: np.ndarray | None = None, failed_corners: np.ndarray | None = None):
   """Advances the machine one control step and returns the corner targets.
 
   Args:
@@ -462,6 +479,9 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
       measures the satellites' spread (`geometry.SPREAD_MEASURES`, `capture.spread`).
     target_rotation: The target's orientation, body to world, (B, 3, 3); needed when
       `settings.hold_frame` names a frame that reads it (`HoldFrame.reads_rotation`).
+    failed_corners: (B, 4) bool, the corners whose satellite has failed and says so (its
+      thruster telemetry), or None (none fails); the first one's position is kept in
+      `state.failed_corner_m` for the closing points that read it.
 
   Returns:
     Corner targets, (B, 4, 3) m.
@@ -469,6 +489,10 @@ def step(settings: StateMachineSettings, state: MachineState, corners_m: np.ndar
   in_contact = np.asarray(in_contact, dtype=bool)
   _require_inputs(settings, off_target, corner_velocities_m_s, target_rotation)
   centroid = _mean_of_corners(corners_m)
+  if failed_corners is not None:
+    failed = np.asarray(failed_corners, dtype=bool)
+    first = corners_m[np.arange(len(failed)), failed.argmax(axis=-1)]
+    state.failed_corner_m = np.where(failed.any(axis=-1)[:, None], first, np.nan)
   previous_phase = state.phase
   state.steps_without_contact = np.where(in_contact, 0, state.steps_without_contact + 1)
   steps = _Steps.of(settings, control_timestep_s)

@@ -216,9 +216,11 @@ class ControlStep:
   def control(self, stepper, rows=None) -> np.ndarray:
     """The state machine's next corner targets, (B, 4, 3) m, from what the controller
     senses this control step."""
-    if self.world is not None:
-      self.world.sense(stepper, np.ones(self.logic.batch, bool) if rows is None else rows)
-    return self.logic.control(*self.belief(stepper), rows=rows)
+    if self.world is None:
+      return self.logic.control(stepper.qpos, stepper.qvel, rows=rows)
+    self.world.sense(stepper, np.ones(self.logic.batch, bool) if rows is None else rows)
+    return self.logic.control(*self.belief(stepper), rows=rows,
+                              failed_corners=self.world.failed_corners())
 
   def step(self, stepper, command_n: np.ndarray, active: np.ndarray):
     """One control step of the episodes in `active` (B,) under `command_n` (B, 4, 3) N.

@@ -315,13 +315,15 @@ class CaptureLogic:
       depth = -sensordata[:, self.nearest_contact_address]
       state.peak_penetration_m = np.maximum(state.peak_penetration_m, depth)
 
-  def control(self, qpos, qvel, rows=None) -> np.ndarray:
+  def control(self, qpos, qvel, rows=None, failed_corners=None) -> np.ndarray:
     """Advances the state machine one control step; the corner targets, (B, 4, 3) m.
 
     Args:
       qpos: (B, nq).
       qvel: (B, nv).
       rows: Boolean mask (B,) of the episodes to advance; None for all.
+      failed_corners: (B, 4) bool, the satellites that have failed and say so (the
+        uncertain world's `Fault`), or None.
     """
     rows = None if rows is None or rows.all() else rows  # Every row: nothing to keep.
     if rows is not None:
@@ -346,7 +348,7 @@ class CaptureLogic:
                                   self.side_length_m, self.control_timestep_s,
                                   off_target, relative_velocities,
                                   spread_measure=self.criteria.spread,
-                                  target_rotation=rotation)
+                                  target_rotation=rotation, failed_corners=failed_corners)
     if rows is not None:
       self.state.keep(rows, before)
       self.machine.keep(rows, machine_before)

@@ -54,6 +54,15 @@ class Thrusters:
     self._stuck[index] = 0.0
     self._latched[index] = False
 
+  def failed_corners(self) -> np.ndarray | None:
+    """(B, 4) bool, the satellite that has failed in each episode (it says so: its
+    thruster telemetry), or None when no fault is set."""
+    if self.fault.satellite is None:
+      return None
+    failed = np.zeros(self._failed.shape + (4,), bool)
+    failed[:, self.fault.satellite] = self._failed
+    return failed
+
   def deliver(self, command_n: np.ndarray, rows: np.ndarray, phase: np.ndarray,
               time_s: np.ndarray) -> np.ndarray:
     """The thrust the satellites deliver for `command_n` (B, 4, 3) N over this control step,

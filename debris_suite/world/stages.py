@@ -105,6 +105,11 @@ class World:
       qvel = np.where(keep, self.belief[1], qvel)
     self.belief = (qpos, qvel)
 
+  def failed_corners(self) -> np.ndarray | None:
+    """(B, 4) bool, the corners whose satellite has failed and says so, or None (no
+    fault is set)."""
+    return None if self.thrusters is None else self.thrusters.failed_corners()
+
   def actuate(self, command_n: np.ndarray, rows: np.ndarray, phase, time_s,
               masses_kg: np.ndarray) -> np.ndarray:
     """What the thrusters deliver this control step for `command_n` (B, 4, 3) N (the

@@ -166,3 +166,19 @@ def test_effective_area_is_the_projection_on_the_approach_plane():
   tilted = _square([0, 0, 5], 60)
   assert capture_criteria.effective_area(tilted, np.array([0, 0, 5.0]), np.zeros(3)) == \
       pytest.approx(SIDE**2 * 0.5)
+
+
+def test_the_failed_corner_closing_point_closes_towards_a_failed_satellite_only():
+  settings = _machine(capture_target='failed_corner')
+  corners = np.stack([_square([0, 0, 1])] * 2)
+  target = np.zeros((2, 3))
+  failed = np.array([[False, False, True, False], [False, False, False, False]])
+  state = fsm.MachineState.initial(2)
+  targets = fsm.step(settings, state, corners, target, np.array([True, True]), SIDE, DT,
+                     failed_corners=failed)
+  np.testing.assert_array_equal(state.phase, [fsm.CAPTURING] * 2)
+  np.testing.assert_allclose(targets[0], np.tile(0.5 * corners[0, 2], (4, 1)))  # Halfway.
+  np.testing.assert_array_equal(targets[1], np.zeros((4, 3)))  # None failed: 'debris'.
+  debris = fsm.step(_machine(), fsm.MachineState.initial(2), corners, target,
+                    np.array([True, True]), SIDE, DT)
+  np.testing.assert_array_equal(targets[1], debris[1])  # The same bits.
