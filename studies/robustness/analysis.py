@@ -134,32 +134,44 @@ def sources_table() -> list:
   return lines
 
 
+_FAULT_PREFIX = 'fault_stuck_off_'
+# The fault runs compared pair by pair on the same episodes: (base, other).
+FAULT_PAIRS = (('paper', 'improved'), ('improved', 'improved_failed_corner'))
+
+
+def fault_runs() -> dict:
+  """Run ('paper', 'improved', 'improved_failed_corner') -> {(controller, start, failed
+  satellite): record}."""
+  return {folder.name[len(_FAULT_PREFIX):]: {
+      (r['params']['controller'], int(r['params']['start']),
+       int(r['params']['fault.satellite'])): r for r in results.read(folder)}
+      for folder in _folders(_FAULT_PREFIX + '*')}
+
+
 def fault_table() -> list:
-  runs = {}
-  for folder in _folders('fault_stuck_off_*'):
-    guidance = folder.name.rsplit('_', 1)[1]
-    runs[guidance] = {(r['params']['controller'], int(r['params']['start']),
-                       int(r['params']['fault.satellite'])): r for r in results.read(folder)}
+  runs = fault_runs()
   if not runs:
     return []
   lines = ['## One satellite stuck off from the capture phase, static 5 m, shell net', '',
-           '| guidance | controller | captured % [95 % interval] | propellant per capture, '
+           '| run | controller | captured % [95 % interval] | propellant per capture, '
            'mean / max kg |', '|---|---|---|---|']
-  for guidance, records in sorted(runs.items()):
+  for name, records in sorted(runs.items()):
     for controller in ('pid', 'smc'):
       cell = Cell()
       for key, record in records.items():
         if key[0] == controller:
           cell.add(key, record)
-      lines.append(f'| {guidance} | {controller} | '
+      lines.append(f'| `{name}` | {controller} | '
                    f'{stats.format_rate(cell.captured, len(cell.episodes))} | '
                    f'{cell.propellant_text()} |')
-  if {'paper', 'improved'} <= set(runs):
-    shared = sorted(set(runs['paper']) & set(runs['improved']))
-    paired = stats.compare([runs['paper'][k]['metrics']['captured'] for k in shared],
-                           [runs['improved'][k]['metrics']['captured'] for k in shared])
-    lines += ['', f'`improved` against `paper` on the same {len(shared)} episodes: '
-              f'{paired.verdict}.']
+  lines.append('')
+  for base, other in FAULT_PAIRS:
+    if {base, other} <= set(runs):
+      shared = sorted(set(runs[base]) & set(runs[other]))
+      paired = stats.compare([runs[base][k]['metrics']['captured'] for k in shared],
+                             [runs[other][k]['metrics']['captured'] for k in shared])
+      lines.append(f'- `{other}` against `{base}` on the same {len(shared)} episodes: '
+                   f'{paired.verdict}.')
   return lines
 
 

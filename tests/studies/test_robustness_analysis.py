@@ -82,3 +82,20 @@ def test_the_readmes_figures_are_the_records():
   assert all(means['realistic_actuation'][i] >= max(means['realistic_sensing'][i],
                                                     means['realistic_target'][i])
              for i in (0, 1))
+
+
+def test_the_fault_runs_are_compared_pair_by_pair(tmp_path, monkeypatch):
+  for name, captured in (('paper', lambda s, k: k != 2), ('improved', lambda s, k: True),
+                         ('improved_failed_corner', lambda s, k: s != 0)):
+    run = tmp_path / 'results' / f'fault_stuck_off_{name}'
+    run.mkdir(parents=True)
+    records = [_record(c, s, captured(s, k), 1.0, **{'fault.satellite': k})
+               for c in ('pid', 'smc') for s in (0, 20) for k in range(4)]
+    (run / 'episodes.jsonl').write_text(''.join(json.dumps(r) + '\n' for r in records))
+  monkeypatch.setattr(analysis, 'RESULTS', tmp_path / 'results')
+  table = analysis.fault_table()
+  assert '| `paper` | pid | 75.0 % [40.9, 92.9] | 1.00 / 1.00 |' in table
+  assert ('- `improved` against `paper` on the same 16 episodes: no difference shown: 12/16 '
+          'against 16/16; flips 4 to capture / 0 to failure, exact McNemar p = 0.12.') in table
+  assert any(line.startswith('- `improved_failed_corner` against `improved` on the same 16')
+             and '0 to capture / 8 to failure' in line for line in table)
