@@ -148,6 +148,21 @@ def fault_runs() -> dict:
       for folder in _folders(_FAULT_PREFIX + '*')}
 
 
+def _fault_anatomy(name: str, records: dict) -> str:
+  """One row: captures per failed satellite (both controllers), and where the failures end."""
+  per_satellite = []
+  for satellite in range(4):
+    mine = [r for key, r in records.items() if key[2] == satellite]
+    per_satellite.append(f'{sum(r["metrics"]["captured"] for r in mine)}/{len(mine)}')
+  failed = [r['metrics'] for r in records.values() if not r['metrics']['captured']]
+  ends = [sum(m['phase'] == phase for m in failed) for phase in
+          ('orienting', 'approaching', 'capturing')]
+  retries = sorted(m['retries'] for m in failed)
+  spread = f'{retries[0]}-{retries[-1]}' if retries else 'none'
+  return (f'| `{name}` | {" / ".join(per_satellite)} | {" / ".join(map(str, ends))} | '
+          f'{spread} |')
+
+
 def fault_table() -> list:
   runs = fault_runs()
   if not runs:
@@ -164,6 +179,10 @@ def fault_table() -> list:
       lines.append(f'| `{name}` | {controller} | '
                    f'{stats.format_rate(cell.captured, len(cell.episodes))} | '
                    f'{cell.propellant_text()} |')
+  lines += ['', '| run | captured, failed satellite 0 / 1 / 2 / 3 | failures ending orienting / '
+            'approaching / capturing | their retries |', '|---|---|---|---|']
+  for name, records in sorted(runs.items()):
+    lines.append(_fault_anatomy(name, records))
   lines.append('')
   for base, other in FAULT_PAIRS:
     if {base, other} <= set(runs):

@@ -19,7 +19,8 @@ def _record(controller, start, captured, kg, **params):
   return {'id': f'{controller}/{start}/{params}', 'task': 'static_capture', 'seed': 0,
           'status': 'done', 'reason': '', 'protocol': '', 'steps': 1,
           'params': dict(controller=controller, net='shell', start=start, **params),
-          'metrics': {'captured': captured, 'total_propellant_kg': kg}, 'settings': {},
+          'metrics': {'captured': captured, 'total_propellant_kg': kg, 'retries': start // 20,
+                      'phase': 'capturing' if captured else 'orienting'}, 'settings': {},
           'versions': {}}
 
 
@@ -99,3 +100,5 @@ def test_the_fault_runs_are_compared_pair_by_pair(tmp_path, monkeypatch):
           'against 16/16; flips 4 to capture / 0 to failure, exact McNemar p = 0.12.') in table
   assert any(line.startswith('- `improved_failed_corner` against `improved` on the same 16')
              and '0 to capture / 8 to failure' in line for line in table)
+  # paper fails with satellite 2 (4 episodes, start 0 and 20: retries 0 and 1).
+  assert '| `paper` | 4/4 / 4/4 / 0/4 / 4/4 | 4 / 0 / 0 | 0-1 |' in table
