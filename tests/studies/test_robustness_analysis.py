@@ -102,3 +102,43 @@ def test_the_fault_runs_are_compared_pair_by_pair(tmp_path, monkeypatch):
              and '0 to capture / 8 to failure' in line for line in table)
   # paper fails with satellite 2 (4 episodes, start 0 and 20: retries 0 and 1).
   assert '| `paper` | 4/4 / 4/4 / 0/4 / 4/4 | 4 / 0 / 0 | 0-1 |' in table
+
+
+def _rate(records, controller) -> str:
+  mine = [r for key, r in records.items() if key[0] == controller]
+  return f'{100.0 * sum(r["metrics"]["captured"] for r in mine) / len(mine):.1f} %'
+
+
+def _fault_kg(records, controller) -> str:
+  spent = [r['metrics']['total_propellant_kg'] for key, r in records.items()
+           if key[0] == controller and r['metrics']['captured']]
+  return f'{sum(spent) / len(spent):.2f}'
+
+
+def test_the_readmes_fault_figures_are_the_records():
+  text = ' '.join(README.read_text().split())
+  runs = analysis.fault_runs()
+  if not {'improved', 'improved_failed_corner'} <= set(runs):
+    return
+  base, other = runs['improved'], runs['improved_failed_corner']
+  assert (f'`improved` captures PID {_rate(base, "pid")}, SMC {_rate(base, "smc")}. Its '
+          f'{sum(not r["metrics"]["captured"] for r in base.values())} failures') in text
+  failed = [r['metrics'] for r in base.values() if not r['metrics']['captured']]
+  ends = {phase: sum(m['phase'] == phase for m in failed) for phase in ('orienting',
+                                                                         'capturing')}
+  retries = sorted(m['retries'] for m in failed)
+  assert (f'end orienting ({ends["orienting"]}) or capturing ({ends["capturing"]}) after '
+          f'{retries[0]}-{retries[-1]} retries') in text
+  assert ends['orienting'] + ends['capturing'] == len(failed)
+  three = [r['metrics']['captured'] for key, r in base.items() if key[2] == 3]
+  assert all(three) and f'({len(three)} of {len(three)})' in text
+  assert (f'captures PID {_rate(other, "pid")}, SMC {_rate(other, "smc")}, on less propellant '
+          f'({_fault_kg(other, "pid")} and {_fault_kg(other, "smc")} kg per capture against '
+          f'{_fault_kg(base, "pid")} and {_fault_kg(base, "smc")})') in text
+  shared = sorted(set(base) & set(other))
+  paired = analysis.stats.compare([base[k]['metrics']['captured'] for k in shared],
+                                  [other[k]['metrics']['captured'] for k in shared])
+  assert (f'it turns {paired.flips.gained} failures into captures and {paired.flips.lost} '
+          f'captures into failures: exact McNemar {analysis.stats.format_p(paired.flips.p_value)}'
+          f', so no difference is shown on these {len(shared)} episodes') in text
+  assert not paired.differ
