@@ -4,8 +4,9 @@ Run from the repository root (extra `rl`): `python studies/learning/train_ppo.py
 [--minutes 10] [--envs 16]`. Trains PPO on `config.PARAMS` (16 worlds in one
 `mujoco.batch`, `debris_suite.gym.sb3.Sb3VecEnv`, observations and rewards normalised by
 `VecNormalize`) for a wall-clock budget, then evaluates on the 40 starts `config.EVAL_SEEDS`,
-one episode each: the trained policy (deterministic), the same network untrained (its
-initial weights, same normalisation) and the built-in controller (guidance on, PID). Writes
+one episode each: uniformly random actions, the trained policy (deterministic), the same
+network untrained (its initial weights, same normalisation) and the built-in controller
+(guidance on, PID). Writes
 `results/`: `ppo_policy.zip` and `vecnormalize.pkl` (what `trained_policy.py` loads),
 `learning_curve.csv` / `.png`, `evaluation.json` / `evaluation.md`, and the README's
 Gymnasium block (`--readme`).
@@ -140,7 +141,10 @@ def evaluate(model, untrained, normalize) -> list:
 
   def acting(policy):
     return lambda obs: policy.predict(normalize.normalize_obs(obs), deterministic=True)[0]
-  return [summary('PPO, trained', *run_policy(acting(model), config.EVAL_SEEDS)),
+  random = np.random.default_rng(config.TRAIN_SEED)
+  uniform = lambda obs: random.uniform(-1.0, 1.0, (len(obs), 12))  # noqa: E731
+  return [summary('random (uniform actions)', *run_policy(uniform, config.EVAL_SEEDS)),
+          summary('PPO, trained', *run_policy(acting(model), config.EVAL_SEEDS)),
           summary('PPO, untrained (initial weights)',
                   *run_policy(acting(untrained), config.EVAL_SEEDS)),
           summary('built-in (state machine + PID, guidance on)',

@@ -27,7 +27,7 @@ def _config():
 def test_the_task_configuration():
   config, run = _config(), RESULT['config']
   params = config['PARAMS']
-  assert not params['run_state_machine'] and run['guidance_mode'] == 'off'
+  assert not params['run_state_machine'] and run['run_state_machine'] is False
   assert params['reward'] == run['reward'] == 'shaped'
   assert ("(0.01 per control step while the net touches Envisat, minus 0.001 per metre"
           in README)
@@ -36,7 +36,7 @@ def test_the_task_configuration():
   assert params['start_distance_m'] == run['start_distance_m'] == 1.0
   assert 'the net 1 m from Envisat\'s surface' in README
   assert params['nodes'] == run['nodes'] == 5 and 'a 5 x 5 net' in README
-  assert params['time_limit_s'] == run['time_limit_s'] == 20.0 and '20 s episodes' in README
+  assert params['time_limit_s'] == run['time_limit_s'] == 120.0 and '120 s episodes' in README
   physics = parameters.full_params('static_capture', {})['physics_timestep_s']
   steps = round(params['control_timestep_s'] / physics)
   assert params['control_timestep_s'] == run['control_timestep_s'] == 0.1
