@@ -142,3 +142,22 @@ def test_the_readmes_fault_figures_are_the_records():
           f'captures into failures: exact McNemar {analysis.stats.format_p(paired.flips.p_value)}'
           f', so no difference is shown on these {len(shared)} episodes') in text
   assert not paired.differ
+
+
+def test_the_readmes_paper_fault_figures_are_the_records():
+  text = ' '.join(README.read_text().split())
+  runs = analysis.fault_runs()
+  if not {'paper', 'improved'} <= set(runs):
+    return
+  paper, improved = runs['paper'], runs['improved']
+  failed = [r['metrics'] for r in paper.values() if not r['metrics']['captured']]
+  capturing = sum(m['phase'] == 'capturing' for m in failed)
+  assert (f'captures PID {_rate(paper, "pid")}, SMC {_rate(paper, "smc")}; {capturing} of its '
+          f'{len(failed)} failures end capturing') in text
+  shared = sorted(set(paper) & set(improved))
+  paired = analysis.stats.compare([paper[k]['metrics']['captured'] for k in shared],
+                                  [improved[k]['metrics']['captured'] for k in shared])
+  assert paired.differ
+  assert (f'differs from `paper` pair by pair: {paired.flips.gained} failures turned into '
+          f'captures against {paired.flips.lost} captures lost, exact McNemar '
+          f'{analysis.stats.format_p(paired.flips.p_value)}') in text
