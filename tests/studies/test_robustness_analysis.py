@@ -121,8 +121,8 @@ def test_the_readmes_fault_figures_are_the_records():
   if not {'improved', 'improved_failed_corner'} <= set(runs):
     return
   base, other = runs['improved'], runs['improved_failed_corner']
-  assert (f'`improved` captures PID {_rate(base, "pid")}, SMC {_rate(base, "smc")}. Its '
-          f'{sum(not r["metrics"]["captured"] for r in base.values())} failures') in text
+  assert f'`improved` captures PID {_rate(base, "pid")}, SMC {_rate(base, "smc")}, ' in text
+  assert f'Its {sum(not r["metrics"]["captured"] for r in base.values())} failures' in text
   failed = [r['metrics'] for r in base.values() if not r['metrics']['captured']]
   ends = {phase: sum(m['phase'] == phase for m in failed) for phase in ('orienting',
                                                                          'capturing')}
