@@ -78,6 +78,11 @@ class Cell:
   def captured(self) -> int:
     return sum(captured for captured, _ in self.episodes.values())
 
+  def rate_and_propellant(self) -> str:
+    """The two table cells: the capture rate with its interval, and the propellant."""
+    return (f'{stats.format_rate(self.captured, len(self.episodes))} | '
+            f'{self.propellant_text()}')
+
   def propellant_text(self) -> str:
     spent = [kg for captured, kg in self.episodes.values() if captured]
     return f'{sum(spent) / len(spent):.2f} / {max(spent):.2f}' if spent else 'none captured'
@@ -129,8 +134,8 @@ def sources_table() -> list:
     guidance, controller, source, scale = key
     cell = cells[key]
     lines.append(f'| {guidance} | {controller} | {source} | {scale:g} | '
-                 f'{stats.format_rate(cell.captured, len(cell.episodes))} | '
-                 f'{cell.propellant_text()} | {_against_perfect(cell, perfect[guidance])} |')
+                 f'{cell.rate_and_propellant()} | '
+                 f'{_against_perfect(cell, perfect[guidance])} |')
   return lines
 
 
@@ -177,8 +182,7 @@ def fault_table() -> list:
         if key[0] == controller:
           cell.add(key, record)
       lines.append(f'| `{name}` | {controller} | '
-                   f'{stats.format_rate(cell.captured, len(cell.episodes))} | '
-                   f'{cell.propellant_text()} |')
+                   f'{cell.rate_and_propellant()} |')
   lines += ['', '| run | captured, failed satellite 0 / 1 / 2 / 3 | failures ending orienting / '
             'approaching / capturing | their retries |', '|---|---|---|---|']
   for name, records in sorted(runs.items()):
@@ -211,8 +215,7 @@ def tumbling_table() -> list:
           cell.add((p['spin_deg_s'], alpha, None if alpha in (0.0, 180.0) else p['beta_deg']),
                    record)
       lines.append(f'| {guidance} | {controller} | '
-                   f'{stats.format_rate(cell.captured, len(cell.episodes))} | '
-                   f'{cell.propellant_text()} |')
+                   f'{cell.rate_and_propellant()} |')
   return lines
 
 
