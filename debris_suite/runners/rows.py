@@ -119,8 +119,9 @@ class EpisodeRows:
     random_state = np.random.RandomState(spec.seed)
     self.starts[row] = starts.initialize(physics, self.scene, task_settings.start,
                                          random_state)
-    if not task_settings.uncertainty.perfect:  # As the composer task draws it.
-      self.world_seeds[row] = noise.episode_seed(random_state)
+    seed = noise.episode_seed(random_state, task_settings.uncertainty)  # As the composer
+    if seed is not None:  # task draws it.
+      self.world_seeds[row] = seed
     self.body_mass[row] = self.m0_mass
     self.body_inertia[row] = self.m0_inertia
     self.specs[row] = spec

@@ -194,11 +194,9 @@ class CaptureTask(composer.Task):
   def initialize_episode(self, physics, random_state):
     self.start_position_m = starts.initialize(physics, self._scene, self._settings.start,
                                               random_state)
-    # Drawn after the start, as the batch runners draw it, and only in an uncertain world
-    # (a perfect world's random state stays where it was).
-    seed = (None if self._settings.uncertainty.perfect
-            else noise.episode_seed(random_state))
-    self._reset_episode_state(physics, seed)
+    # Drawn after the start, as the batch runners draw it.
+    self._reset_episode_state(physics, noise.episode_seed(random_state,
+                                                          self._settings.uncertainty))
 
   def _reset_episode_state(self, physics, seed=None):
     self.healthy_time_s = float(physics.data.time)

@@ -22,9 +22,12 @@ PURPOSES = ('episode', 'sensing', 'actuation')
 _SEED_WORD = 37  # Joined to the episode's seed: these streams are not the start's.
 
 
-def episode_seed(random_state: np.random.RandomState) -> int:
+def episode_seed(random_state: np.random.RandomState, uncertainty) -> int | None:
   """The seed of an episode's streams, drawn from its random state after its start (the
-  composer task's and the batch runner's are the same `RandomState(seed)` there)."""
+  composer task's and the batch runner's are the same `RandomState(seed)` there); None in
+  a perfect world (`uncertainty.perfect`), whose random state is left where it was."""
+  if uncertainty.perfect:
+    return None
   return int(random_state.randint(0, 2**31 - 1))
 
 

@@ -41,7 +41,10 @@ def test_the_episode_seed_follows_the_start_draws():
   first, second = np.random.RandomState(3), np.random.RandomState(3)
   first.uniform(size=4)
   second.uniform(size=4)
-  assert noise.episode_seed(first) == noise.episode_seed(second)
+  assert noise.episode_seed(first, ws.REALISTIC) == noise.episode_seed(second, ws.REALISTIC)
+  untouched = np.random.RandomState(3)
+  assert noise.episode_seed(untouched, ws.Uncertainty()) is None  # A perfect world draws
+  assert untouched.randint(1000) == np.random.RandomState(3).randint(1000)  # nothing.
 
 
 class _Stepper:
