@@ -44,6 +44,9 @@ def test_the_table_tells_the_built_in_controller_from_the_learned_policies():
     assert 'the trained network returns more than the untrained one' in study
   else:
     assert 'no difference in return shown' in study
+  assert (f"{built_in['captures']} of {built_in['episodes']} held-out starts (95 % interval "
+          f"{100 * built_in['capture_low']:.0f} to {100 * built_in['capture_high']:.0f} %)"
+          in study)
   assert (f"{built_in['captures']} of {built_in['episodes']}" in study and
           all(row['captures'] == 0 for row in others) ==
           ('none of the others captures' in study))

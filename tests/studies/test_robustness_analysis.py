@@ -105,8 +105,9 @@ def test_the_fault_runs_are_compared_pair_by_pair(tmp_path, monkeypatch):
 
 
 def _rate(records, controller) -> str:
+  """The rate with its 95 % interval, as the README quotes it."""
   mine = [r for key, r in records.items() if key[0] == controller]
-  return f'{100.0 * sum(r["metrics"]["captured"] for r in mine) / len(mine):.1f} %'
+  return analysis.stats.format_rate(sum(r['metrics']['captured'] for r in mine), len(mine))
 
 
 def _fault_kg(records, controller) -> str:
