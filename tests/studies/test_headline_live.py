@@ -40,3 +40,37 @@ def test_a_live_record_stands_and_a_dirty_or_later_one_does_not():
   bare = copy.deepcopy(live)
   del bare['versions']['arithmetic']
   assert headline.refusal(bare, commit_time=before) == 'its versions name no arithmetic'
+
+
+def _cell_flips(other, base) -> dict:
+  """(controller, net) -> 'gained / lost, p = ...' of two runs of the same episodes."""
+  from debris_suite.evaluation import compare  # pylint: disable=import-outside-toplevel
+  base_run, other_run = compare.load(ROOT / base), compare.load(ROOT / other)
+  cells = {}
+  for key in set(base_run) & set(other_run):
+    cells.setdefault(key[:2], []).append(key)
+  return {cell: compare.paired(keys, base_run, other_run).flips for cell, keys in cells.items()}
+
+
+def test_the_live_replicate_sentences_are_its_records():
+  from debris_suite.evaluation import report, results  # pylint: disable=import-outside-toplevel
+  live = 'studies/headline/results/'
+  text = ' '.join((ROOT / 'studies/headline/README.md').read_text().split())
+  for name in ('static_sphere_paper', 'static_sphere_paper_r1'):
+    records = results.read(ROOT / live / name)
+    assert len(records) == 1200
+    assert {(r['versions']['commit'][:7], r['versions']['dirty']) for r in records} == {
+        ('9a498a9', False)}
+    rates = {(row['controller'], row['net']): f'{100 * row["captured"] / row["episodes"]:.1f}'
+             for row in report.summary(records)}
+    pid, smc = (' / '.join(rates[(controller, net)] for net in ('edges', 'shell', 'elasticity'))
+                for controller in ('pid', 'smc'))
+    assert f'PID {pid} %, SMC {smc} %' in text
+  flips = _cell_flips(live + 'static_sphere_paper_r1', live + 'static_sphere_paper')
+  assert str(flips[('pid', 'edges')]) == '13 / 25, p = 0.073'
+  counts = {key: str(value).split(',')[0] for key, value in flips.items()}
+  assert ('PID 13 / 25 (edges, exact McNemar p = 0.073), '
+          f'{counts[("pid", "shell")]}, {counts[("pid", "elasticity")]} and SMC '
+          f'{counts[("smc", "edges")]}, {counts[("smc", "shell")]}, '
+          f'{counts[("smc", "elasticity")]}.') in text
+  assert 'no cell differs' in text and all(value.p_value >= 0.05 for value in flips.values())
