@@ -162,3 +162,31 @@ def test_the_readmes_paper_fault_figures_are_the_records():
   assert (f'differs from `paper` pair by pair: {paired.flips.gained} failures turned into '
           f'captures against {paired.flips.lost} captures lost, exact McNemar '
           f'{analysis.stats.format_p(paired.flips.p_value)}') in text
+
+
+def _write(folder, records):
+  folder.mkdir(parents=True)
+  (folder / 'episodes.jsonl').write_text(''.join(json.dumps(r) + '\n' for r in records))
+
+
+def test_the_judges_read_each_cell_against_the_rule(tmp_path, monkeypatch):
+  monkeypatch.setattr(analysis, 'RESULTS', tmp_path / 'results')
+  monkeypatch.setattr(analysis, 'HEADLINE_RESULTS', tmp_path / 'headline')
+  judge = [_record('pid', s, True, 0.8, uncertainty='realistic') for s in range(100)]
+  judge += [_record('smc', s, s != 7, 1.2 if s < 50 else 0.9, uncertainty='realistic')
+            for s in range(100)]
+  _write(tmp_path / 'results' / 'static_sphere_realistic_improved', judge)
+  _write(tmp_path / 'headline' / 'static_sphere_improved',
+         [_record(c, s, s != 3, 0.5) for c in ('pid', 'smc') for s in range(100)])
+  rows = {line.split(' | ')[1]: line for line in analysis.judge_table() if line.startswith(
+      "| the paper's static")}
+  assert ' | yes | 99/100; 1 / 0, p = 1; no difference shown |' in rows['pid']
+  assert '99.0 % [94.6, 99.8] | 1.05 / 1.20 | no: propellant |' in rows['smc']
+  spun = [dict(_record('pid', 0, True, 0.5), task='tumbling_capture', id=f'beta={beta}')
+          for beta in (0.0, 45.0, 90.0, 135.0)]
+  for record, beta in zip(spun, (0.0, 45.0, 90.0, 135.0)):
+    record['params'].update(spin_deg_s=1.0, alpha_deg=0.0, beta_deg=beta)  # One episode.
+  _write(tmp_path / 'results' / 'tumbling_grid_realistic_improved', spun)
+  tumbling = [line for line in analysis.judge_table() if line.startswith('| the tumbling')]
+  assert tumbling == ['| the tumbling grid up to 3 deg/s, each distinct episode once | pid | '
+                      'shell | 1 | 100.0 % [20.7, 100.0] | 0.50 / 0.50 | yes | not in yet |']
