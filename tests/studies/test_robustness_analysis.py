@@ -190,3 +190,42 @@ def test_the_judges_read_each_cell_against_the_rule(tmp_path, monkeypatch):
   tumbling = [line for line in analysis.judge_table() if line.startswith('| the tumbling')]
   assert tumbling == ['| the tumbling grid up to 3 deg/s, each distinct episode once | pid | '
                       'shell | 1 | 100.0 % [20.7, 100.0] | 0.50 / 0.50 | yes | not in yet |']
+
+
+def test_the_readmes_paper_figures_are_the_records():
+  text = ' '.join(README.read_text().split())
+  cells = {key[1:3]: cell for key, cell in analysis.source_cells().items()
+           if key[0] == 'paper' and key[3] == 1}
+  if len(cells) < 8:
+    return
+  perfect = analysis.perfect_world('paper')
+  assert perfect, 'the paper column is read against the live paper run'
+
+  def paired(controller, source):
+    cell = cells[(controller, source)]
+    keys = sorted(cell.episodes)
+    return analysis.stats.compare([perfect[k][0] for k in keys],
+                                  [cell.episodes[k][0] for k in keys]), keys
+
+  pid, keys = paired('pid', 'realistic')
+  smc, _ = paired('smc', 'realistic')
+  pid_rate = analysis.stats.format_rate(cells[('pid', 'realistic')].captured, 40)
+  smc_rate = analysis.stats.format_rate(cells[('smc', 'realistic')].captured, 40)
+  assert (f'PID captures {pid_rate} against {pid.captured_a} of 40 in the perfect world, '
+          f'{pid.flips.gained} / {pid.flips.lost} flips to capture / to failure (exact McNemar '
+          f'p = {str(pid.flips).split("p = ")[1]}): the rate falls.') in text and pid.differ
+  assert (f'SMC captures {smc_rate} against {smc.captured_a} of 40 '
+          f'({smc.flips})') in text and not smc.differ
+  spent = {c: [perfect[k][1] for k in sorted(cells[(c, 'realistic')].episodes) if perfect[k][0]]
+           for c in ('pid', 'smc')}
+  assert (f'Per capture PID spends {_kg(cells[("pid", "realistic")])} kg '
+          f'({sum(spent["pid"]) / len(spent["pid"]):.2f} in the perfect world) and SMC '
+          f'{_kg(cells[("smc", "realistic")])} kg ({sum(spent["smc"]) / len(spent["smc"]):.2f})'
+          ) in text
+  alone = {c: [paired(c, s)[0] for s in ('realistic_sensing', 'realistic_actuation',
+                                         'realistic_target')] for c in ('pid', 'smc')}
+  counts = {c: [f'{x.flips.gained} / {x.flips.lost}' for x in alone[c]] for c in alone}
+  assert (f'PID sensing {counts["pid"][0]}, thrusters {counts["pid"][1]}, target '
+          f'{counts["pid"][2]} flips; SMC {", ".join(counts["smc"])} (every p >= '
+          f'{min(x.flips.p_value for c in alone for x in alone[c]):.2f})') in text
+  assert not any(x.differ for c in alone for x in alone[c])
