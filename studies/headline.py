@@ -14,10 +14,13 @@ from debris_suite.evaluation import provenance, report, results, stats
 
 ROOT = pathlib.Path(__file__).parent
 OUT = ROOT / 'headline.md'
+LIVE = ROOT / 'headline' / 'results'  # The live runs (`headline/README.md`), as they land.
+# Live, at one clean commit each (`live_records` refuses any other record).
 STATIC = {
-    'paper': ROOT / 'paper_fidelity/results/static_sphere_paper',
-    'paper, 1 um replicate': ROOT / 'paper_fidelity/results/static_sphere_paper_r1',
-    'improved': ROOT / 'improved_guidance/results/static_sphere_improved',
+    'paper': LIVE / 'static_sphere_paper',
+    'paper, 1 um replicate': LIVE / 'static_sphere_paper_r1',
+    'improved': LIVE / 'static_sphere_improved',
+    'improved, realistic': ROOT / 'robustness/results/static_sphere_realistic_improved',
 }
 TUMBLING = {
     'paper': ROOT / 'tumbling/results/tumbling_paper',
@@ -28,8 +31,6 @@ TEN_METRES = {
     'improved': ROOT / 'ten_metres/results/static_sphere_10m_improved',
 }
 
-
-LIVE = ROOT / 'headline' / 'results'  # The live runs (`headline/README.md`), as they land.
 
 
 def commit_time_s(commit: str) -> float | None:
@@ -85,7 +86,7 @@ def live_records(folder, commit_time=commit_time_s) -> list:
 
 
 def _rows(folder) -> dict:
-  return {(row['controller'], row['net']): row for row in report.summary(results.read(folder))}
+  return {(row['controller'], row['net']): row for row in report.summary(live_records(folder))}
 
 
 def _cell(row) -> str:
@@ -96,7 +97,8 @@ def _cell(row) -> str:
 
 def static_table() -> str:
   """The paper's static table beside our readings: capture % [95 %], kg per capture."""
-  runs = {name: _rows(folder) for name, folder in STATIC.items()}
+  runs = {name: _rows(folder) for name, folder in STATIC.items()
+          if (pathlib.Path(folder) / 'episodes.jsonl').exists()}  # Each as it lands.
   lines = ['| controller | net | paper % | ' + ' | '.join(f'`{name}`' for name in runs) + ' |',
            '|---|---|---|' + '---|' * len(runs)]
   for key in sorted(report.PAPER_CAPTURE_PERCENT,
@@ -149,16 +151,34 @@ def versions_line() -> str:
   return f'Made on {"; ".join(plain)} (`constraints.txt` pins them).'
 
 
+def _shortfall() -> str:
+  """How far `paper`'s cells fall from the paper's, in both draws (points)."""
+  gaps = {controller: [] for controller in ('pid', 'smc')}
+  for name in ('paper', 'paper, 1 um replicate'):
+    for (controller, net), row in _rows(STATIC[name]).items():
+      ours = 100.0 * row['captured'] / row['episodes']
+      gaps[controller].append(ours - report.PAPER_CAPTURE_PERCENT[(controller, net)])
+  pid, smc = (sorted(gaps[c]) for c in ('pid', 'smc'))
+  return (f'Under `paper`, in both draws, the PID cells lie {pid[0]:+.1f} to {pid[-1]:+.1f} '
+          f'points from the paper\'s and the SMC cells {-smc[-1]:.1f} to {-smc[0]:.1f} '
+          'points under it.')
+
+
 def text() -> str:
   return '\n'.join([
       '**Static sphere, 5 m** (200 starts x 3 nets x 2 controllers; `paper`: our faithful '
-      'reading, the default; `improved`: ours, beyond the paper):', '', static_table(), '',
-      '**Tumbling** (spin 0-3 deg/s x alpha 0-90 deg x 4 beta; each distinct episode once):',
+      'reading, the default; `improved`: ours, beyond the paper; `improved, realistic`: '
+      '`improved` at the realistic uncertainty preset, `studies/robustness/`; every record '
+      'run live at one clean commit, `studies/headline/`):', '', static_table(), '',
+      _shortfall(), '',
+      '**Tumbling** (spin 0-3 deg/s x alpha 0-90 deg x 4 beta; each distinct episode once; '
+      'not yet live: the records of `studies/tumbling/`, most of them reconstructed, until '
+      "the headline's live runs land):",
       '',
       tumbling_table(), '',
       '**10 m start** (the 200 starts at 10 m x 3 nets x 2 controllers; '
       'the paper: "the success rate drops to 93.5 %", no cell named; 5 m against 10 m per '
-      'cell: `studies/ten_metres/distance.md`):', '',
+      'cell: `studies/ten_metres/distance.md`; not yet live, as the tumbling table):', '',
       ten_metre_table(), '', versions_line()])
 
 

@@ -74,3 +74,27 @@ def test_the_live_replicate_sentences_are_its_records():
           f'{counts[("smc", "edges")]}, {counts[("smc", "shell")]}, '
           f'{counts[("smc", "elasticity")]}.') in text
   assert 'no cell differs' in text and all(value.p_value >= 0.05 for value in flips.values())
+
+
+def test_the_live_improved_sentence_is_its_records():
+  from debris_suite.evaluation import report, results  # pylint: disable=import-outside-toplevel
+  records = results.read(ROOT / 'studies/headline/results/static_sphere_improved')
+  assert len(records) == 1200
+  assert {(r['versions']['commit'][:7], r['versions']['dirty']) for r in records} == {
+      ('9a498a9', False)}
+  rows = {(row['controller'], row['net']): row for row in report.summary(records)}
+  text = ' '.join((ROOT / 'studies/headline/README.md').read_text().split())
+  nets = ('edges', 'shell', 'elasticity')
+  rate = {c: ' / '.join(f'{100 * rows[(c, n)]["captured"] / 200:.1f}' for n in nets)
+          for c in ('pid', 'smc')}
+  kg = {c: [f'{rows[(c, n)]["mean_propellant_kg"]:.2f}' for n in nets] for c in ('pid', 'smc')}
+  assert f'PID {rate["pid"]} %, SMC {rate["smc"]} %' in text
+  assert (f'{kg["pid"][0]}, {kg["pid"][1]} and {kg["pid"][2]} kg per capture for PID, '
+          f'{kg["smc"][0]}, {kg["smc"][1]} and {kg["smc"][2]} for SMC') in text
+
+
+def test_the_static_headline_reads_only_live_folders():
+  headline = _headline()
+  for name, folder in headline.STATIC.items():
+    if (folder / 'episodes.jsonl').exists():
+      assert headline.live_records(folder), name
