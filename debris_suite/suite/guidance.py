@@ -16,6 +16,14 @@ reading is a parameter, and a guidance preset fixes them all at once:
   5x steeper (lambda 0.05 1/s) with a 20x wider boundary layer (sigma 0.2 m/s: within it the
   switching term is a smooth, proportional push, so the corners do not chatter; screened
   against sigma 0.05 and smaller K in `studies/paper_fidelity/`).
+* `robust`: `improved` for the uncertain world (`world`), whose realistic thrusters fire
+  whole impulse bits per axis: the same state machine and sliding surface with gentler
+  gains, so the corners move more slowly and the bits cost less. A critically damped PID at
+  a quarter of `improved`'s Kp (Kp 2.5e-3 1/s^2, Kd 0.1 1/s) and a boundary layer 3x wider
+  (sigma 0.6 m/s: within it the sliding law is a PD of the same gains as this PID, and it
+  keeps `improved`'s K, 3e-2 m/s^2, far from the target). Tuned at `uncertainty='realistic'` on the robustness study's tuning
+  starts only (every 5th of the paper's 200, the shell net; its 21-episode tumbling sample),
+  before its protocols were fixed (`studies/robustness/`).
 
 The project's first reading, `legacy` (corners driven at the target's centre of mass while
 capturing, never easing off; retry on 2 s without contact), is no longer a preset: its
@@ -74,6 +82,9 @@ PRESETS = {
                'smc': SmcGains(slope=5e-2, boundary=0.2)},
         capture=_PAPER_CAPTURE),
 }
+PRESETS['robust'] = dataclasses.replace(
+    PRESETS['improved'], gains={'pid': PidGains(kp=2.5e-3, ki=0.0, kd=0.1),
+                                'smc': SmcGains(slope=5e-2, boundary=0.6)})
 DEFAULT = 'paper'
 
 

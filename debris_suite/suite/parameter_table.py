@@ -155,7 +155,8 @@ def _preset_parameters(tasks: tuple) -> list:
   guidance = preset_parameter(
       'guidance', (str,), guidance_presets.DEFAULT, fields.choice(tuple(guidance_presets.PRESETS)),
       "The reading of the paper's controller (`suite.guidance`): 'paper', our faithful "
-      "reading, or 'improved', ours, beyond the paper; `fsm.`, `capture.` and "
+      "reading, 'improved', ours, beyond the paper, or 'robust', improved with gentler "
+      "gains for the uncertain world; `fsm.`, `capture.` and "
       "`<controller>.` dotted fields override single settings.", tasks)
   uncertainty = preset_parameter(
       'uncertainty', (str,), uncertainty_presets.DEFAULT,

@@ -1,6 +1,8 @@
 """The paper-fidelity readings of the state machine: envelop-and-hold, retry on a real loss,
 anchored orienting, gain units, and the guidance presets with dotted overrides."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -190,9 +192,22 @@ def test_guidance_presets_and_dotted_overrides():
     guidance.resolve('best')
 
 
+def test_robust_is_improved_with_gentler_gains():
+  robust, improved = guidance.resolve('robust'), guidance.resolve('improved')
+  assert robust.fsm == improved.fsm and robust.capture == improved.capture
+  pid, smc = robust.gains_of('pid'), robust.gains_of('smc')
+  assert (pid.kp, pid.ki, pid.kd) == (2.5e-3, 0.0, 0.1)
+  assert pid.kd == pytest.approx(2.0 * pid.kp ** 0.5)  # Critically damped, as improved's.
+  assert smc == dataclasses.replace(improved.gains_of('smc'), boundary=0.6)
+  # Within the boundary layer the sliding law is a PD: Kd = lambda + K / sigma, Kp =
+  # K lambda / sigma, the PID's own gains.
+  assert smc.slope + smc.switching / smc.boundary == pytest.approx(pid.kd)
+  assert smc.switching * smc.slope / smc.boundary == pytest.approx(pid.kp)
+
+
 def test_legacy_is_refused_with_the_presets_named():
   import debris_suite
-  with pytest.raises(ValueError, match=r"guidance must be one of 'paper', 'improved', got "
+  with pytest.raises(ValueError, match=r"guidance must be one of 'paper', 'improved', 'robust', got "
                      r"'legacy' \('legacy' is no longer a preset"):
     debris_suite.load('static_capture', guidance='legacy')
 

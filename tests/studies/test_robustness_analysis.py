@@ -229,3 +229,29 @@ def test_the_readmes_paper_figures_are_the_records():
           f'{counts["pid"][2]} flips; SMC {", ".join(counts["smc"])} (every p >= '
           f'{min(x.flips.p_value for c in alone for x in alone[c]):.2f})') in text
   assert not any(x.differ for c in alone for x in alone[c])
+
+
+def test_the_tuning_sentences_are_the_screen():
+  text = ' '.join(README.read_text().split())
+  screen = json.loads(analysis.SCREEN.read_text())['runs']
+
+  def run(controller, task, **overrides):
+    found = [r for r in screen if (r['controller'], r['task']) == (controller, task) and
+             r['overrides'] == overrides]
+    assert len(found) == 1, (controller, task, overrides)
+    episodes = found[0]['episodes']
+    spent = [e['propellant_kg'] for e in episodes if e['captured']]
+    return len(spent), len(episodes), sum(spent) / len(spent)
+
+  low_k = run('smc', 'tumbling_capture', **{'smc.switching': 0.01})
+  assert f'({low_k[0]} of {low_k[1]} at K = 0.01)' in text and low_k[0] < low_k[1]
+  wide = run('smc', 'static_capture', **{'smc.boundary': 0.6})
+  mid = run('smc', 'static_capture', **{'smc.boundary': 0.4})
+  assert f'sigma 0.6 lost one static tuning start ({wide[0]} of {wide[1]})' in text
+  assert wide[1] - wide[0] == 1 and mid[0] == mid[1]
+  mid_tumbling = run('smc', 'tumbling_capture', **{'smc.boundary': 0.4})
+  assert f'sigma 0.4 spent {mid_tumbling[2]:.2f} kg per tumbling capture' in text
+  from debris_suite.suite import guidance  # pylint: disable=import-outside-toplevel
+  robust = guidance.resolve('robust')
+  assert (robust.gains_of('smc').boundary, robust.gains_of('pid').kp) == (0.6, 2.5e-3)
+  assert '(Kp 2.5e-3, Kd 0.1) and SMC\'s boundary layer 3x wider (sigma 0.6 m/s)' in text
