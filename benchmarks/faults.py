@@ -466,7 +466,7 @@ def _cli_child(argv) -> int:
   else:
     batch.run = fake_run(sleep_s)
   from debris_suite import cli
-  return cli.main(argv[1:])
+  return cli.entry_point(argv[1:])
 
 
 def spawn_cli(argv, sleep_s: float = 0.0, env=None, cwd=None):

@@ -1,5 +1,5 @@
 import sys
 
-from debris_suite.cli import main
+from debris_suite.cli import entry_point
 
-sys.exit(main())
+sys.exit(entry_point())

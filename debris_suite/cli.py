@@ -714,6 +714,20 @@ def main(argv=None) -> int:
       signal.signal(signal.SIGTERM, previous)
 
 
+def entry_point(argv=None) -> int:
+  """The `debris-suite` command: `main`, then Ctrl-C and SIGTERM ignored while the process
+  exits. The command's work is done by then (its store closed, its last line said), so a
+  signal that lands while the interpreter shuts down changes nothing: exit status `main`'s,
+  not a kill's (-15)."""
+  code = main(argv)
+  for name in ('SIGINT', 'SIGTERM'):
+    try:
+      signal.signal(getattr(signal, name), signal.SIG_IGN)
+    except ValueError:  # Not the main thread.
+      pass
+  return code
+
+
 def _on_sigterm(terminated):
   """Makes SIGTERM raise `terminated` (a KeyboardInterrupt) in the main thread, as Ctrl-C
   raises KeyboardInterrupt; returns the handler it replaced (None off the main thread)."""

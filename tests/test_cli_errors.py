@@ -153,3 +153,19 @@ def test_the_resume_command_leaves_out_exactly_the_parsers_defaults():
   moved = parser.parse_args(['evaluate', 'p.toml', '--nsim', '8', '--chunk', '4'])
   assert cli._resume_command(moved, 'out')[-4:] == [  # pylint: disable=protected-access
       '--nsim', '8', '--chunk', '4']
+
+
+def test_the_command_ignores_a_signal_once_its_work_is_done(capsys):
+  """`entry_point` (the `debris-suite` command) returns `main`'s status and leaves Ctrl-C and
+  SIGTERM ignored, so one landing while the process exits does not turn a finished command
+  into a killed one (exit -15)."""
+  import signal  # pylint: disable=import-outside-toplevel
+  from debris_suite import cli  # pylint: disable=import-outside-toplevel
+  before = {name: signal.getsignal(getattr(signal, name)) for name in ('SIGINT', 'SIGTERM')}
+  try:
+    assert cli.entry_point(['parameters']) == 0
+    assert 'uncertainty' in capsys.readouterr().out
+    assert all(signal.getsignal(getattr(signal, name)) == signal.SIG_IGN for name in before)
+  finally:
+    for name, handler in before.items():
+      signal.signal(getattr(signal, name), handler)
