@@ -225,11 +225,18 @@ def tumbling_table() -> list:
 # perfect world's folder on the same episodes or None, the rule's rate per cell, %).
 JUDGES = {
     'static_sphere_realistic_improved': (
-        "the paper's static experiment, 200 starts", 'static_sphere_improved', 99.0),
+        "`improved`, the paper's static experiment, 200 starts", 'static_sphere_improved', 99.0),
     'static_sphere_realistic_improved_holdout': (
-        'unseen random start directions 40..79', None, 99.0),
+        '`improved`, unseen random start directions 40..79', None, 99.0),
     'tumbling_grid_realistic_improved': (
-        'the tumbling grid up to 3 deg/s, each distinct episode once', 'tumbling_improved', 97.0),
+        '`improved`, the tumbling grid up to 3 deg/s, each distinct episode once',
+        'tumbling_improved', 97.0),
+    'static_sphere_realistic_robust': (
+        "`robust`, the paper's static experiment, 200 starts", 'static_sphere_robust', 99.0),
+    'static_sphere_realistic_robust_holdout': (
+        '`robust`, unseen random start directions 40..79', None, 99.0),
+    'tumbling_grid_realistic_robust': (
+        '`robust`, the tumbling grid up to 3 deg/s, each distinct episode once', None, 97.0),
 }
 MAX_KG_PER_CAPTURE = 1.0  # The rule's mean propellant per capture in a cell, kg.
 HEADLINE_RESULTS = ROOT.parent / 'headline' / 'results'  # The perfect world's live runs.
@@ -257,8 +264,9 @@ def judge_cells(folder) -> dict:
 
 
 def _perfect_outcomes(name) -> dict:
-  folder = HEADLINE_RESULTS / name if name else None
-  if folder is None or not (folder / results.FILE_NAME).exists():
+  folders = [where / name for where in (HEADLINE_RESULTS, RESULTS)] if name else []
+  folder = next((f for f in folders if (f / results.FILE_NAME).exists()), None)
+  if folder is None:
     return {}
   return {_episode_key(r): bool(r['metrics']['captured']) for r in results.read(folder)}
 
@@ -271,8 +279,8 @@ def judge_table() -> list:
     if not (folder / results.FILE_NAME).exists():
       continue
     if not lines:
-      lines = ['## The target at the realistic preset (`improved`): at least 99 % per static '
-               'cell, 97 % per tumbling cell, at most 1 kg per capture', '',
+      lines = ['## The target at the realistic preset: at least 99 % per static cell, 97 % per '
+               'tumbling cell, at most 1 kg per capture', '',
                '| judge | controller | net | episodes | captured % [95 % interval] | '
                'propellant per capture, mean / max kg | meets the rule | the perfect world on '
                'the same episodes; flips to capture / to failure, exact McNemar |',

@@ -179,7 +179,7 @@ def test_the_judges_read_each_cell_against_the_rule(tmp_path, monkeypatch):
   _write(tmp_path / 'headline' / 'static_sphere_improved',
          [_record(c, s, s != 3, 0.5) for c in ('pid', 'smc') for s in range(100)])
   rows = {line.split(' | ')[1]: line for line in analysis.judge_table() if line.startswith(
-      "| the paper's static")}
+      "| `improved`, the paper's static")}
   assert ' | yes | 99/100; 1 / 0, p = 1; no difference shown |' in rows['pid']
   assert '99.0 % [94.6, 99.8] | 1.05 / 1.20 | no: propellant |' in rows['smc']
   spun = [dict(_record('pid', 0, True, 0.5), task='tumbling_capture', id=f'beta={beta}')
@@ -187,9 +187,9 @@ def test_the_judges_read_each_cell_against_the_rule(tmp_path, monkeypatch):
   for record, beta in zip(spun, (0.0, 45.0, 90.0, 135.0)):
     record['params'].update(spin_deg_s=1.0, alpha_deg=0.0, beta_deg=beta)  # One episode.
   _write(tmp_path / 'results' / 'tumbling_grid_realistic_improved', spun)
-  tumbling = [line for line in analysis.judge_table() if line.startswith('| the tumbling')]
-  assert tumbling == ['| the tumbling grid up to 3 deg/s, each distinct episode once | pid | '
-                      'shell | 1 | 100.0 % [20.7, 100.0] | 0.50 / 0.50 | yes | not in yet |']
+  tumbling = [line for line in analysis.judge_table() if line.startswith('| `improved`, the tum')]
+  assert tumbling == ['| `improved`, the tumbling grid up to 3 deg/s, each distinct episode once '
+                      '| pid | shell | 1 | 100.0 % [20.7, 100.0] | 0.50 / 0.50 | yes | not in yet |']
 
 
 def test_the_readmes_paper_figures_are_the_records():
@@ -255,3 +255,26 @@ def test_the_tuning_sentences_are_the_screen():
   robust = guidance.resolve('robust')
   assert (robust.gains_of('smc').boundary, robust.gains_of('pid').kp) == (0.6, 2.5e-3)
   assert '(Kp 2.5e-3, Kd 0.1) and SMC\'s boundary layer 3x wider (sigma 0.6 m/s)' in text
+
+
+def test_the_readmes_judge_figures_are_the_records():
+  folder = analysis.RESULTS / 'static_sphere_realistic_improved'
+  if not (folder / 'episodes.jsonl').exists():
+    return
+  text = ' '.join(README.read_text().split())
+  cells = analysis.judge_cells(folder)
+  nets = analysis.MATERIALS
+  assert all(cells[(c, n)].captured == len(cells[(c, n)].episodes) == 200
+             for c in ('pid', 'smc') for n in nets)
+  assert 'Every cell captured 200 of 200 (100.0 % [98.1, 100.0])' in text
+  perfect = analysis._perfect_outcomes('static_sphere_improved')  # pylint: disable=protected-access
+  assert f'The perfect world captures {sum(perfect.values())} of these 1200 episodes' in text
+  kg = {c: [_kg(cells[(c, n)]) for n in nets] for c in ('pid', 'smc')}
+  assert (f'Per capture PID spends {" / ".join(kg["pid"])} kg (edges / shell / membrane) and '
+          f'SMC {" / ".join(kg["smc"])} kg') in text
+  worst = {c: max(max(kg for ok, kg in cells[(c, n)].episodes.values() if ok) for n in nets)
+           for c in ('pid', 'smc')}
+  assert f'up to {worst["pid"]:.2f} kg (PID) and {worst["smc"]:.2f} kg (SMC)' in text
+  over = [n for n in nets if float(kg['pid'][nets.index(n)]) > analysis.MAX_KG_PER_CAPTURE]
+  assert over == ['edges', 'elasticity'] and all(float(v) <= 1.0 for v in kg['smc'])
+  assert "PID's edges and membrane cells exceed the rule's 1 kg" in text
