@@ -21,6 +21,7 @@ STATIC = {
     'paper, 1 um replicate': LIVE / 'static_sphere_paper_r1',
     'improved': LIVE / 'static_sphere_improved',
     'improved, realistic': ROOT / 'robustness/results/static_sphere_realistic_improved',
+    'robust, realistic': ROOT / 'robustness/results/static_sphere_realistic_robust',
 }
 TUMBLING = {
     'paper': ROOT / 'tumbling/results/tumbling_paper',
@@ -168,7 +169,8 @@ def text() -> str:
   return '\n'.join([
       '**Static sphere, 5 m** (200 starts x 3 nets x 2 controllers; `paper`: our faithful '
       'reading, the default; `improved`: ours, beyond the paper; `improved, realistic`: '
-      '`improved` at the realistic uncertainty preset, `studies/robustness/`; every record '
+      '`improved` at the realistic uncertainty preset; `robust`: `improved` with gentler gains '
+      'for it, `studies/robustness/`; every record '
       'run live at one clean commit, `studies/headline/`):', '', static_table(), '',
       _shortfall(), '',
       '**Tumbling** (spin 0-3 deg/s x alpha 0-90 deg x 4 beta; each distinct episode once; '

@@ -278,3 +278,36 @@ def test_the_readmes_judge_figures_are_the_records():
   over = [n for n in nets if float(kg['pid'][nets.index(n)]) > analysis.MAX_KG_PER_CAPTURE]
   assert over == ['edges', 'elasticity'] and all(float(v) <= 1.0 for v in kg['smc'])
   assert "PID's edges and membrane cells exceed the rule's 1 kg" in text
+
+
+def test_the_readmes_robust_judge_figures_are_the_records():
+  folder = analysis.RESULTS / 'static_sphere_realistic_robust'
+  if not (folder / 'episodes.jsonl').exists():
+    return
+  text = ' '.join(README.read_text().split())
+  cells = analysis.judge_cells(folder)
+  nets = analysis.MATERIALS
+  rate = {c: ' / '.join(f'{100 * cells[(c, n)].captured / len(cells[(c, n)].episodes):.1f}'
+                        for n in nets) for c in ('pid', 'smc')}
+  kg = {c: ' / '.join(_kg(cells[(c, n)]) for n in nets) for c in ('pid', 'smc')}
+  assert (f'`robust` captures PID {rate["pid"]} % and SMC {rate["smc"]} % (edges / shell / '
+          f'membrane), at PID {kg["pid"]} kg and SMC {kg["smc"]} kg per capture') in text
+  met = all(100 * cell.captured / len(cell.episodes) >= 99.0 and float(_kg(cell)) <= 1.0
+            for cell in cells.values())
+  assert ('every cell meets the rule' if met else 'not every cell meets the rule') in text
+  paired = {}
+  base = analysis.judge_cells(analysis.RESULTS / 'static_sphere_realistic_improved')
+  for key, cell in cells.items():
+    shared = sorted(set(cell.episodes) & set(base[key].episodes))
+    paired[key] = analysis.stats.compare([base[key].episodes[k][0] for k in shared],
+                                         [cell.episodes[k][0] for k in shared])
+  gained = sum(p.flips.gained for p in paired.values())
+  lost = sum(p.flips.lost for p in paired.values())
+  assert f'{gained} / {lost} flips to capture / to failure against `improved`' in text
+  whole = analysis.stats.mcnemar_exact(gained, lost)
+  assert f'(exact McNemar p = {whole:.2g} over the 1200)' in text and whole >= 0.05
+  edges = cells[('smc', 'edges')]
+  assert f"SMC's edges cell sits at the rule's edge ({edges.captured} of 200)" in text
+  worst = {c: max(max(k for ok, k in cells[(c, n)].episodes.values() if ok) for n in nets)
+           for c in ('pid', 'smc')}
+  assert f'{worst["pid"]:.2f} kg (PID) and {worst["smc"]:.2f} kg (SMC)' in text
