@@ -257,12 +257,25 @@ def test_the_tuning_sentences_are_the_screen():
   assert '(Kp 2.5e-3, Kd 0.1) and SMC\'s boundary layer 3x wider (sigma 0.6 m/s)' in text
 
 
-def test_the_readmes_judge_figures_are_the_records():
-  folder = analysis.RESULTS / 'static_sphere_realistic_improved'
+def _judge(name):
+  """(README text, the judge folder's cells), or None while the folder is not in."""
+  folder = analysis.RESULTS / name
   if not (folder / 'episodes.jsonl').exists():
+    return None
+  return ' '.join(README.read_text().split()), analysis.judge_cells(folder)
+
+
+def _worst_kg(cells) -> dict:
+  """Controller -> the costliest capture over its cells, kg."""
+  return {c: max(max(kg for ok, kg in cell.episodes.values() if ok)
+                 for key, cell in cells.items() if key[0] == c) for c in ('pid', 'smc')}
+
+
+def test_the_readmes_judge_figures_are_the_records():
+  judged = _judge('static_sphere_realistic_improved')
+  if judged is None:
     return
-  text = ' '.join(README.read_text().split())
-  cells = analysis.judge_cells(folder)
+  text, cells = judged
   nets = analysis.MATERIALS
   assert all(cells[(c, n)].captured == len(cells[(c, n)].episodes) == 200
              for c in ('pid', 'smc') for n in nets)
@@ -272,8 +285,7 @@ def test_the_readmes_judge_figures_are_the_records():
   kg = {c: [_kg(cells[(c, n)]) for n in nets] for c in ('pid', 'smc')}
   assert (f'Per capture PID spends {" / ".join(kg["pid"])} kg (edges / shell / membrane) and '
           f'SMC {" / ".join(kg["smc"])} kg') in text
-  worst = {c: max(max(kg for ok, kg in cells[(c, n)].episodes.values() if ok) for n in nets)
-           for c in ('pid', 'smc')}
+  worst = _worst_kg(cells)
   assert f'up to {worst["pid"]:.2f} kg (PID) and {worst["smc"]:.2f} kg (SMC)' in text
   over = [n for n in nets if float(kg['pid'][nets.index(n)]) > analysis.MAX_KG_PER_CAPTURE]
   assert over == ['edges', 'elasticity'] and all(float(v) <= 1.0 for v in kg['smc'])
@@ -281,11 +293,10 @@ def test_the_readmes_judge_figures_are_the_records():
 
 
 def test_the_readmes_robust_judge_figures_are_the_records():
-  folder = analysis.RESULTS / 'static_sphere_realistic_robust'
-  if not (folder / 'episodes.jsonl').exists():
+  judged = _judge('static_sphere_realistic_robust')
+  if judged is None:
     return
-  text = ' '.join(README.read_text().split())
-  cells = analysis.judge_cells(folder)
+  text, cells = judged
   nets = analysis.MATERIALS
   rate = {c: ' / '.join(f'{100 * cells[(c, n)].captured / len(cells[(c, n)].episodes):.1f}'
                         for n in nets) for c in ('pid', 'smc')}
@@ -308,6 +319,5 @@ def test_the_readmes_robust_judge_figures_are_the_records():
   assert f'(exact McNemar p = {whole:.2g} over the 1200)' in text and whole >= 0.05
   edges = cells[('smc', 'edges')]
   assert f"SMC's edges cell sits at the rule's edge ({edges.captured} of 200)" in text
-  worst = {c: max(max(k for ok, k in cells[(c, n)].episodes.values() if ok) for n in nets)
-           for c in ('pid', 'smc')}
+  worst = _worst_kg(cells)
   assert f'{worst["pid"]:.2f} kg (PID) and {worst["smc"]:.2f} kg (SMC)' in text
