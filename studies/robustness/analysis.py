@@ -211,11 +211,8 @@ def tumbling_table() -> list:
     for controller in ('pid', 'smc'):
       cell = Cell()
       for record in results.read(folder):
-        p = record['params']
-        alpha = float(p['alpha_deg'])
-        if p['controller'] == controller:  # alpha 0: every beta is one episode.
-          cell.add((p['spin_deg_s'], alpha, None if alpha in (0.0, 180.0) else p['beta_deg']),
-                   record)
+        if record['params']['controller'] == controller:  # alpha 0: one episode at any beta.
+          cell.add(_episode_key(record), record)
       lines.append(f'| {guidance} | {controller} | '
                    f'{cell.rate_and_propellant()} |')
   return lines
