@@ -291,7 +291,7 @@ def judge_table() -> list:
       verdict = 'yes' if rate_ok and kg_ok else 'no: ' + ', '.join(
           part for part, ok in (('rate', rate_ok), ('propellant', kg_ok)) if not ok)
       keys = sorted((k for k in cell.episodes if k in perfect), key=str)
-      against = 'not in yet'
+      against = 'not in yet' if perfect_name else 'none run'
       if keys:
         paired = stats.compare([perfect[k] for k in keys], [cell.episodes[k][0] for k in keys])
         against = (f'{sum(perfect[k] for k in keys)}/{len(keys)}; {paired.flips}; '

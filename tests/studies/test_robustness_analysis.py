@@ -321,3 +321,21 @@ def test_the_readmes_robust_judge_figures_are_the_records():
   assert f"SMC's edges cell sits at the rule's edge ({edges.captured} of 200)" in text
   worst = _worst_kg(cells)
   assert f'{worst["pid"]:.2f} kg (PID) and {worst["smc"]:.2f} kg (SMC)' in text
+
+
+def test_the_readmes_robust_holdout_figures_are_the_records():
+  judged = _judge('static_sphere_realistic_robust_holdout')
+  if judged is None:
+    return
+  text, cells = judged
+  nets = analysis.MATERIALS
+  captured = sum(cell.captured for cell in cells.values())
+  episodes = sum(len(cell.episodes) for cell in cells.values())
+  kg = {c: ' / '.join(_kg(cells[(c, n)]) for n in nets) for c in ('pid', 'smc')}
+  assert (f'`robust` captures {captured} of {episodes}, at PID {kg["pid"]} kg and SMC '
+          f'{kg["smc"]} kg per capture') in text
+  met = all(100 * cell.captured / len(cell.episodes) >= 99.0 and float(_kg(cell)) <= 1.0
+            for cell in cells.values())
+  assert met == ('every cell meets the rule. A cell of 40' in text)
+  starts = {key[2] for cell in cells.values() for key in cell.episodes}
+  assert starts == set(range(40, 80)), 'the holdout is random directions 40..79'
