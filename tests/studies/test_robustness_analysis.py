@@ -339,3 +339,19 @@ def test_the_readmes_robust_holdout_figures_are_the_records():
   assert met == ('every cell meets the rule. A cell of 40' in text)
   starts = {key[2] for cell in cells.values() for key in cell.episodes}
   assert starts == set(range(40, 80)), 'the holdout is random directions 40..79'
+
+
+def test_the_readmes_anatomy_figures_are_the_records():
+  rows = [line for line in analysis.anatomy_table()
+          if line.startswith('| paper | pid | realistic | 1 |')]
+  if not rows:
+    return
+  cells = [c.strip() for c in rows[0].strip('|').split('|')]
+  failures, ends, retries, touched, kg = cells[4:]
+  text = ' '.join(README.read_text().split())
+  assert (f'{failures} failures, ending orienting / approaching / capturing {ends}, after '
+          f'{retries} retries') in text
+  assert f'spending {kg} kg (min / median / max)' in text
+  assert ('Every one touched the target' in text) == (touched == f'{failures} of {failures}')
+  full_burn_kg = 4 * 20.0 * 600.0 / (250.0 * 9.80665)  # Four satellites at the limit, 600 s.
+  assert f'near the {full_burn_kg:.1f} kg' in text and float(kg.split(' / ')[-1]) <= full_burn_kg
