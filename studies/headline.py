@@ -7,6 +7,7 @@ rate has its 95 % Wilson interval; the tumbling rates count each distinct episod
 
 from __future__ import annotations
 
+import functools
 import pathlib
 import subprocess
 
@@ -23,17 +24,20 @@ STATIC = {
     'improved, realistic': ROOT / 'robustness/results/static_sphere_realistic_improved',
     'robust, realistic': ROOT / 'robustness/results/static_sphere_realistic_robust',
 }
-TUMBLING = {
-    'paper': ROOT / 'tumbling/results/tumbling_paper',
-    'improved': ROOT / 'tumbling/results/tumbling_improved',
+TUMBLING = {'paper': LIVE / 'tumbling_paper', 'improved': LIVE / 'tumbling_improved'}
+TEN_METRES = {'paper': LIVE / 'static_sphere_10m_paper',
+              'improved': LIVE / 'static_sphere_10m_improved'}
+# Until a live run lands, its column reads the older, mostly reconstructed folder, and says
+# so; none is read once the live one is in.
+OLDER = {
+    LIVE / 'tumbling_paper': ROOT / 'tumbling/results/tumbling_paper',
+    LIVE / 'tumbling_improved': ROOT / 'tumbling/results/tumbling_improved',
+    LIVE / 'static_sphere_10m_paper': ROOT / 'ten_metres/results/static_sphere_10m_all_cells',
+    LIVE / 'static_sphere_10m_improved': ROOT / 'ten_metres/results/static_sphere_10m_improved',
 }
-TEN_METRES = {
-    'paper': ROOT / 'ten_metres/results/static_sphere_10m_all_cells',
-    'improved': ROOT / 'ten_metres/results/static_sphere_10m_improved',
-}
 
 
-
+@functools.lru_cache(maxsize=None)
 def commit_time_s(commit: str) -> float | None:
   """When `commit` was made (git's committer time, s since the epoch), or None if unknown."""
   try:
@@ -98,8 +102,7 @@ def _cell(row) -> str:
 
 def static_table() -> str:
   """The paper's static table beside our readings: capture % [95 %], kg per capture."""
-  runs = {name: _rows(folder) for name, folder in STATIC.items()
-          if (pathlib.Path(folder) / 'episodes.jsonl').exists()}  # Each as it lands.
+  runs = {name: _rows(folder) for name, folder in STATIC.items() if _landed(folder)}
   lines = ['| controller | net | paper % | ' + ' | '.join(f'`{name}`' for name in runs) + ' |',
            '|---|---|---|' + '---|' * len(runs)]
   for key in sorted(report.PAPER_CAPTURE_PERCENT,
@@ -109,21 +112,37 @@ def static_table() -> str:
   return '\n'.join(lines)
 
 
+def _landed(folder) -> bool:
+  return (pathlib.Path(folder) / results.FILE_NAME).exists()
+
+
+def _column(name: str, folder) -> tuple:
+  """(header, records): the live folder's records once it has landed (`live_records`),
+  before that its older folder's, the header saying so; (None, None) if neither is in."""
+  if _landed(folder):
+    return f'`{name}`', live_records(folder)
+  older = OLDER.get(folder)
+  if older is not None and _landed(older):
+    return f'`{name}`, older records', results.read(older)
+  return None, None
+
+
 def _runs_table(runs: dict, distinct: bool = False) -> str:
   """Per cell, one column per run: captured % [95 %], kg per capture (episodes in the header).
 
   Args:
-    runs: Column name -> results folder; folders that hold no records yet are left out.
+    runs: Column name -> live results folder (`_column`); columns with no records are left
+      out.
     distinct: Count each distinct episode once (the tumbling grid's alpha-0 copies).
   """
-  read = {name: results.read(folder) for name, folder in runs.items()
-          if (pathlib.Path(folder) / 'episodes.jsonl').exists()}
+  read = dict(_column(name, folder) for name, folder in runs.items())
+  read.pop(None, None)
   rows = {name: {(row['controller'], row['net']): row
                  for row in report.summary(report.distinct(records) if distinct else records)}
           for name, records in read.items()}
   first = next(iter(rows.values()))
   lines = ['| controller | net | ' + ' | '.join(
-               f'`{name}` ({next(iter(cells.values()))["episodes"]} per cell)'
+               f'{name} ({next(iter(cells.values()))["episodes"]} per cell)'
                for name, cells in rows.items()) + ' |',
            '|---|---|' + '---|' * len(rows)]
   for key in first:
@@ -143,11 +162,21 @@ def ten_metre_table() -> str:
   return _runs_table(TEN_METRES)
 
 
+def _live_note(runs: dict) -> str:
+  """What the header says of a table's columns: live, or which still read older records."""
+  older = [f'`{name}`' for name, folder in runs.items() if not _landed(folder)]
+  if not older:
+    return 'every record run live at one clean commit, `studies/headline/`'
+  return (f'{" and ".join(older)} not yet live: older records, most of them reconstructed, '
+          "until the headline's live runs land")
+
+
 def versions_line() -> str:
-  folders = (*STATIC.values(), *TUMBLING.values(), *TEN_METRES.values())
-  labels = sorted({provenance.label(r['versions']) for folder in folders
-                   if (pathlib.Path(folder) / 'episodes.jsonl').exists()
-                   for r in results.read(folder)})
+  records = [r for folder in STATIC.values() if _landed(folder) for r in results.read(folder)]
+  for runs in (TUMBLING, TEN_METRES):
+    for name, folder in runs.items():
+      records += _column(name, folder)[1] or []
+  labels = sorted({provenance.label(r['versions']) for r in records})
   plain = sorted({label.split(', commit')[0] for label in labels})
   return f'Made on {"; ".join(plain)} (`constraints.txt` pins them).'
 
@@ -174,13 +203,11 @@ def text() -> str:
       'run live at one clean commit, `studies/headline/`):', '', static_table(), '',
       _shortfall(), '',
       '**Tumbling** (spin 0-3 deg/s x alpha 0-90 deg x 4 beta; each distinct episode once; '
-      'not yet live: the records of `studies/tumbling/`, most of them reconstructed, until '
-      "the headline's live runs land):",
-      '',
+      f'{_live_note(TUMBLING)}):', '',
       tumbling_table(), '',
       '**10 m start** (the 200 starts at 10 m x 3 nets x 2 controllers; '
       'the paper: "the success rate drops to 93.5 %", no cell named; 5 m against 10 m per '
-      'cell: `studies/ten_metres/distance.md`; not yet live, as the tumbling table):', '',
+      f'cell: `studies/ten_metres/distance.md`; {_live_note(TEN_METRES)}):', '',
       ten_metre_table(), '', versions_line()])
 
 

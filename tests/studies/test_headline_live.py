@@ -98,3 +98,20 @@ def test_the_static_headline_reads_only_live_folders():
   for name, folder in headline.STATIC.items():
     if (folder / 'episodes.jsonl').exists():
       assert headline.live_records(folder), name
+
+
+def test_a_column_reads_its_live_folder_once_landed_and_its_older_one_says_so(tmp_path):
+  headline = _headline()
+  from debris_suite.evaluation import results  # pylint: disable=import-outside-toplevel
+  live, older = tmp_path / 'live', ROOT / 'studies/paper_fidelity/results/static_sphere_paper'
+  headline.OLDER[live] = older
+  column, live_note = headline._column, headline._live_note  # pylint: disable=protected-access
+  header, records = column('paper', live)
+  assert header == '`paper`, older records' and len(records) == len(results.read(older))
+  assert live_note({'paper': live}).startswith('`paper` not yet live')
+  live.mkdir()
+  (live / results.FILE_NAME).write_text((older / results.FILE_NAME).read_text())
+  with pytest.raises(ValueError, match='reconstructed'):  # Landed: the live rule applies.
+    column('paper', live)
+  assert live_note({'paper': live}).startswith('every record run live')
+  assert column('paper', tmp_path / 'none') == (None, None)
