@@ -115,3 +115,28 @@ def test_a_column_reads_its_live_folder_once_landed_and_its_older_one_says_so(tm
     column('paper', live)
   assert live_note({'paper': live}).startswith('every record run live')
   assert column('paper', tmp_path / 'none') == (None, None)
+
+
+REPRODUCED = ROOT / 'studies' / 'headline' / 'reproduce'
+
+
+def test_every_reproduce_check_reran_its_folder_bit_for_bit():
+  from debris_suite.evaluation import results  # pylint: disable=import-outside-toplevel
+  text = (ROOT / 'studies' / 'headline' / 'README.md').read_text()
+  outputs = sorted(REPRODUCED.glob('*.txt'))
+  assert {f'`studies/headline/results/{name}`' for name in ('static_sphere_paper',
+          'static_sphere_paper_r1', 'static_sphere_improved')} <= {
+              line.split(' | ')[0].strip('| ') for line in text.splitlines()}
+  for output in outputs:
+    lines = output.read_text().splitlines()
+    folder = lines[0].split(':')[0]
+    assert pathlib.Path(folder).name == output.stem, output
+    commits = {r['versions']['commit'][:7] for r in results.read(ROOT / folder)}
+    assert len(commits) == 1 and f'commit {commits.pop()} (' in lines[0], output
+    reran = int(lines[0].split('rerunning ')[1].split(' of ')[0])
+    assert sum(line.startswith('  identical ') for line in lines) == reran > 0, output
+    assert not any('DIFFERS' in line for line in lines), output
+    assert lines[-1] == f'{reran} of {reran} episodes rerun bit for bit', output
+    assert any('-> openblas' in line and 'Katmai' in line.split('->')[1] for line in lines), (
+        f'{output}: not rerun with OpenBLAS forced to another kernel (OPENBLAS_CORETYPE)')
+    assert f'| `{folder}` | {reran} | {reran} of {reran} |' in text, output
