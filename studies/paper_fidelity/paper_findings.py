@@ -56,10 +56,14 @@ NETS = ('edges', 'shell', 'elasticity')
 CONTROLLERS = ('pid', 'smc')
 
 
-def committed_run(name: str) -> pathlib.Path | None:
-  """The committed results folder of a run, in whichever study holds it (None if none)."""
-  found = sorted(STUDIES.glob(f'*/results/{name}/episodes.jsonl'))
-  return found[0].parent if found else None
+def committed_runs(name: str) -> list:
+  """The committed results folders of a run, in every study that holds one (the headline's
+  live run and an older study's run of the same protocol are both shown)."""
+  return [found.parent for found in sorted(STUDIES.glob(f'*/results/{name}/episodes.jsonl'))]
+
+
+def _label(folder: pathlib.Path) -> str:
+  return f'{folder.parents[1].name}/{folder.name}'  # study/run
 
 
 def _mean_and_error(values) -> tuple[float, float]:
@@ -187,26 +191,31 @@ def main():
   parser.add_argument('folders', nargs='*', help='results folders (default: the committed runs)')
   parser.add_argument('--out', default=str(HERE / 'paper_findings.md'))
   args = parser.parse_args()
-  folders = [pathlib.Path(f) for f in args.folders] or [
-      folder for folder in map(committed_run, DEFAULT_RUNS) if folder is not None]
+  text = findings_text([pathlib.Path(f) for f in args.folders])
+  pathlib.Path(args.out).write_text(text)
+  print(text)
+
+
+def findings_text(folders=()) -> str:
+  """paper_findings.md's text for `folders` (default: the committed runs)."""
+  folders = list(folders) or [folder for name in DEFAULT_RUNS for folder in committed_runs(name)]
   lines = ['# The paper\'s qualitative findings on full runs', '',
            'From `python studies/paper_fidelity/paper_findings.py` (see its docstring for the '
            'definitions).', '']
   loaded = {}
   for folder in folders:
-    records = loaded[folder.name] = list(compare.load(folder).values())
+    records = loaded[folder] = list(compare.load(folder).values())
     tumbling = [r for r in records if r['task'] == 'tumbling_capture']
-    lines += (tumbling_findings(folder.name, tumbling) if tumbling
-              else findings(folder.name, records))
-  for run, other in SAME_CELLS:
-    if run in loaded and other in loaded:
-      nets = {r['params']['net'] for r in loaded[other]}
-      same = [r for r in loaded[run] if r['params']['net'] in nets]
-      show = tumbling_findings if same and same[0]['task'] == 'tumbling_capture' else findings
-      lines += show(f'{run} on the nets of {other}', same)
-  text = '\n'.join(lines)
-  pathlib.Path(args.out).write_text(text)
-  print(text)
+    lines += (tumbling_findings(_label(folder), tumbling) if tumbling
+              else findings(_label(folder), records))
+  for run, other in SAME_CELLS:  # Within one study.
+    for folder in loaded:
+      if folder.name == run and folder.parent / other in loaded:
+        nets = {r['params']['net'] for r in loaded[folder.parent / other]}
+        same = [r for r in loaded[folder] if r['params']['net'] in nets]
+        show = tumbling_findings if same and same[0]['task'] == 'tumbling_capture' else findings
+        lines += show(f'{_label(folder)} on the nets of {other}', same)
+  return '\n'.join(lines)
 
 
 if __name__ == '__main__':

@@ -43,3 +43,30 @@ def test_the_readme_table_quotes_the_generated_shares():
     if len(cells) == 9 and cells[0] in LABELS:
       quoted[LABELS[cells[0]], cells[1].lower()] = (_percent(cells[7]), _percent(cells[8]))
   assert len(quoted) == 8 and quoted == {key: generated[key] for key in quoted}
+
+
+def _flips(setting: str) -> dict:
+  """Controller -> (starts gained, starts lost) of `setting` against `default`."""
+  module = scripts.load(STUDY / 'capture_strain.py', 'net_capture_strain')
+  read = module._read  # pylint: disable=protected-access
+  base = {(r['controller'], r['start']): r['captured'] for r in read('default')}
+  flips = {}
+  for controller in ('pid', 'smc'):
+    rows = [r for r in read(setting) if r['controller'] == controller]
+    flips[controller] = (
+        [r['start'] for r in rows if r['captured'] and not base[controller, r['start']]],
+        [r['start'] for r in rows if base[controller, r['start']] and not r['captured']])
+  return flips
+
+
+def test_the_readme_flips_of_the_step_alone_are_the_records():
+  text = ' '.join((STUDY / 'README.md').read_text().split())
+  five = _flips('default_5ms')
+  gained, lost = five['pid']
+  assert (f'starts {gained[0]} and {gained[1]} gained, {lost[0]} and {lost[1]} lost against the '
+          'default') in text
+  pid, smc = (len(five[c][0]) + len(five[c][1]) for c in ('pid', 'smc'))
+  assert (f'moves {pid} PID outcomes ({len(gained)} / {len(lost)}) and {smc} SMC '
+          f'({len(five["smc"][0])} / {len(five["smc"][1])}) on the same 20 starts') in text
+  assert (f'`default_5ms` PID {len(gained)} / {len(lost)}, p = 1, SMC {len(five["smc"][0])} / '
+          f'{len(five["smc"][1])}, p = 1') in text

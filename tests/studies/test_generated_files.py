@@ -1,0 +1,30 @@
+"""The studies' generated files are what their scripts make of the committed records today
+(issue 36: a figure quoted from a generated file is checked only if the file is)."""
+
+import pathlib
+
+import scripts
+
+STUDIES = pathlib.Path(__file__).parents[2] / 'studies'
+
+
+def _stale(path) -> str:
+  return f'{path.relative_to(STUDIES.parent)} is stale: rerun its script'
+
+
+def test_the_distance_table_is_generated():
+  module = scripts.load(STUDIES / 'ten_metres' / 'distance.py', 'ten_metres_distance')
+  path = STUDIES / 'ten_metres' / 'distance.md'
+  assert path.read_text() == module.text(), _stale(path)
+
+
+def test_the_capture_strain_report_is_generated():
+  module = scripts.load(STUDIES / 'net_stretch' / 'capture_strain.py', 'net_capture_strain')
+  path = STUDIES / 'net_stretch' / 'results' / 'capture_strain.md'
+  assert path.read_text() == module.report_text(), _stale(path)
+
+
+def test_the_paper_findings_are_generated():
+  module = scripts.load(STUDIES / 'paper_fidelity' / 'paper_findings.py', 'paper_findings')
+  path = STUDIES / 'paper_fidelity' / 'paper_findings.md'
+  assert path.read_text() == module.findings_text(), _stale(path)
