@@ -44,3 +44,156 @@ def test_the_neighbours_reading_is_judged_pair_by_pair():
   assert 'pooled (21 / 0, p = 9.5e-07), where the replicate flips 15 / 14' in README
   table = (STUDY / 'results/static_sphere_paper_spread_adjacent/against_paper.md').read_text()
   assert '| 21 / 0, p = 9.5e-07 | 15 / 14, p = 1 |' in table
+
+
+NETS = ('edges', 'shell', 'elasticity')
+
+
+def _rows(name: str) -> dict:
+  from debris_suite.evaluation import report  # pylint: disable=import-outside-toplevel
+  rows = report.summary(results.read(STUDY / 'results' / name))
+  return {(r['controller'], r['net']): r for r in rows}
+
+
+def _rates(rows: dict, controller: str, interval: bool = False, sep: str = ' / ') -> str:
+  from debris_suite.evaluation import stats  # pylint: disable=import-outside-toplevel
+  cells = [rows[(controller, net)] for net in NETS]
+  if interval:
+    return sep.join(stats.format_rate(c['captured'], c['episodes']) for c in cells)
+  return sep.join(f'{c["capture_percent"]:.1f}' for c in cells)
+
+
+def _captures(name: str, controller: str | None = None) -> list:
+  return [r['metrics'] for r in results.read(STUDY / 'results' / name) if r['metrics']['captured']
+          and controller in (None, r['params']['controller'])]
+
+
+def _mean(values) -> float:
+  values = list(values)
+  return sum(values) / len(values)
+
+
+def test_the_full_paper_tables_targets_and_findings():
+  rows, replicate = _rows('static_sphere_paper'), _rows('static_sphere_paper_r1')
+  gaps = {net: rows[('smc', net)]['capture_percent'] - rows[('smc', net)]['paper_capture_percent']
+          for net in NETS}
+  assert (f'SMC edges ({gaps["edges"]:.1f}) and elasticity ({gaps["elasticity"]:.1f}) are inside '
+          f'the +-4.5-point band; SMC shell ({gaps["shell"]:.1f}) lies just outside it') in README
+  low, high = rows[('smc', 'edges')]['capture_interval_percent']
+  assert f'(edges [{low:.1f}, {high:.1f}] against 99.5 %)' in README
+  assert f'again in the 1 um replicate ({_rates(replicate, "smc", interval=True)}, below)' in README
+  kg = [rows[(c, n)]['mean_propellant_kg'] for c in ('pid', 'smc') for n in NETS]
+  captured = _captures('static_sphere_paper')
+  pid, smc = (_mean(m['total_propellant_kg'] for m in _captures('static_sphere_paper', c))
+              for c in ('pid', 'smc'))
+  assert (f'It is {min(kg):.1f}-{max(kg):.2f} kg per capture, '
+          f'{_mean(m["total_propellant_kg"] for m in captured):.2f} kg over all {len(captured)} '
+          f'captures (PID {pid:.2f}, SMC {smc:.2f})') in README
+  times = {c: _mean(m['time_to_capture_s'] for m in _captures(name, c))
+           for name in ('static_sphere_paper',) for c in ('pid', 'smc')}
+  areas = {c: _mean(m['effective_area_m2'] for m in _captures('static_sphere_paper', c))
+           for c in ('pid', 'smc')}
+  assert (f'SMC is slower ({times["smc"]:.0f} against {times["pid"]:.0f} s) and meets Envisat '
+          f'with a larger effective area ({areas["smc"]:.0f} against {areas["pid"]:.0f} m^2)'
+          ) in README
+  smc = [f'{rows[("smc", n)]["capture_percent"]:.1f}' for n in NETS]
+  assert f'under SMC ({smc[0]}, {smc[1]} and {smc[2]} %' in README
+  assert (f'(SMC {_rates(replicate, "smc", sep=", ")} %; PID {_rates(replicate, "pid", sep=", ")} '
+          '%;') in README
+  r_times = {c: _mean(m['time_to_capture_s'] for m in _captures('static_sphere_paper_r1', c))
+             for c in ('pid', 'smc')}
+  r_areas = {c: _mean(m['effective_area_m2'] for m in _captures('static_sphere_paper_r1', c))
+             for c in ('pid', 'smc')}
+  assert (f'slower, {r_times["smc"]:.0f} against {r_times["pid"]:.0f} s, with a larger area, '
+          f'{r_areas["smc"]:.0f} against {r_areas["pid"]:.0f} m^2)') in README
+
+
+def test_the_pid_propellant_follows_its_time():
+  import numpy as np  # pylint: disable=import-outside-toplevel
+  edges = [r['metrics'] for r in results.read(STUDY / 'results/static_sphere_paper')
+           if r['metrics']['captured'] and r['params']['controller'] == 'pid'
+           and r['params']['net'] == 'edges']
+  kg = np.array([m['total_propellant_kg'] for m in edges])
+  time_s = np.array([m['time_to_capture_s'] for m in edges])
+  assert f'(correlation {np.corrcoef(kg, time_s)[0, 1]:.2f} on edges' in README
+  long = time_s > 100
+  assert (f'The {100 * long.mean():.0f} % of edges captures that take longer than 100 s spend '
+          f'{100 * kg[long].sum() / kg.sum():.0f} % of the propellant') in README
+
+
+def test_the_neighbours_reading_figures():
+  adjacent, again = _rows('static_sphere_paper_spread_adjacent'), _rows(
+      'static_sphere_paper_spread_adjacent_r1')
+  assert (f'PID {_rates(adjacent, "pid", interval=True)}, SMC '
+          f'{_rates(adjacent, "smc", interval=True)}') in README
+  both = [sum(rows[('smc', n)]['captured'] for n in NETS) for rows in (adjacent, again)]
+  assert both[0] == both[1]
+  assert f'gives {_rates(again, "smc")} %, {both[0]} of 600 both times' in README
+  runs = {name: compare.load(STUDY / f'results/{name}') for name in (
+      'static_sphere_paper', 'static_sphere_paper_r1', 'static_sphere_paper_spread_adjacent',
+      'static_sphere_paper_spread_adjacent_r1')}
+  def flips(base, other, controller='smc'):
+    keys = [k for k in runs[base] if k[0] == controller and k in runs[other]]
+    return compare.paired(keys, runs[base], runs[other]).flips
+  own = flips('static_sphere_paper_spread_adjacent', 'static_sphere_paper_spread_adjacent_r1')
+  paper = flips('static_sphere_paper', 'static_sphere_paper_r1')
+  assert (f'flips {own.gained + own.lost} outcomes where `paper`\'s replicate flips '
+          f'{paper.gained + paper.lost}') in README
+  every = [flips('static_sphere_paper', 'static_sphere_paper_spread_adjacent', c)
+           for c in ('pid', 'smc')]
+  assert sum(f.lost for f in every) == 0
+  assert (f'All {sum(f.gained for f in every)} outcomes that flip against `paper` are failures '
+          'turned into captures') in README
+  per_net = []
+  for net in NETS:
+    keys = [k for k in runs['static_sphere_paper'] if k[:2] == ('smc', net)]
+    per_net.append(compare.paired(keys, runs['static_sphere_paper'],
+                                  runs['static_sphere_paper_spread_adjacent']).flips)
+  assert ('differs in every net (' + ', '.join(f'{f.gained} / {f.lost}' for f in per_net) +
+          ' flips to capture / to failure; exact McNemar p = ' +
+          ', '.join(f'{f.p_value:.2g}' for f in per_net) + ')') in README
+  off = {name: _rows(name) for name in ('static_sphere_random_sample',
+                                        'static_sphere_random_sample_spread_adjacent')}
+  smc = [sum(rows[('smc', n)]['captured'] for n in NETS) for rows in off.values()]
+  pid = [sum(rows[('pid', n)]['captured'] for n in NETS) for rows in off.values()]
+  assert pid[0] == pid[1]
+  from debris_suite.evaluation import stats  # pylint: disable=import-outside-toplevel
+  assert (f'SMC captures {smc[1]} of 120, {stats.format_rate(smc[1], 120)}, against {smc[0]} '
+          f'under `paper`, PID {pid[1]} of 120 both ways') in README
+  kg = _mean(m['total_propellant_kg'] for m in _captures('static_sphere_paper_spread_adjacent'))
+  pid_kg, smc_kg = (_mean(m['total_propellant_kg'] for m in _captures(
+      'static_sphere_paper_spread_adjacent', c)) for c in ('pid', 'smc'))
+  again_kg = _mean(m['total_propellant_kg'] for m in _captures(
+      'static_sphere_paper_spread_adjacent_r1'))
+  assert (f'Propellant: {kg:.2f} kg per capture (PID {pid_kg:.2f}, SMC {smc_kg:.2f}; SMC\'s '
+          f'replicate {again_kg:.2f})') in README
+
+
+def test_the_replicate_and_random_sample_paragraphs():
+  runs = {name: compare.load(STUDY / f'results/{name}') for name in (
+      'static_sphere_paper', 'static_sphere_paper_r1')}
+  flipped = {}
+  for controller in ('pid', 'smc'):
+    for net in NETS:
+      keys = [k for k in runs['static_sphere_paper'] if k[:2] == (controller, net)]
+      f = compare.paired(keys, runs['static_sphere_paper'], runs['static_sphere_paper_r1']).flips
+      flipped.setdefault(controller, []).append(f.gained + f.lost)
+  assert (f'flipped {min(flipped["pid"])}-{max(flipped["pid"])} of 200 PID outcomes per cell and '
+          f'{min(flipped["smc"])}-{max(flipped["smc"])} of 200 SMC ones') in README
+  rows, replicate = _rows('static_sphere_paper'), _rows('static_sphere_paper_r1')
+  moved = {key: replicate[key]['capture_percent'] - rows[key]['capture_percent'] for key in rows}
+  largest = max(moved, key=lambda k: abs(moved[k]))
+  before, after = rows[largest]['capture_percent'], replicate[largest]['capture_percent']
+  assert (f'moved no cell\'s rate by more than {abs(moved[largest]):.1f} points (PID shell '
+          f'{before:.1f} -> {after:.1f} %)') in README and largest == ('pid', 'shell')
+  assert f'every cell ({_rates(replicate, "pid", interval=True)})' in README
+  assert f'SMC 3-4 points under it ({_rates(replicate, "smc", interval=True)}' in README
+  kg = _mean(m['total_propellant_kg'] for m in _captures('static_sphere_paper_r1'))
+  assert f'both draws), {kg:.2f} kg per capture' in README
+  sample = _rows('static_sphere_random_sample')
+  captured = sum(r['captured'] for r in sample.values())
+  kg = _mean(m['total_propellant_kg'] for m in _captures('static_sphere_random_sample'))
+  assert (f'{captured} were captured: PID {_rates(sample, "pid")} % and SMC '
+          f'{_rates(sample, "smc")} % '
+          f'(edges / shell / membrane), each interval overlapping the lattice cell\'s, with '
+          f'{kg:.2f} kg per capture') in README
