@@ -70,3 +70,43 @@ def test_the_readme_flips_of_the_step_alone_are_the_records():
           f'({len(five["smc"][0])} / {len(five["smc"][1])}) on the same 20 starts') in text
   assert (f'`default_5ms` PID {len(gained)} / {len(lost)}, p = 1, SMC {len(five["smc"][0])} / '
           f'{len(five["smc"][1])}, p = 1') in text
+
+
+def _strain(setting: str) -> dict:
+  """Controller (and 'all') -> the episodes' largest edge strains through capture, %."""
+  import numpy as np  # pylint: disable=import-outside-toplevel
+  module = scripts.load(STUDY / 'capture_strain.py', 'net_capture_strain')
+  rows = module._read(setting)  # pylint: disable=protected-access
+  out = {c: 100 * np.array([r['strain_overall'] for r in rows if r['controller'] == c])
+         for c in ('pid', 'smc')}
+  out['all'] = 100 * np.array([r['strain_overall'] for r in rows])
+  out['before'] = 100 * np.array([r['strain_before_contact'] for r in rows
+                                  if r['strain_before_contact'] is not None])
+  return out
+
+
+def test_the_answer_paragraphs_strains_are_the_records():
+  import numpy as np  # pylint: disable=import-outside-toplevel
+  text = ' '.join((STUDY / 'README.md').read_text().split('A trap found')[0].split())
+  default, stiff, stiff_half = (_strain(s) for s in ('default', 'stiff_5ms', 'stiff_2p5ms'))
+  five = _strain('default_5ms')
+  median = {name: {c: np.median(run[c]) for c in ('pid', 'smc', 'before')}
+            for name, run in (('default', default), ('stiff', stiff), ('half', stiff_half),
+                              ('five', five))}
+  assert (f'stretches by {median["default"]["pid"]:.1f} % (median over 20 PID episodes) and '
+          f'{median["default"]["smc"]:.1f} % (SMC), up to {default["all"].max():.1f} %, in '
+          f'{(default["all"] > 1).sum()} of 40 episodes beyond 1 %') in text
+  assert f'(median {median["default"]["before"]:.1f} %, while the satellites spread' in text
+  cut = sorted(median['default'][c] / median['stiff'][c] for c in ('pid', 'smc'))
+  assert round(cut[0]) == 14 and round(cut[1]) == 20, cut
+  assert 'cuts the strain fourteen- to twentyfold but not to 0.1 %' in text
+  assert (f'the worst edge per capture {median["stiff"]["pid"]:.2f} % (PID) and '
+          f'{median["stiff"]["smc"]:.2f} % (SMC) median, up to {stiff["all"].max():.2f} %, '
+          f'{(stiff["all"] <= 0.1).sum()} of 40 episodes within 0.1 % and '
+          f'{(stiff["all"] <= 0.5).sum()} within 0.5 %') in text
+  assert (f'the default constraint at 5 ms stretches as much as at 20 ms '
+          f'({median["five"]["pid"]:.2f} % / {median["five"]["smc"]:.2f} % median)') in text
+  assert (f'2.5 ms: {stiff_half["all"].max():.2f} % largest, {median["half"]["pid"]:.3f} % / '
+          f'{median["half"]["smc"]:.3f} % median, {(stiff_half["all"] <= 0.1).sum()} of 40 '
+          'within 0.1 %') in text
+  assert f'5 ms: {stiff["all"].max():.2f} % largest' in text
