@@ -315,6 +315,8 @@ def test_the_readmes_robust_judge_figures_are_the_records():
   gained = sum(p.flips.gained for p in paired.values())
   lost = sum(p.flips.lost for p in paired.values())
   assert f'{gained} / {lost} flips to capture / to failure against `improved`' in text
+  assert (f'Pair by pair it loses {lost} of `improved`\'s captures and gains '
+          f'{"none" if gained == 0 else gained}') in text
   whole = analysis.stats.mcnemar_exact(gained, lost)
   assert f'(exact McNemar p = {whole:.2g} over the 1200)' in text and whole >= 0.05
   edges = cells[('smc', 'edges')]
@@ -337,6 +339,10 @@ def test_the_readmes_robust_holdout_figures_are_the_records():
   met = all(100 * cell.captured / len(cell.episodes) >= 99.0 and float(_kg(cell)) <= 1.0
             for cell in cells.values())
   assert met == ('every cell meets the rule. A cell of 40' in text)
+  full = [cell for cell in cells.values() if cell.captured == len(cell.episodes) == 40]
+  if full:
+    rate = analysis.stats.format_rate(40, 40).split(' ', 2)[2]  # '[91.2, 100.0]'
+    assert f'A cell of 40 captures has the interval {rate}' in text
   starts = {key[2] for cell in cells.values() for key in cell.episodes}
   assert starts == set(range(40, 80)), 'the holdout is random directions 40..79'
 
