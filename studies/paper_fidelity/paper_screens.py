@@ -116,6 +116,13 @@ def main():
   args = parser.parse_args()
   if args.run:
     run(args.run)
+  out = text()
+  print(out)
+  (ROOT / 'screens.md').write_text(out + '\n')
+
+
+def text() -> str:
+  """screens.md's text, from the committed screens."""
   base = compare.load(BASE)
   replicate = compare.load(ROOT / 'legacy_r1')
   lines = ['# Paper-fidelity screens (shell net, 40 starts: every 5th)', '',
@@ -148,9 +155,7 @@ def main():
     lines += ['## The same 40 random directions, `improved` with SMC sigma 0.2 (SMC only)', '',
               _table(compare.load(ROOT / 'random_legacy'),
                      compare.load(ROOT / 'random_improved_smc_b02')), '']
-  text = '\n'.join(lines)
-  print(text)
-  (ROOT / 'screens.md').write_text(text + '\n')
+  return '\n'.join(lines)
 
 
 if __name__ == '__main__':

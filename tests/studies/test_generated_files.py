@@ -28,3 +28,9 @@ def test_the_paper_findings_are_generated():
   module = scripts.load(STUDIES / 'paper_fidelity' / 'paper_findings.py', 'paper_findings')
   path = STUDIES / 'paper_fidelity' / 'paper_findings.md'
   assert path.read_text() == module.findings_text(), _stale(path)
+
+
+def test_the_paper_screens_table_is_generated():
+  module = scripts.load(STUDIES / 'paper_fidelity' / 'paper_screens.py', 'paper_screens')
+  path = STUDIES / 'paper_fidelity' / 'results' / 'paper_screens' / 'screens.md'
+  assert path.read_text() == module.text() + '\n', _stale(path)

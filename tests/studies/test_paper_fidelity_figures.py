@@ -197,3 +197,87 @@ def test_the_replicate_and_random_sample_paragraphs():
           f'{_rates(sample, "smc")} % '
           f'(edges / shell / membrane), each interval overlapping the lattice cell\'s, with '
           f'{kg:.2f} kg per capture') in README
+
+
+SCREENS = STUDY / 'results' / 'paper_screens'
+
+
+def _screen(name: str, controller: str) -> tuple:
+  """(captured, episodes, kg per capture, s per capture, retries per episode) of a screen's
+  cell, or of the full run ('paper', 'legacy') on the screening sample: shell, every 5th."""
+  from debris_suite.evaluation import compare  # pylint: disable=import-outside-toplevel
+  folder = {'paper': STUDY / 'results/static_sphere_paper',
+            'legacy': ROOT / 'studies/legacy_reading/results/static_sphere'}.get(
+                name, SCREENS / name)
+  records = [r for k, r in compare.load(folder).items() if k[0] == controller and
+             k[1] == 'shell' and int(r['params']['start']) % 5 == 0]
+  won = [r['metrics'] for r in records if r['metrics']['captured']]
+  spent = _mean(m['total_propellant_kg'] for m in won) if won else None
+  took = _mean(m['time_to_capture_s'] for m in won) if won else None
+  return (len(won), len(records), spent, took,
+          _mean(r['metrics']['retries'] for r in records))
+
+
+def _rate(cell, interval=False) -> str:
+  from debris_suite.evaluation import stats  # pylint: disable=import-outside-toplevel
+  return (stats.format_rate(cell[0], cell[1]) if interval else
+          f'{100 * cell[0] / cell[1]:.1f} %')
+
+
+def test_the_readings_tables_screen_figures_are_the_records():
+  legacy = {c: _screen('legacy', c) for c in ('pid', 'smc')}
+  assert (f'base `legacy`: PID {_rate(legacy["pid"], True)}, {legacy["pid"][2]:.2f} kg per '
+          f'capture; SMC {_rate(legacy["smc"], True)}, {legacy["smc"][2]:.2f} kg)') in README
+  v1 = {c: _screen('paper_v1', c) for c in ('pid', 'smc')}
+  assert (f'(`paper_v1`): PID {_rate(v1["pid"])}, {v1["pid"][2]:.2f} kg; SMC '
+          f'{_rate(v1["smc"], True)}, {v1["smc"][2]:.2f} kg') in README
+  assert f'releasing the hold (`paper_release`): SMC {_rate(_screen("paper_release", "smc"))}' \
+      in README
+  v2 = {c: _screen('paper_v2', c) for c in ('pid', 'smc')}
+  assert (f'SMC {100 * v1["smc"][0] / 40:.1f} -> {_rate(v2["smc"], True)}, '
+          f'{v2["smc"][2]:.2f} kg, {v2["smc"][3]:.0f} s (PID {_rate(v2["pid"])}, '
+          f'{v2["pid"][2]:.2f} kg)') in README
+  paper = {c: _screen('paper', c) for c in ('pid', 'smc')}
+  assert (f'PID {_rate(paper["pid"])}, {v2["pid"][2]:.2f} -> {paper["pid"][2]:.2f} kg, '
+          f'{v2["pid"][3]:.0f} -> {paper["pid"][3]:.0f} s to capture') in README
+  assert v2['pid'][0] == paper['pid'][0]
+  retries = _screen('legacy', 'smc')[4], _screen('paper_v2', 'smc')[4]
+  assert f'-> {retries[1]:.1f} |' in README
+  literal = {c: _screen('paper_v2_literal', c) for c in ('pid', 'smc')}
+  assert (f'PID {_rate(literal["pid"], True)}, {literal["pid"][2]:.2f} kg, '
+          f'{literal["pid"][3]:.0f} s; SMC {literal["smc"][0]} of 40') in README
+  centroid = {c: _screen('paper_v2_centroid', c) for c in ('pid', 'smc')}
+  assert (f'PID {_rate(centroid["pid"], True)}, {centroid["pid"][2]:.2f} kg, '
+          f'{centroid["pid"][3]:.0f} s; SMC {_rate(centroid["smc"], True)}, '
+          f'{centroid["smc"][2]:.2f} kg, {centroid["smc"][4]:.1f} retries per episode, against '
+          f'{_rate(paper["pid"])} / {paper["pid"][2]:.2f} kg and {_rate(paper["smc"])} / '
+          f'{paper["smc"][2]:.2f} kg closing on Envisat\'s centre') in README
+
+
+def test_the_readings_against_the_full_paper_run_are_the_records():
+  paper = {c: _screen('paper', c) for c in ('pid', 'smc')}
+  printed = _screen('paper_smc_printed', 'smc_printed')
+  assert (f'{printed[0]} of 40 [0.0, 8.8] captured against {paper["smc"][0]}') in README
+  contact = {c: _screen('paper_contact_centroid', c) for c in ('pid', 'smc')}
+  assert (f'PID {_rate(contact["pid"], True)} against {_rate(paper["pid"])}, '
+          f'{contact["pid"][2]:.2f} against {paper["pid"][2]:.2f} kg, {contact["pid"][3]:.0f} '
+          f'against {paper["pid"][3]:.0f} s; SMC {_rate(contact["smc"], True)} against '
+          f'{_rate(paper["smc"])}, {contact["smc"][2]:.2f} against {paper["smc"][2]:.2f} kg, '
+          f'{contact["smc"][3]:.0f} against {paper["smc"][3]:.0f} s') in README
+  nodes = {c: _screen('paper_barycentre_net', c) for c in ('pid', 'smc')}
+  assert (f'PID {_rate(nodes["pid"], True)} against {_rate(paper["pid"])}') in README
+  assert (f'{nodes["pid"][2]:.2f} against {paper["pid"][2]:.2f} kg, {nodes["pid"][3]:.0f} against '
+          f'{paper["pid"][3]:.0f} s') in README
+  assert nodes['smc'][0] == paper['smc'][0]
+  assert (f'SMC {nodes["smc"][0]}/40 both ways, {nodes["smc"][2]:.2f} against '
+          f'{paper["smc"][2]:.2f} kg') in README
+  side = {c: _screen('paper_side_14', c) for c in ('pid', 'smc')}
+  assert (f'PID {_rate(side["pid"], True)} against {_rate(paper["pid"])}, SMC '
+          f'{_rate(side["smc"], True)} against {_rate(paper["smc"])}') in README
+  assert (f'for {side["pid"][2]:.1f} and {side["smc"][2]:.1f} kg per capture against '
+          f'{paper["pid"][2]:.1f}') in README
+  adjacent = {c: _screen('paper_spread_adjacent', c) for c in ('pid', 'smc')}
+  assert adjacent['pid'][0] == paper['pid'][0]
+  assert (f'PID {adjacent["pid"][0]}/40 both ways (no outcome flips), SMC {adjacent["smc"][0]} '
+          f'against {paper["smc"][0]}/40, {adjacent["smc"][2]:.2f} against '
+          f'{paper["smc"][2]:.2f} kg') in README
