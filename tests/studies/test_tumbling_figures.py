@@ -139,3 +139,27 @@ def test_improved_off_the_grid_and_its_replicate():
   grid_all = _distinct('tumbling_improved')
   assert (f'({_kg(_where(grid_all, alpha_deg=0.0)):.2f} kg per capture at alpha 0, '
           f'{_kg(_where(grid_all, alpha_deg=15.0)):.2f} kg at alpha 15)') in README
+
+
+def test_the_long_axis_paragraph_is_the_records():
+  long_axis = _distinct('tumbling_paper_long_axis')
+  major = [r for r in _distinct('tumbling_paper') if r['params']['net'] == 'shell']
+  def by_alpha(records, controller):
+    alphas = sorted({float(r['params']['alpha_deg']) for r in records})
+    return {a: _captured(_where(records, controller=controller, alpha_deg=a)) for a in alphas}
+  pid, smc = by_alpha(long_axis, 'pid'), by_alpha(long_axis, 'smc')
+  assert all(pid[a][0] == pid[a][1] for a in pid if a <= 45)
+  high = [100 * pid[a][0] / pid[a][1] for a in pid if a >= 60]
+  assert f'PID captured every episode at alpha 0-45 deg and {_span(high)} % at 60-90 deg' in README
+  assert all(smc[a][0] == smc[a][1] for a in smc if a <= 75)
+  assert f'SMC captured every episode up to 75 deg and {stats.format_rate(*smc[90.0])}' in README
+  m_pid, m_smc = by_alpha(major, 'pid'), by_alpha(major, 'smc')
+  assert all(m_pid[a][0] == m_pid[a][1] for a in m_pid if a >= 75)
+  assert (f'PID gets {100 * m_pid[0.0][0] / m_pid[0.0][1]:.1f} % at alpha 0 and 100 % at 75-90 '
+          f'deg, and SMC {100 * m_smc[0.0][0] / m_smc[0.0][1]:.1f} % at alpha 0') in README
+  spins = sorted({float(r['params']['spin_deg_s']) for r in long_axis})
+  rates = {c: [100 * w / n for s in spins
+               for w, n in [_captured(_where(long_axis, controller=c, spin_deg_s=s))]]
+           for c in ('pid', 'smc')}
+  assert (f'PID captures {min(rates["pid"]):.0f}-{max(rates["pid"]):.0f} % and SMC '
+          f'{min(rates["smc"]):.0f}-{max(rates["smc"]):.0f} % at every spin rate') in README
