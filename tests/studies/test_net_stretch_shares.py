@@ -110,3 +110,67 @@ def test_the_answer_paragraphs_strains_are_the_records():
           f'{median["half"]["smc"]:.3f} % median, {(stiff_half["all"] <= 0.1).sum()} of 40 '
           'within 0.1 %') in text
   assert f'5 ms: {stiff["all"].max():.2f} % largest' in text
+
+
+def _row(name: str, controller: str) -> str:
+  """Section 3's table row of a stiff run against the committed base and its replicate."""
+  from debris_suite.evaluation import compare, stats  # pylint: disable=import-outside-toplevel
+  fidelity = STUDY.parent / 'paper_fidelity' / 'results'
+  base, replicate = (compare.load(fidelity / n) for n in ('static_sphere_paper',
+                                                          'static_sphere_paper_r1'))
+  other = compare.load(STUDY / 'results' / name)
+  keys = sorted(k for k in other if k[0] == controller)
+  def rate(run):
+    won = sum(bool(run[k]['metrics']['captured']) for k in keys)
+    return f'{won}/{len(keys)}, {stats.format_rate(won, len(keys))}'
+  def mean(run, metric):
+    values = [run[k]['metrics'][metric] for k in keys if run[k]['metrics']['captured']]
+    return sum(values) / len(values)
+  paired = compare.paired(keys, base, other, replicate)
+  gained = [int(k[2]) for k in keys if other[k]['metrics']['captured'] and
+            not base[k]['metrics']['captured']]
+  lost = [int(k[2]) for k in keys if base[k]['metrics']['captured'] and
+          not other[k]['metrics']['captured']]
+  starts = ', '.join(map(str, sorted(gained + lost)))
+  band = paired.replicate.gained + paired.replicate.lost
+  return (f'| {controller.upper()} | {rate(base)} | {rate(replicate)} | {rate(other)} | '
+          f'{len(gained)} / {len(lost)} (starts {starts}) | {band} | '
+          f'{mean(base, "total_propellant_kg"):.2f} / {mean(other, "total_propellant_kg"):.2f} | '
+          f'{mean(base, "time_to_capture_s"):.0f} / {mean(other, "time_to_capture_s"):.0f} |')
+
+
+def test_section_3s_tables_are_the_records():
+  text = (STUDY / 'README.md').read_text()
+  for name in ('edges_stiff_5ms_hold4s', 'edges_stiff_5ms'):
+    for controller in ('pid', 'smc'):
+      assert _row(name, controller) in text, (name, controller, _row(name, controller))
+
+
+def test_section_3s_scale_is_the_replicate():
+  from debris_suite.evaluation import compare  # pylint: disable=import-outside-toplevel
+  fidelity = STUDY.parent / 'paper_fidelity' / 'results'
+  base, replicate = (compare.load(fidelity / n) for n in ('static_sphere_paper',
+                                                          'static_sphere_paper_r1'))
+  flips = {}
+  for controller in ('pid', 'smc'):
+    keys = [k for k in base if k[:2] == (controller, 'edges') and k in replicate]
+    f = compare.paired(keys, base, replicate).flips
+    flips[controller] = f.gained + f.lost
+  text = ' '.join((STUDY / 'README.md').read_text().split())
+  assert (f'the replicate flips {flips["pid"]} PID and {flips["smc"]} SMC `edges` outcomes '
+          f'({flips["pid"] / 2:.0f} % and {flips["smc"] / 2:.1f} %), so about '
+          f'{flips["pid"] / 10:.1f} and {flips["smc"] / 10:.1f} flips are expected on 20 starts'
+          ) in text
+  hold = {n: compare.load(STUDY / 'results' / n) for n in ('edges_stiff_5ms_hold4s',
+                                                           'edges_stiff_5ms')}
+  assert all(hold['edges_stiff_5ms'][k]['metrics']['captured'] ==
+             hold['edges_stiff_5ms_hold4s'][k]['metrics']['captured']
+             for k in hold['edges_stiff_5ms'])
+  sooner = []
+  for controller in ('pid', 'smc'):
+    means = [sum(r['metrics']['time_to_capture_s'] for k, r in run.items() if k[0] == controller
+                 and r['metrics']['captured']) /
+             sum(1 for k, r in run.items() if k[0] == controller and r['metrics']['captured'])
+             for run in hold.values()]
+    sooner.append(means[0] - means[1])
+  assert f'the captures {min(sooner):.0f}-{max(sooner):.0f} s sooner on average' in text
