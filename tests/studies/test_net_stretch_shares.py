@@ -174,3 +174,52 @@ def test_section_3s_scale_is_the_replicate():
              for run in hold.values()]
     sooner.append(means[0] - means[1])
   assert f'the captures {min(sooner):.0f}-{max(sooner):.0f} s sooner on average' in text
+
+
+def test_section_2s_prose_is_the_records():
+  import numpy as np  # pylint: disable=import-outside-toplevel
+  module = scripts.load(STUDY / 'capture_strain.py', 'net_capture_strain')
+  read = module._read  # pylint: disable=protected-access
+  text = ' '.join((STUDY / 'README.md').read_text().split('## 2. Strain through captures')[1]
+                  .split('## 3.')[0].split())
+  default, stiff = _strain('default'), _strain('stiff_5ms')
+  assert (f'At the default {(default["all"] <= 0.1).sum()} of 40 episodes stays within 0.1 % and '
+          f'{(default["all"] > 1).sum()} exceed 1 %') in text
+  before = sorted(np.median([100 * r['strain_before_contact'] for r in read('default')
+                             if r['controller'] == c]) for c in ('pid', 'smc'))
+  assert f'(median {before[0]:.1f}-{before[1]:.1f} %)' in text
+  assert (f'Under the stiff 5 ms setting {(stiff["all"] <= 0.1).sum()} of 40 stay within 0.1 %, '
+          f'{(stiff["all"] <= 0.5).sum()} within 0.5 %, all 40 within 1 %') in text
+  assert stiff['all'].max() < 1
+  worst = sorted(read('stiff_5ms'), key=lambda r: -r['strain_overall'])[:3]
+  assert all(r['controller'] == 'pid' and r['captured'] for r in worst)
+  times = [r['time_to_capture_s'] for r in worst]
+  worst = sorted(worst, key=lambda r: r['start'])
+  starts = ', '.join(str(r['start']) for r in worst)
+  strains = ', '.join(f'{100 * r["strain_overall"]:.2f}' for r in worst)
+  assert (f'the worst three are PID captures of {min(times):.0f}-{max(times):.0f} s (starts '
+          f'{starts}: {strains} %)') in text
+  areas = [r['effective_area_m2'] for r in read('default') if r['effective_area_m2']]
+  assert all(r['effective_area_m2'] is None or r['effective_area_m2'] <= 144
+             for r in read('stiff_5ms'))
+  over = [a for a in areas if a > 144]
+  assert f'({len(over)} of 40 default episodes do, up to {max(over):.1f} m^2)' in text
+  five = _strain('default_5ms')
+  assert (f'at 5 ms its worst edge stretches {np.median(five["pid"]):.2f} % (PID) and '
+          f'{np.median(five["smc"]):.2f} % (SMC) median, against {np.median(default["pid"]):.2f} '
+          f'% and {np.median(default["smc"]):.2f} % at 20 ms, and {(five["all"] > 1).sum()} of '
+          '40 episodes still exceed 1 %') in text
+
+
+def test_the_halving_folds_are_the_records():
+  import numpy as np  # pylint: disable=import-outside-toplevel
+  five, half = _strain('stiff_5ms'), _strain('stiff_2p5ms')
+  largest = [five[c].max() / half[c].max() for c in ('pid', 'smc')]
+  medians = [np.median(five[c]) / np.median(half[c]) for c in ('pid', 'smc')]
+  text = ' '.join((STUDY / 'README.md').read_text().split())
+  assert (f'the largest falls {largest[0]:.1f}-fold (PID) and {largest[1]:.1f}-fold (SMC), the '
+          f'medians {medians[0]:.1f}- and {medians[1]:.1f}-fold') in text
+  folds = largest + medians
+  assert f'{min(folds):.1f}- to {max(folds):.1f}-fold per halving' in text
+  assert (f'the largest per cell {five["pid"].max():.2f} / {five["smc"].max():.2f} % at 5 ms and '
+          f'{half["pid"].max():.2f} / {half["smc"].max():.2f} % at 2.5 ms') in text
