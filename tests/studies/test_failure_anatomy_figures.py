@@ -8,6 +8,8 @@ import pathlib
 
 from debris_suite.evaluation import report, results
 
+from trace_tables import column as _column, span as _range, table as _table
+
 ROOT = pathlib.Path(__file__).parents[2]
 PAPER = ROOT / 'studies' / 'paper_fidelity' / 'results'
 TUMBLING = ROOT / 'studies' / 'tumbling' / 'results'
@@ -18,24 +20,6 @@ def _bullet(start: str) -> str:
   """The README's findings bullet that begins with `start`."""
   assert README.count(f'- **{start}') == 1, start
   return README.split(f'- **{start}')[1].split(' - **')[0]
-
-
-def _table(path) -> list:
-  """A trace table's rows as dicts by column."""
-  lines = [line for line in path.read_text().splitlines() if line.startswith('|')]
-  header = [c.strip() for c in lines[0].strip('|').split('|')]
-  return [dict(zip(header, (c.strip() for c in line.strip('|').split('|'))))
-          for line in lines[2:]]
-
-
-def _column(rows, name, part=None) -> list:
-  values = [row[name] if part is None else row[name].split(' / ')[part] for row in rows]
-  return [float(v) for v in values]
-
-
-def _range(values, spec='.1f', absolute=False) -> str:
-  values = [abs(v) for v in values] if absolute else values
-  return f'{min(values):{spec}}-{max(values):{spec}}'
 
 
 def _failed(folder, keep=lambda p: True, distinct=False):

@@ -163,3 +163,27 @@ def test_the_long_axis_paragraph_is_the_records():
            for c in ('pid', 'smc')}
   assert (f'PID captures {min(rates["pid"]):.0f}-{max(rates["pid"]):.0f} % and SMC '
           f'{min(rates["smc"]):.0f}-{max(rates["smc"]):.0f} % at every spin rate') in README
+
+
+def test_improveds_three_failures_are_their_traces():
+  import trace_tables  # pylint: disable=import-outside-toplevel
+  folder = STUDY / 'results' / 'tumbling_improved'
+  rows = trace_tables.table(folder / 'pid_failures.md') + trace_tables.table(
+      folder / 'smc_failures.md')
+  failed = [r for r in _distinct('tumbling_improved') if not r['metrics']['captured']]
+  assert len(rows) == len(failed) == 3 and {row['over'] for row in rows} == {'broadside'}
+  along = trace_tables.column(rows, 'net centre along the bus m')
+  assert f'(its centre {trace_tables.span(along, absolute=True)} m from the bus\'s middle)' \
+      in README
+  contact = [100 * v for v in trace_tables.column(rows, 'contact')]
+  assert f'in contact {trace_tables.span(contact, ".0f")} % of the capture phase' in README
+  speed = trace_tables.column(rows, 'relative speed m/s')
+  within = [100 * v for v in trace_tables.column(rows, 'speeds within 0.1 m/s')]
+  assert (f'(relative speed {trace_tables.span(speed, ".2f")} m/s, within 0.1 m/s '
+          f'{trace_tables.span(within, ".0f")} % of the time)') in README
+  closest = trace_tables.column(rows, 'spread m min / mean', 0)
+  assert f'({trace_tables.span(closest)} m at their closest)' in README
+  assert set(trace_tables.column(rows, 'satellites within 8 m')) == {0.0}
+  retries = {r['params']['controller']: r['metrics']['retries'] for r in failed
+             if r['params']['controller'] == 'pid'}
+  assert retries == {'pid': 4} and "PID's episode retries four times and ends capturing" in README
