@@ -24,7 +24,8 @@ STATIC = {
     'improved, realistic': ROOT / 'robustness/results/static_sphere_realistic_improved',
     'robust, realistic': ROOT / 'robustness/results/static_sphere_realistic_robust',
 }
-TUMBLING = {'paper': LIVE / 'tumbling_paper', 'improved': LIVE / 'tumbling_improved'}
+TUMBLING = {'paper': LIVE / 'tumbling_paper', 'improved': LIVE / 'tumbling_improved',
+            'robust, realistic': ROOT / 'robustness/results/tumbling_grid_realistic_robust'}
 TEN_METRES = {'paper': LIVE / 'static_sphere_10m_paper',
               'improved': LIVE / 'static_sphere_10m_improved'}
 # Until a live run lands, its column reads the older, mostly reconstructed folder, and says
@@ -164,7 +165,7 @@ def ten_metre_table() -> str:
 
 def _live_note(runs: dict) -> str:
   """What the header says of a table's columns: live, or which still read older records."""
-  older = [f'`{name}`' for name, folder in runs.items() if not _landed(folder)]
+  older = [f'`{name}`' for name, folder in runs.items() if folder in OLDER and not _landed(folder)]
   if not older:
     return 'every record run live at one clean commit, `studies/headline/`'
   return (f'{" and ".join(older)} not yet live: older records, most of them reconstructed, '

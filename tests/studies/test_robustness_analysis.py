@@ -4,6 +4,8 @@ pairing reads each cell against the perfect world on the same starts."""
 import json
 import pathlib
 
+import pytest
+
 import scripts
 
 ROOT = pathlib.Path(__file__).parents[2]
@@ -361,3 +363,25 @@ def test_the_readmes_anatomy_figures_are_the_records():
   assert ('Every one touched the target' in text) == (touched == f'{failures} of {failures}')
   full_burn_kg = 4 * 20.0 * 600.0 / (250.0 * 9.80665)  # Four satellites at the limit, 600 s.
   assert f'near the {full_burn_kg:.1f} kg' in text and float(kg.split(' / ')[-1]) <= full_burn_kg
+
+
+def test_the_readmes_robust_tumbling_figures_are_the_records():
+  judged = _judge('tumbling_grid_realistic_robust')
+  if judged is None:
+    pytest.skip('tumbling_grid_realistic_robust has not landed in results/ yet')
+  text, cells = judged
+  nets = analysis.MATERIALS
+  captured = sum(cell.captured for cell in cells.values())
+  episodes = sum(len(cell.episodes) for cell in cells.values())
+  assert episodes == 1050, 'each distinct episode once'
+  assert (f'`robust` captures {captured} of {episodes} distinct episodes '
+          f'({analysis.stats.format_rate(captured, episodes)})') in text
+  rate = {c: ' / '.join(f'{100 * cells[(c, n)].captured / len(cells[(c, n)].episodes):.1f}'
+                        for n in nets) for c in ('pid', 'smc')}
+  kg = {c: ' / '.join(_kg(cells[(c, n)]) for n in nets) for c in ('pid', 'smc')}
+  assert (f'PID {rate["pid"]} % and SMC {rate["smc"]} % (edges / shell / membrane), at PID '
+          f'{kg["pid"]} kg and SMC {kg["smc"]} kg per capture') in text
+  met = all(100 * cell.captured / len(cell.episodes) >= 97.0 and float(_kg(cell)) <= 1.0
+            for cell in cells.values())
+  assert ('every tumbling cell meets the rule' if met else
+          'not every tumbling cell meets the rule') in text
