@@ -31,3 +31,49 @@ def test_the_readme_s_paired_figures_are_in_the_table():
   assert 'PID captures every episode in 32 (65 %), SMC in 37 (76 %), both in 24 (49 %)' in (
       readings)
   assert 'PID 32 (65 %), SMC 37 (76 %), both 24 (49 %)' in table
+
+
+def _module():
+  return scripts.load(STUDY / 'controllers.py', 'tumbling_controllers')
+
+
+def test_the_findings_are_judged_from_the_records_by_their_rules():
+  module = _module()
+  outcomes = module._outcomes(STUDY / 'results/tumbling_paper')  # pylint: disable=protected-access
+  rows = {finding.split(':')[0]: (measured, held)
+          for finding, _, measured, held in module.findings(outcomes)}
+  paired = module.by_rate(outcomes)
+  pid_above = sum(p > s and c.differ for _, _, p, s, c in paired)
+  smc_above = sum(s > p and c.differ for _, _, p, s, c in paired)
+  assert (pid_above, smc_above) == (1, 2)  # 0 deg/s for PID; 1.5 and 2.5 deg/s for SMC.
+  assert rows['F1'] == ('PID above at 1, SMC above at 2 of 7 rates', False)
+  spinning_ninety = [ok for key, ok in outcomes['smc'].items() if key[2] == 90.0 and key[1]]
+  assert len(spinning_ninety) == 3 * 6 * 4  # nets x spinning rates x betas.
+  assert f'SMC {module.stats.format_rate(sum(spinning_ninety), 72)}' in rows['F4'][0]
+  assert [held for _, held in rows.values()] == [False] * 4
+  readings = ' '.join((STUDY / 'READINGS.md').read_text().split())
+  assert ('On the committed baseline (`results/tumbling_paper`, an earlier commit) no '
+          'finding is held') in readings
+
+
+def test_a_reading_is_paired_with_paper_on_the_episodes_both_ran():
+  """On R3's first screen (21 shell episodes per controller) the pairing gives the flips
+  READINGS.md quotes from `screens.py`, a different path through the library."""
+  module = _module()
+  lines = module.paired_section('r3', STUDY / 'results/tumbling_paper',
+                                STUDY / 'results/tumbling_screen_r3')
+  text = '\n'.join(lines)
+  assert '| pid | shell | 21 |' in text and '| 1 / 0, p = 1 |' in text
+  assert '| smc | shell | 21 |' in text and '| 0 / 2, p = 0.5 |' in text
+  per_rate = [line for line in lines if line.startswith(('| PID |', '| SMC |'))]
+  assert sum(int(line.split(' | ')[2]) for line in per_rate) == 42
+  readings = ' '.join((STUDY / 'READINGS.md').read_text().split())
+  assert 'PID 20/21 to 21/21 (`1 / 0, p = 1`), SMC 20/21 to 18/21 (`0 / 2, p = 0.5`)' in readings
+
+
+def test_the_full_grid_pair_waits_for_both_runs():
+  module = _module()
+  base, other = module.PAIRED['tumbling_paper_r3']
+  text = (STUDY / 'controllers.md').read_text()
+  landed = all((folder / 'episodes.jsonl').exists() for folder in (base, other))
+  assert ('Not in yet' in text) != landed
