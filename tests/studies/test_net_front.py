@@ -54,3 +54,29 @@ def test_the_study_readme_quotes_the_whip_from_its_results():
   assert (f'{stiff[0]:.1f} against {old[0]:.1f} % on that start, {stiff[1]:.1f} against '
           f'{old[1]:.1f} m/s') in text
   assert f'as fast ({fine[1]:.1f} m/s) and the strain {fine[0]:.2f} %' in text
+
+
+def test_section_4s_prose_is_the_front():
+  """The pick's paragraph: episode lengths, the pooled median and largest strain before and
+  at the pick, its flips and the replicate's, all from `front_points`."""
+  text = ' '.join((ROOT / 'studies' / 'net_stretch' / 'README.md').read_text().split())
+  points = {point.name: point for point in front.front_points()}
+  before, pick = points['mujoco_20ms'], points['stiff_10ms']
+  sooner = 100 * (1 - pick.mean_length_s / before.mean_length_s)
+  assert (f'{sooner:.0f} % sooner on this sample ({pick.mean_length_s:.1f} against '
+          f'{before.mean_length_s:.1f} s), hence {pick.per_episode_ratio:.2f}x per '
+          'episode') in text
+  largest = {name: max(max(p.strains['pid']), max(p.strains['smc'])) for name, p in
+             (('before', before), ('pick', pick))}
+  fold = before.pooled_median / pick.pooled_median
+  assert (f'the median falls {fold:.1f}-fold ({before.pooled_median:.2f} to '
+          f'{pick.pooled_median:.2f} % pooled;') in text
+  assert f'the largest from {largest["before"]:.1f} to {largest["pick"]:.1f} %' in text
+  to_capture, to_failure, p = pick.flips
+  outcomes = front._base_outcomes  # pylint: disable=protected-access
+  replicate = front.paired(outcomes(front.BASE),
+                           outcomes(front.BASE.with_name(front.BASE.name + '_r1')))
+  assert (f'({to_capture} / {to_failure} flips, p = {p:.2f}, against the replicate\'s '
+          f'{replicate[0]} / {replicate[1]})') in text
+  assert f'for {pick.per_episode_ratio:.2f}x per episode' in text
+  assert f'per simulated second it is over it ({pick.composer_ratio:.2f}x)' in text
