@@ -141,3 +141,15 @@ def test_tumbling():
   assert (f'3 PID failures at alpha 90 each end with the net on the bus broadside, '
           f'{_range(along, absolute=True)} m from its middle, in contact, and the satellites '
           f'{_range(spread)} m apart' in text)
+
+
+def test_the_contact_centroid_failures_in_the_paper_fidelity_readings():
+  """The readings table's sentence on the same three traced failures."""
+  readme = ' '.join((ROOT / 'studies/paper_fidelity/README.md').read_text().split())
+  rows = _table(PAPER / 'paper_screens/paper_contact_centroid/smc_failures.md')
+  contact = [100 * v for v in _column(rows, 'contact')]
+  means = [float(row['spread m min / mean'].split(' / ')[1]) for row in rows]
+  capturing = _column(rows, 's capturing')
+  assert (f'(all of it where an attempt was shorter: {_range(capturing, ".0f")} s) the net '
+          f'touches Envisat in only {_range(contact, ".0f")} % of the steps while the corners '
+          f'stay {_range(means, ".1f")} m apart on average') in readme

@@ -155,6 +155,18 @@ def test_the_first_full_table_smc():
       in README
 
 
+def test_the_first_full_tables_smc_retries_cost():
+  captured = _captures([r for r in results.read(STUDY / 'results/static_sphere_improved_v1')
+                        if r['params']['controller'] == 'smc'])
+  retries = [r['metrics']['retries'] for r in captured]
+  kg = [r['metrics']['total_propellant_kg'] for r in captured]
+  by = {n: statistics.mean(k for r, k in zip(retries, kg) if r == n) for n in (0, 1)}
+  slope = statistics.linear_regression(retries, kg).slope
+  assert (f'a capture after one retry spends {by[1]:.2f} kg on average against {by[0]:.2f} kg '
+          f'with none; a straight line through all {len(captured)} SMC captures gives '
+          f'{slope:.2f} kg per retry') in README
+
+
 def test_the_full_table_is_the_records():
   records = results.read(STUDY / 'results/static_sphere_improved')
   text = (STUDY / 'README.md').read_text()

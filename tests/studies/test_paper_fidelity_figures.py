@@ -281,3 +281,14 @@ def test_the_readings_against_the_full_paper_run_are_the_records():
   assert (f'PID {adjacent["pid"][0]}/40 both ways (no outcome flips), SMC {adjacent["smc"][0]} '
           f'against {paper["smc"][0]}/40, {adjacent["smc"][2]:.2f} against '
           f'{paper["smc"][2]:.2f} kg') in README
+
+
+def test_the_14_m_nets_full_cell():
+  def kg(name):
+    return _mean(r['metrics']['total_propellant_kg'] for r in results.read(STUDY / 'results' / name)
+                 if r['metrics']['captured'] and r['params']['controller'] == 'smc'
+                 and r['params'].get('net', 'shell') == 'shell')
+  side, base = kg('static_sphere_paper_side_14'), kg('static_sphere_paper')
+  assert f'{side:.2f} against {base:.2f} kg, 230 against 201 s' in README
+  folder = (STUDY / 'results/static_sphere_paper_side_14/README.md').read_text()
+  assert f'| 14 m | 93.5 % [89.2, 96.2] | {side:.2f} / ' in folder

@@ -48,6 +48,9 @@ def test_improved_over_the_full_grid():
               for v in [_where(records, controller=c, spin_deg_s=s)]]
   assert (f'at every spin rate {min(per_rate):.1f}-{max(per_rate):.0f} % for each controller'
           in README)
+  lows = [stats.wilson_interval(*_captured(v))[0] for c in ('pid', 'smc') for s in spins
+          for v in [_where(records, controller=c, spin_deg_s=s)]]
+  assert f"(each rate's interval from {100 * min(lows):.1f} % or higher)" in README
   kg = [_kg(v) for v in cells.values()]
   assert f'{_span(kg, 2)} kg per capture per cell ({_kg(records):.2f} over the grid)' in README
   times = [sum(r['metrics']['time_to_capture_s'] for r in v if r['metrics']['captured']) /
