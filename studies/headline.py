@@ -204,6 +204,8 @@ def text() -> str:
       'run live at one clean commit, `studies/headline/`):', '', static_table(), '',
       _shortfall(), '',
       '**Tumbling** (spin 0-3 deg/s x alpha 0-90 deg x 4 beta; each distinct episode once; '
+      + ('`robust, realistic`: `robust` at the realistic preset; '
+         if _landed(TUMBLING['robust, realistic']) else '') +
       f'{_live_note(TUMBLING)}):', '',
       tumbling_table(), '',
       '**10 m start** (the 200 starts at 10 m x 3 nets x 2 controllers; '
