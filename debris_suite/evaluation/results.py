@@ -341,7 +341,7 @@ class ResultStore:
     removed too). A store that existed before, or that holds an episode, is only closed.
     Returns whether the store was removed.
     """
-    owned = self._owned
+    owned = self._claim()
     remove_store = (owned and self.created_db and not self.records and
                     not (self._connection is not None and self.stored_ids()))
     self.close()
@@ -362,6 +362,26 @@ class ResultStore:
       except OSError:
         break
     return remove_store
+
+  def _claim(self) -> bool:
+    """Whether this process holds the lock: an interrupt may land after the lock file was
+    created and before it was taken, and then it is taken here if no other process holds
+    it, so that what this opening created can be removed again."""
+    if self._owned:
+      return True
+    if self._lock is None:
+      if not (self._created_lock and (self.folder / LOCK_NAME).exists()):
+        return False
+      try:
+        self._lock = open(self.folder / LOCK_NAME, 'a+', encoding='utf-8')
+      except OSError:
+        return False
+    try:
+      fcntl.flock(self._lock.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+      return False
+    self._owned = True
+    return True
 
   def _open(self, protocol, source) -> None:
     folder = self.folder

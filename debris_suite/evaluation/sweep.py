@@ -215,10 +215,10 @@ def evaluate(protocol, out, backend: str = 'local', address: str | None = None,
     entry.check(_runner(backend), address)
   specs = _specs(protocol, agent, progress)
   options = dict(nsim=nsim, nthread=nthread, address=address, chunk_size=chunk_size)
+  ids, before = {spec.id for spec in specs}, 0
   store = ResultStore(out, protocol=protocol)
-  ids = {spec.id for spec in specs}
-  before = len(ids & store.done_ids)
-  try:
+  try:  # From the store's opening on, an interrupt removes a store with nothing in it.
+    before = len(ids & store.done_ids)
     todo = [spec for spec in specs if spec.id not in store.done_ids]
     if progress and len(todo) < len(specs):
       print(f'{protocol.name}: {len(specs) - len(todo)} of {len(specs)} episodes already in '

@@ -244,6 +244,34 @@ def test_an_interrupt_is_counted_and_an_empty_store_removed(faults, tmp_path, mo
   assert stop.value.kept == 0 and stop.value.removed and not (tmp_path / 'new').exists()
 
 
+@pytest.mark.parametrize('where', ['taking the lock', 'writing the lock line',
+                                   'creating the database'])
+def test_an_interrupt_while_the_store_opens_leaves_the_folder_as_found(
+    faults, tmp_path, monkeypatch, where):
+  """The signal bench under load once landed after the lock file was made and before the
+  lock was taken: the folder stayed behind while the command said it wrote nothing."""
+  loaded = protocol.load(faults.write_protocol(tmp_path, episodes=3))
+  before = faults.folder_state(tmp_path)
+  target = {'taking the lock': (results.fcntl, 'flock'),
+            'writing the lock line': (results.socket, 'gethostname'),
+            'creating the database': (results, '_create')}[where]
+  real, calls = getattr(*target), []
+
+  def interrupted_once(*args, **kwargs):
+    calls.append(args)
+    if len(calls) == 1:
+      raise KeyboardInterrupt
+    return real(*args, **kwargs)
+  monkeypatch.setattr(*target, interrupted_once)
+  with pytest.raises(KeyboardInterrupt):
+    sweep.evaluate(loaded, tmp_path / 'a' / 'r', nthread=1, progress=False)
+  assert calls and faults.folder_state(tmp_path) == before
+  monkeypatch.setattr(*target, real)
+  monkeypatch.setattr(batch, 'run', faults.fake_run(0.0))
+  sweep.evaluate(loaded, tmp_path / 'a' / 'r', nthread=1, progress=False)  # Not locked out.
+  assert len(results.read(tmp_path / 'a' / 'r')) == 3
+
+
 @pytest.mark.slow
 def test_the_bench_s_refused_commands(faults, tmp_path):
   row = faults.refusals(tmp_path)
