@@ -163,7 +163,7 @@ def test_the_first_full_tables_smc_retries_cost():
   by = {n: statistics.mean(k for r, k in zip(retries, kg) if r == n) for n in (0, 1)}
   slope = statistics.linear_regression(retries, kg).slope
   assert (f'a capture after one retry spends {by[1]:.2f} kg on average against {by[0]:.2f} kg '
-          f'with none; a straight line through all {len(captured)} SMC captures gives '
+          f'with none, and a straight line through all {len(captured)} SMC captures gives '
           f'{slope:.2f} kg per retry') in README
 
 
