@@ -292,3 +292,18 @@ def test_the_14_m_nets_full_cell():
   assert f'{side:.2f} against {base:.2f} kg, 230 against 201 s' in README
   folder = (STUDY / 'results/static_sphere_paper_side_14/README.md').read_text()
   assert f'| 14 m | 93.5 % [89.2, 96.2] | {side:.2f} / ' in folder
+
+
+def test_the_run_times_are_the_records_finish_times():
+  def minutes(name):
+    times = sorted(r['finished_unix_s'] for r in results.read(STUDY / 'results' / name))
+    pause = max(b - a for a, b in zip(times, times[1:]))
+    return (times[-1] - times[0]) / 60, (times[-1] - times[-401]) / 60, pause / 60
+  span, last_400, pause = minutes('static_sphere_paper')
+  assert (f"The records' finish times lie {span:.0f} min apart from first to last, over "
+          f'sittings on a shared machine with pauses of up to {pause:.0f} min') in README
+  assert f'the records put those 400 at {last_400:.0f} min' in README
+  assert (f"9.32 M steps, its records' finish times "
+          f"{minutes('static_sphere_paper_spread_adjacent')[0]:.0f} min apart") in README
+  assert (f"10.83 M steps, the records' finish times "
+          f"{minutes('static_sphere_paper_r1')[0]:.0f} min apart") in README
