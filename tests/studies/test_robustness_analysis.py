@@ -256,6 +256,11 @@ def test_the_tuning_sentences_are_the_screen():
   from debris_suite.suite import guidance  # pylint: disable=import-outside-toplevel
   robust = guidance.resolve('robust')
   assert (robust.gains_of('smc').boundary, robust.gains_of('pid').kp) == (0.6, 2.5e-3)
+  improved = guidance.resolve('improved')
+  pid = robust.gains_of('pid')
+  assert pid.kp == improved.gains_of('pid').kp / 4 and pid.kd == 0.1
+  assert abs(pid.kd - 2 * pid.kp ** 0.5) < 1e-12  # Critically damped: kd^2 = 4 kp.
+  assert abs(robust.gains_of('smc').boundary - 3 * improved.gains_of('smc').boundary) < 1e-12
   assert '(Kp 2.5e-3, Kd 0.1) and SMC\'s boundary layer 3x wider (sigma 0.6 m/s)' in text
 
 
