@@ -153,3 +153,18 @@ def test_the_contact_centroid_failures_in_the_paper_fidelity_readings():
   assert (f'(all of it where an attempt was shorter: {_range(capturing, ".0f")} s) the net '
           f'touches Envisat in only {_range(contact, ".0f")} % of the steps while the corners '
           f'stay {_range(means, ".1f")} m apart on average') in readme
+
+
+def test_the_traced_captures_spreads_in_the_paper_fidelity_readings():
+  readme = ' '.join((ROOT / 'studies/paper_fidelity/README.md').read_text().split())
+  rows = _table(PAPER / 'static_sphere_paper/smc_captures.md')
+  centre = _column(rows, 'net centre along the bus m')
+  closest = _column(rows, 'spread m min / mean', part=0)
+  centred = [m for c, m in zip(centre, closest) if abs(c) < 2.0]
+  off = sorted((m, abs(c)) for c, m in zip(centre, closest) if abs(c) >= 2.0)
+  assert (len(rows), len(centred), len(off)) == (8, 4, 4)
+  assert (f'the four centred ones (within {max(abs(c) for c in centre if abs(c) < 2):.1f} m of '
+          f'the middle) squeeze to {_range(centred)} m') in readme
+  assert (f'of the four off-centre ones ({_range([c for _, c in off])} m off) two reach '
+          f'{_range([m for m, _ in off[:2]])} m and two {_range([m for m, _ in off[2:]])}'
+          .replace('7.7-7.7', '7.7')) in readme
