@@ -299,19 +299,26 @@ def test_the_readmes_judge_figures_are_the_records():
   assert "PID's edges and membrane cells exceed the rule's 1 kg" in text
 
 
+def _per_cell(cells, minimum_percent: float) -> tuple:
+  """'edges / shell / membrane' rates (%) and kg per capture per controller, and whether
+  every cell meets the rule (at least `minimum_percent`, at most 1 kg)."""
+  nets = analysis.MATERIALS
+  rate = {c: ' / '.join(f'{100 * cells[(c, n)].captured / len(cells[(c, n)].episodes):.1f}'
+                        for n in nets) for c in ('pid', 'smc')}
+  kg = {c: ' / '.join(_kg(cells[(c, n)]) for n in nets) for c in ('pid', 'smc')}
+  met = all(100 * cell.captured / len(cell.episodes) >= minimum_percent and
+            float(_kg(cell)) <= analysis.MAX_KG_PER_CAPTURE for cell in cells.values())
+  return rate, kg, met
+
+
 def test_the_readmes_robust_judge_figures_are_the_records():
   judged = _judge('static_sphere_realistic_robust')
   if judged is None:
     return
   text, cells = judged
-  nets = analysis.MATERIALS
-  rate = {c: ' / '.join(f'{100 * cells[(c, n)].captured / len(cells[(c, n)].episodes):.1f}'
-                        for n in nets) for c in ('pid', 'smc')}
-  kg = {c: ' / '.join(_kg(cells[(c, n)]) for n in nets) for c in ('pid', 'smc')}
+  rate, kg, met = _per_cell(cells, 99.0)
   assert (f'`robust` captures PID {rate["pid"]} % and SMC {rate["smc"]} % (edges / shell / '
           f'membrane), at PID {kg["pid"]} kg and SMC {kg["smc"]} kg per capture') in text
-  met = all(100 * cell.captured / len(cell.episodes) >= 99.0 and float(_kg(cell)) <= 1.0
-            for cell in cells.values())
   assert ('every cell meets the rule' if met else 'not every cell meets the rule') in text
   paired = {}
   base = analysis.judge_cells(analysis.RESULTS / 'static_sphere_realistic_improved')
@@ -375,18 +382,13 @@ def test_the_readmes_robust_tumbling_figures_are_the_records():
   if judged is None:
     pytest.skip('tumbling_grid_realistic_robust has not landed in results/ yet')
   text, cells = judged
-  nets = analysis.MATERIALS
   captured = sum(cell.captured for cell in cells.values())
   episodes = sum(len(cell.episodes) for cell in cells.values())
   assert episodes == 1050, 'each distinct episode once'
   assert (f'`robust` captures {captured} of {episodes} distinct episodes '
           f'({analysis.stats.format_rate(captured, episodes)})') in text
-  rate = {c: ' / '.join(f'{100 * cells[(c, n)].captured / len(cells[(c, n)].episodes):.1f}'
-                        for n in nets) for c in ('pid', 'smc')}
-  kg = {c: ' / '.join(_kg(cells[(c, n)]) for n in nets) for c in ('pid', 'smc')}
+  rate, kg, met = _per_cell(cells, 97.0)
   assert (f'PID {rate["pid"]} % and SMC {rate["smc"]} % (edges / shell / membrane), at PID '
           f'{kg["pid"]} kg and SMC {kg["smc"]} kg per capture') in text
-  met = all(100 * cell.captured / len(cell.episodes) >= 97.0 and float(_kg(cell)) <= 1.0
-            for cell in cells.values())
   assert ('every tumbling cell meets the rule' if met else
           'not every tumbling cell meets the rule') in text
