@@ -140,3 +140,53 @@ def test_every_reproduce_check_reran_its_folder_bit_for_bit():
     assert any('-> openblas' in line and 'Katmai' in line.split('->')[1] for line in lines), (
         f'{output}: not rerun with OpenBLAS forced to another kernel (OPENBLAS_CORETYPE)')
     assert f'| `{folder}` | {reran} | {reran} of {reran} |' in text, output
+
+
+def test_the_live_tumbling_paper_sentences_are_its_records():
+  from debris_suite.evaluation import report, results  # pylint: disable=import-outside-toplevel
+  live = 'studies/headline/results/tumbling_paper'
+  records = results.read(ROOT / live)
+  assert len(records) == 1176
+  assert {(r['versions']['commit'][:7], r['versions']['dirty']) for r in records} == {
+      ('9a498a9', False)}
+  text = ' '.join((ROOT / 'studies/headline/README.md').read_text().split())
+  rows = {(row['controller'], row['net']): row
+          for row in report.summary(report.distinct(records))}
+  assert sum(row['episodes'] for row in rows.values()) == 1050
+  pid, smc = (' / '.join(f'{100 * rows[(c, n)]["captured"] / rows[(c, n)]["episodes"]:.1f}'
+                         for n in ('edges', 'shell', 'elasticity')) for c in ('pid', 'smc'))
+  assert f'Each distinct episode once (1050): PID {pid} %, SMC {smc} %' in text
+  flips = _cell_flips(live, 'studies/tumbling/results/tumbling_paper')
+  assert {cell for cell, value in flips.items() if value.p_value < 0.05} == {
+      ('pid', 'edges'), ('smc', 'edges')}
+  short = {cell: str(value).split(',')[0] for cell, value in flips.items()}
+  assert (f'PID gains {short[("pid", "edges")]} (to capture / to failure, exact McNemar '
+          f'{str(flips[("pid", "edges")]).split(", ")[1]}) and SMC loses '
+          f'{short[("smc", "edges")]} ({str(flips[("smc", "edges")]).split(", ")[1]})') in text
+  assert (f'shell and membrane flip PID {short[("pid", "shell")]} and '
+          f'{short[("pid", "elasticity")]}, SMC {short[("smc", "shell")]} and '
+          f'{short[("smc", "elasticity")]}') in text
+  stretch = ' '.join((ROOT / 'studies/net_stretch/README.md').read_text().split())
+  assert (f'PID gains {short[("pid", "edges")]} (to capture / to failure, exact McNemar '
+          f'{str(flips[("pid", "edges")]).split(", ")[1]}) and SMC loses '
+          f'{short[("smc", "edges")]} ({str(flips[("smc", "edges")]).split(", ")[1]}); the '
+          f'other nets flip within PID {short[("pid", "shell")]} and '
+          f'{short[("pid", "elasticity")]}, SMC {short[("smc", "shell")]} and '
+          f'{short[("smc", "elasticity")]}') in stretch
+  older = {(row['controller'], row['net']): row for row in report.summary(report.distinct(
+      results.read(ROOT / 'studies/tumbling/results/tumbling_paper')))}
+  assert (f'on `edges` ({rows[("smc", "edges")]["capture_percent"]:.1f} % against '
+          f'{older[("smc", "edges")]["capture_percent"]:.1f} %)') in stretch
+
+
+def test_the_live_tumbling_paper_findings_none_holds():
+  module = __import__('scripts').load(ROOT / 'studies/tumbling/controllers.py',
+                                      'tumbling_controllers')
+  read = module._outcomes  # pylint: disable=protected-access
+  outcomes = read(ROOT / 'studies/headline/results/tumbling_paper')
+  held = [row[3] for row in module.findings(outcomes)]
+  assert held == [False] * 4
+  assert 'none of the paper\'s findings F1-F4 holds' in ' '.join(
+      (ROOT / 'studies/tumbling/README.md').read_text().split())
+  assert '`../tumbling/controllers.md` (none holds)' in ' '.join(
+      (ROOT / 'studies/headline/README.md').read_text().split())
