@@ -124,9 +124,11 @@ def test_every_reproduce_check_reran_its_folder_bit_for_bit():
   from debris_suite.evaluation import results  # pylint: disable=import-outside-toplevel
   text = (ROOT / 'studies' / 'headline' / 'README.md').read_text()
   outputs = sorted(REPRODUCED.glob('*.txt'))
-  assert {f'`studies/headline/results/{name}`' for name in ('static_sphere_paper',
-          'static_sphere_paper_r1', 'static_sphere_improved')} <= {
-              line.split(' | ')[0].strip('| ') for line in text.splitlines()}
+  landed = sorted(p.name for p in (ROOT / 'studies/headline/results').iterdir() if p.is_dir())
+  assert len(landed) >= 4  # Every headline folder in, each with its check and its row.
+  assert {f'`studies/headline/results/{name}`' for name in landed} <= {
+      line.split(' | ')[0].strip('| ') for line in text.splitlines()}
+  assert {name for name in landed} <= {output.stem for output in REPRODUCED.glob('*.txt')}
   for output in outputs:
     lines = output.read_text().splitlines()
     folder = lines[0].split(':')[0]
