@@ -392,3 +392,9 @@ def test_the_readmes_robust_tumbling_figures_are_the_records():
           f'{kg["pid"]} kg and SMC {kg["smc"]} kg per capture') in text
   assert ('every tumbling cell meets the rule' if met else
           'not every tumbling cell meets the rule') in text
+  lowest = min(analysis.stats.wilson_interval(cell.captured, len(cell.episodes))[0]
+               for cell in cells.values())
+  assert f"the lowest cells' intervals reach down to {100 * lowest:.1f} %" in text
+  worst = _worst_kg(cells)
+  assert (f'Its costliest captures spend {worst["pid"]:.2f} kg (PID) and {worst["smc"]:.2f} kg '
+          '(SMC)') in text
