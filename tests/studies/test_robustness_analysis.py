@@ -5,6 +5,7 @@ import json
 import pathlib
 
 import pytest
+from scipy import stats as scipy_stats
 
 import scripts
 
@@ -359,6 +360,39 @@ def test_the_readmes_robust_holdout_figures_are_the_records():
     assert f'A cell of 40 captures has the interval {rate}' in text
   starts = {key[2] for cell in cells.values() for key in cell.episodes}
   assert starts == set(range(40, 80)), 'the holdout is random directions 40..79'
+
+
+def test_the_readmes_improved_holdout_figures_are_the_records():
+  judged = _judge('static_sphere_realistic_improved_holdout')
+  robust = _judge('static_sphere_realistic_robust_holdout')
+  if judged is None or robust is None:
+    return
+  text, cells = judged
+  nets = analysis.MATERIALS
+  captured = sum(cell.captured for cell in cells.values())
+  kg = {c: ' / '.join(_kg(cells[(c, n)]) for n in nets) for c in ('pid', 'smc')}
+  assert (f'clean) captures {captured}, at PID {kg["pid"]} kg and SMC {kg["smc"]} kg per '
+          'capture') in text
+  over = [n for n in nets if float(_kg(cells[('pid', n)])) > analysis.MAX_KG_PER_CAPTURE]
+  assert ("PID's cells exceed the rule's 1 kg, here in all three nets" in text) == (
+      over == list(nets))
+  gained = lost = less = 0
+  saved = []
+  for key, cell in cells.items():
+    for episode, (was, was_kg) in cell.episodes.items():
+      now, now_kg = robust[1][key].episodes[episode]
+      gained += now and not was
+      lost += was and not now
+      if was and now:
+        less += now_kg < was_kg
+        saved.append(was_kg - now_kg)
+  p = analysis.stats.mcnemar_exact(gained, lost)
+  assert (f'`robust` turns {gained} of its failures into a capture and loses '
+          f'{"none" if lost == 0 else lost} (exact McNemar p = {p:.2g})') in text
+  assert (f'of the {len(saved)} episodes both capture it spends less in {less}, by '
+          f'{sum(saved) / len(saved):.2f} kg on average') in text
+  sign = scipy_stats.binomtest(less, len(saved)).pvalue
+  assert '(sign test p < 1e-6)' in text and sign < 1e-6
 
 
 def test_the_readmes_anatomy_figures_are_the_records():
