@@ -291,21 +291,40 @@ def continuous_table() -> list:
   return lines
 
 
+def _tumbling_cells(folder) -> dict:
+  """controller -> `Cell` of a tumbling folder's shell episodes, each distinct one once."""
+  cells = collections.defaultdict(Cell)
+  for record in results.read(folder):
+    key = _episode_key(record)
+    if key[1] == 'shell':
+      cells[key[0]].add(key, record)
+  return cells
+
+
 def tumbling_table() -> list:
+  """The shell net tumbling up to 3 deg/s at `realistic`, against the perfect world (the
+  headline's live tumbling run under the same guidance) on the same episodes, pair by pair."""
   lines = []
   for folder in _folders('tumbling_realistic_*'):
     if not lines:
       lines = ['## Tumbling up to 3 deg/s at the realistic preset, shell net', '',
                '| guidance | controller | captured % [95 % interval] | propellant per '
-               'capture, mean / max kg |', '|---|---|---|---|']
+               'capture, mean / max kg | the perfect world on the same episodes: captured, '
+               'kg per capture; flips to capture / to failure |', '|---|---|---|---|---|']
     guidance = folder.name.rsplit('_', 1)[1]
-    for controller in ('pid', 'smc'):
-      cell = Cell()
-      for record in results.read(folder):
-        if record['params']['controller'] == controller:  # alpha 0: one episode at any beta.
-          cell.add(_episode_key(record), record)
-      lines.append(f'| {guidance} | {controller} | '
-                   f'{cell.rate_and_propellant()} |')
+    perfect_run = HEADLINE_RESULTS / f'tumbling_{guidance}'
+    perfect = (_tumbling_cells(perfect_run) if (perfect_run / results.FILE_NAME).exists()
+               else {})
+    for controller, cell in sorted(_tumbling_cells(folder).items()):
+      against = 'not in yet'
+      if controller in perfect:
+        keys = sorted(cell.episodes)
+        base = perfect[controller]
+        paired = stats.compare([base.episodes[k][0] for k in keys],
+                               [cell.episodes[k][0] for k in keys])
+        against = f'{_captured_and_kg(base, keys)}; {paired.flips}'
+      lines.append(f'| {guidance} | {controller} | {cell.rate_and_propellant()} | '
+                   f'{against} |')
   return lines
 
 

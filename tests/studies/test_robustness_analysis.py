@@ -395,6 +395,30 @@ def test_the_readmes_improved_holdout_figures_are_the_records():
   assert '(sign test p < 1e-6)' in text and sign < 1e-6
 
 
+def test_the_readmes_continuous_thruster_figures_are_the_records():
+  rows = {}
+  for line in analysis.continuous_table():
+    cells = [c.strip() for c in line.strip('|').split('|')]
+    if line.startswith('| ') and cells[0] in ('pid', 'smc'):
+      rows[cells[0]] = cells
+  if not rows:
+    return
+  text = ' '.join(README.read_text().split())
+  (_, pid_on, pid_cont, pid_flips, pid_less, pid_saved, pid_perfect, pid_removed) = rows['pid']
+  (_, smc_on, smc_cont, smc_flips, smc_less, smc_saved, smc_perfect, smc_removed) = rows['smc']
+  assert pid_flips == smc_flips == '0 / 0, p = 1' and 'still captured (no flip)' in text
+  kg = lambda cell: cell.split(', ')[1]  # noqa: E731
+  p_value = lambda saved: saved.split('[')[1].rstrip(']')  # noqa: E731
+  assert (f'Per capture PID spends {kg(pid_cont)} kg against {kg(pid_on)} with on-off '
+          f'thrusters, less in {pid_less} pairs (sign test p = {p_value(pid_saved)}); SMC '
+          f'{kg(smc_cont)} kg against {kg(smc_on)}, less in {smc_less} (p = '
+          f'{p_value(smc_saved)})') in text
+  share = lambda removed: removed.split(' ')[0]  # noqa: E731
+  assert (f'(({pid_perfect} and {smc_perfect} kg on these starts), the on-off bits are '
+          f'{share(pid_removed)} % for PID and {share(smc_removed)} % for SMC').replace(
+              '((', '(') in text
+
+
 def test_the_readmes_anatomy_figures_are_the_records():
   rows = [line for line in analysis.anatomy_table()
           if line.startswith('| paper | pid | realistic | 1 |')]
