@@ -181,6 +181,43 @@ def test_the_live_tumbling_paper_sentences_are_its_records():
           f'{older[("smc", "edges")]["capture_percent"]:.1f} %)') in stretch
 
 
+def test_the_live_tumbling_improved_sentences_are_its_records():
+  # pylint: disable-next=import-outside-toplevel
+  from debris_suite.evaluation import compare, report, results, stats
+  live = 'studies/headline/results/tumbling_improved'
+  older = 'studies/tumbling/results/tumbling_improved'
+  records = results.read(ROOT / live)
+  assert len(records) == 1176
+  assert {(r['versions']['commit'][:7], r['versions']['dirty']) for r in records} == {
+      ('9a498a9', False)}
+  text = ' '.join((ROOT / 'studies/headline/README.md').read_text().split())
+  rows = {(row['controller'], row['net']): row
+          for row in report.summary(report.distinct(records))}
+  nets = ('edges', 'shell', 'elasticity')
+  rate = {c: ' / '.join(f'{rows[(c, n)]["capture_percent"]:.1f}' for n in nets)
+          for c in ('pid', 'smc')}
+  kg = {c: ' / '.join(f'{rows[(c, n)]["mean_propellant_kg"]:.2f}' for n in nets)
+        for c in ('pid', 'smc')}
+  assert (f'Each distinct episode once (1050): PID {rate["pid"]} %, SMC {rate["smc"]} %, at '
+          f'PID {kg["pid"]} kg and SMC {kg["smc"]} kg per capture') in text
+  flips = _cell_flips(live, older)
+  assert all(value.p_value >= 0.05 for value in flips.values()) and 'no cell differs' in text
+  short = {c: ', '.join(str(flips[(c, n)]).split(',')[0] for n in nets) for c in ('pid', 'smc')}
+  assert f'the flips are PID {short["pid"]} and SMC {short["smc"]} (edges / shell' in text
+  base_run, other_run = compare.load(ROOT / older), compare.load(ROOT / live)
+  both = [k for k in set(base_run) & set(other_run) if k[:2] == ('pid', 'edges') and
+          base_run[k]['metrics']['captured'] and other_run[k]['metrics']['captured']]
+  change = [other_run[k]['metrics']['total_propellant_kg'] -
+            base_run[k]['metrics']['total_propellant_kg'] for k in both]
+  more, less = sum(d > 0 for d in change), sum(d < 0 for d in change)
+  old_kg = {(row['controller'], row['net']): row['mean_propellant_kg'] for row in
+            report.summary(report.distinct(results.read(ROOT / older)))}[('pid', 'edges')]
+  assert (f"PID's `edges` cell spends {rows[('pid', 'edges')]['mean_propellant_kg']:.2f} kg "
+          f'per capture against the older {old_kg:.2f}, but pair by pair it spends more in '
+          f'{more} and less in {less} of the {len(both)} episodes both capture (sign test '
+          f'{stats.format_p(stats.mcnemar_exact(more, less))})') in text
+
+
 def test_the_live_tumbling_paper_findings_none_holds():
   module = __import__('scripts').load(ROOT / 'studies/tumbling/controllers.py',
                                       'tumbling_controllers')
