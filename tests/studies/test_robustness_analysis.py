@@ -419,6 +419,31 @@ def test_the_readmes_continuous_thruster_figures_are_the_records():
               '((', '(') in text
 
 
+def test_the_readmes_realistic_tumbling_figures_are_the_records():
+  rows = {}
+  for line in analysis.tumbling_table():
+    cells = [c.strip() for c in line.strip('|').split('|')]
+    if line.startswith('| improved |'):
+      rows[cells[1]] = cells
+  if set(rows) != {'pid', 'smc'} or 'not in yet' in rows['pid'][4]:
+    return
+  text = ' '.join(README.read_text().split())
+  (_, _, pid_rate, pid_kg, pid_perfect), (_, _, smc_rate, smc_kg, smc_perfect) = (
+      rows['pid'], rows['smc'])
+  assert pid_rate == smc_rate == '100.0 % [84.5, 100.0]'
+  assert 'PID and SMC each capture 21 of 21 (100.0 % [84.5, 100.0])' in text
+  captured = lambda perfect: perfect.split('/')[0]  # noqa: E731
+  flips = lambda perfect: perfect.split('; ')[1].split(',')[0]  # noqa: E731
+  assert (f'the perfect world captures {captured(pid_perfect)} and {captured(smc_perfect)}, '
+          f'and the flips, to capture / to failure, are {flips(pid_perfect)} and '
+          f'{flips(smc_perfect)}') in text
+  kg = lambda cell: cell.split(' / ')[0]  # noqa: E731
+  perfect_kg = lambda perfect: perfect.split(', ')[1].split(';')[0]  # noqa: E731
+  assert (f'Per capture PID spends {kg(pid_kg)} kg ({perfect_kg(pid_perfect)} in the perfect '
+          f'world) and SMC {kg(smc_kg)} kg ({perfect_kg(smc_perfect)}): SMC is over') in text
+  assert float(kg(smc_kg)) > analysis.MAX_KG_PER_CAPTURE >= float(kg(pid_kg))
+
+
 def test_the_readmes_anatomy_figures_are_the_records():
   rows = [line for line in analysis.anatomy_table()
           if line.startswith('| paper | pid | realistic | 1 |')]
