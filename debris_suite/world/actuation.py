@@ -36,8 +36,11 @@ class Thrusters:
     self._stuck = np.zeros((batch, 3))  # Stuck on: the thrust it fires, N.
     bit_s = self.settings.minimum_on_time_s
     self.impulse_bit_n_s = self.thrust_limit_n * bit_s
-    # Whole bits one control step holds (a bit is never split across two steps).
+    # Whole bits one control step holds (a bit is never split across two steps). A bit
+    # longer than the step (none fits) holds its valve open over the steps it spans.
     self._bits_per_step = math.floor(self.dt / bit_s + 1e-9) if bit_s > 0 else 0
+    self._open_s = np.zeros((batch, 4, 3))  # On-off, long bits: the open bit's time left, s.
+    self._direction = np.zeros((batch, 4, 3))  # Its sign per axis.
 
   def reset(self, rows: np.ndarray, streams) -> None:
     """New episodes in the (B,) mask `rows`: errors drawn, the delay line emptied."""
@@ -48,6 +51,8 @@ class Thrusters:
     self._rotation[index] = geometry.quaternion_to_matrix(geometry.small_rotation(
         s.misalignment_rad * draws[:, 4:16].reshape(-1, 4, 3)))
     self._carried[index] = 0.0
+    self._open_s[index] = 0.0
+    self._direction[index] = 0.0
     self._queue = [np.where(rows[:, None, None], 0.0, old) for old in self._queue]
     self._failed[index] = self.fault.satellite is not None and (
         self.fault.from_phase is None and not self.fault.from_s)
@@ -106,8 +111,34 @@ class Thrusters:
       on_time_s = np.abs(thrust) / self.thrust_limit_n * self.dt
       return np.where(on_time_s < s.minimum_on_time_s, 0.0, thrust)
     wanted = self._carried + thrust * self.dt  # N s per axis.
+    if not self._bits_per_step:
+      return self._long_bits(wanted, rows)
     bits = np.clip(np.rint(wanted / self.impulse_bit_n_s), -self._bits_per_step,
                    self._bits_per_step)
     impulse = bits * self.impulse_bit_n_s
     self._carried = np.where(rows[:, None, None], wanted - impulse, self._carried)
     return impulse / self.dt
+
+  def _long_bits(self, wanted, rows):
+    """On-off thrusters whose bit outlasts the control step: a closed valve opens for one
+    whole bit when the impulse owed (`wanted`, N s per axis) rounds to one, the bit's impulse
+    counted at once, and stays open at the thrust limit over the steps the bit spans; what
+    is owed meanwhile waits for the valve to close."""
+    closed = self._open_s <= _OPEN_TOLERANCE_S
+    start = closed & (np.rint(wanted / self.impulse_bit_n_s) != 0.0)
+    direction = np.where(start, np.sign(wanted), self._direction)
+    open_s = np.where(start, self.settings.minimum_on_time_s, np.where(closed, 0.0,
+                                                                       self._open_s))
+    full = open_s >= self.dt - _OPEN_TOLERANCE_S  # Open the whole step (residues aside).
+    on_s = np.where(full, self.dt, open_s)
+    keep = rows[:, None, None]
+    self._carried = np.where(keep, wanted - np.where(start, direction * self.impulse_bit_n_s,
+                                                     0.0), self._carried)
+    self._open_s = np.where(keep, open_s - on_s, self._open_s)
+    self._direction = np.where(keep, direction, self._direction)
+    return direction * self.thrust_limit_n * np.where(full, 1.0, on_s / self.dt)
+
+
+# A valve whose bit has this little time left is closed, and one this close to a whole step
+# is open all of it (the bit's steps subtract to rounding residues, not to exact values), s.
+_OPEN_TOLERANCE_S = 1e-12

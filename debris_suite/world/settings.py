@@ -97,7 +97,8 @@ class Actuation:
       at the full thrust limit, |F| / thrust_limit_n times the control step.
     on_off: On-off thrusters: each axis fires at the full thrust limit for whole minimum
       on-times (impulse bits), as many as the command's impulse rounds to, the rest carried
-      to the next control step (a pulse-width modulator); needs `minimum_on_time_s` > 0.
+      to the next control step (a pulse-width modulator); needs `minimum_on_time_s` > 0. A
+      bit longer than the control step holds its valve open over the steps it spans.
     delay_steps: Each command reaches the thrusters this many whole control steps late.
   """
 

@@ -182,6 +182,20 @@ def test_on_off_thrusters_fire_whole_bits_and_deliver_the_mean_impulse():
   assert np.allclose(delivered.mean(axis=0), command, atol=20.0 / 400 + 1e-12)
 
 
+@pytest.mark.parametrize('steps_per_bit', [2, 4])
+def test_on_off_bits_longer_than_the_control_step_still_fire_and_deliver_the_mean_impulse(
+    steps_per_bit):
+  # The realistic bit (20 ms) at 2 and 4 times: each spans whole control steps of 20 ms.
+  thrusters = _thrusters(minimum_on_time_s=0.02 * steps_per_bit, on_off=True)
+  command = np.tile([3.0, -7.5, 0.0], (4, 1))
+  delivered = np.array([_deliver(thrusters, command) for _ in range(800)])
+  assert set(np.unique(delivered)) <= {-20.0, 0.0, 20.0}
+  bit_n_s = 20.0 * 0.02 * steps_per_bit
+  assert np.allclose(delivered.mean(axis=0), command, atol=bit_n_s / (800 * 0.02) + 1e-12)
+  runs = np.diff(np.flatnonzero(np.diff(np.r_[0.0, delivered[:, 0, 0], 0.0] != 0.0)))[::2]
+  assert set(runs) <= {steps_per_bit * k for k in range(1, 800)} and len(runs) > 0
+
+
 def test_a_command_delay_delivers_each_command_that_many_control_steps_late():
   thrusters = _thrusters(delay_steps=2)
   delivered = [_deliver(thrusters, np.full((4, 3), float(k)))[0, 0] for k in range(1, 6)]
