@@ -481,3 +481,19 @@ def test_the_readmes_robust_tumbling_figures_are_the_records():
   worst = _worst_kg(cells)
   assert (f'Its costliest captures spend {worst["pid"]:.2f} kg (PID) and {worst["smc"]:.2f} kg '
           '(SMC)') in text
+
+
+def test_the_records_before_the_mended_actuation_rerun_bit_for_bit_on_it():
+  text = ' '.join(README.read_text().split())
+  mended = text.split('Until ')[1].split(' ')[0]
+  assert mended == '54b415c' and 'the 2 and 4 times curves run at 54b415c' in text
+  for name in ('sources_improved_x1', 'sources_improved_x0p5'):
+    lines = (ROOT / 'studies/robustness/reproduce' / f'{name}.txt').read_text().splitlines()
+    assert lines[0].startswith(f'studies/robustness/results/{name}: rerunning ')
+    assert f'commit {mended}' in lines[0].split('rerun on')[1]
+    reran = int(lines[0].split('rerunning ')[1].split(' of ')[0])
+    identical = [line for line in lines if line.startswith('  identical ')]
+    assert len(identical) == reran > 0
+    assert lines[-1] == f'{reran} of {reran} episodes rerun bit for bit'
+    assert all('uncertainty=realistic' in line for line in identical)
+
