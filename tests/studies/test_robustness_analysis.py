@@ -497,3 +497,37 @@ def test_the_records_before_the_mended_actuation_rerun_bit_for_bit_on_it():
     assert lines[-1] == f'{reran} of {reran} episodes rerun bit for bit'
     assert all('uncertainty=realistic' in line for line in identical)
 
+
+def test_the_readmes_scale_curve_figures_are_the_records():
+  curves = {key[1:]: row for key, row in analysis.curves().items() if key[0] == 'improved'}
+  if not all(4.0 in row and 0.0 in row for row in curves.values()) or len(curves) != 8:
+    return
+  text = ' '.join(README.read_text().split())
+  scaled = [row[s] for row in curves.values() for s in (0.5, 1.0, 2.0, 4.0)]
+  captured, episodes = sum(c for c, _, _ in scaled), sum(n for _, n, _ in scaled)
+  assert f'Of the {episodes} episodes at 0.5, 1, 2 and 4 times, {captured} are captured' in text
+  failed = [(key, s) for key, row in curves.items() for s in (0.5, 1.0, 2.0, 4.0)
+            if row[s][0] < row[s][1]]
+  assert failed == [(('smc', 'realistic_actuation'), 4.0)] and (
+      'The one failure (SMC, thrusters alone, 4 times)' in text)
+  cells = analysis.source_cells()
+  perfect = analysis.perfect_world('improved')
+  cell = cells[('improved', 'smc', 'realistic_actuation', 4.0)]
+  paired = analysis.stats.compare([perfect[k][0] for k in sorted(cell.episodes)],
+                                  [cell.episodes[k][0] for k in sorted(cell.episodes)])
+  flips = paired.flips
+  assert f'({flips.gained} / {flips.lost} flips, p = {flips.p_value:.2g})' in text
+  kg = {c: ' / '.join(f'{curves[(c, "realistic")][s][2]:.2f}' for s in (0, 0.5, 1, 2, 4))
+        for c in ('pid', 'smc')}
+  assert (f'PID spends {kg["pid"]} kg per capture and SMC {kg["smc"]} kg (0: the perfect '
+          'world)') in text
+  assert all(curves[(c, 'realistic')][4.0][2] > analysis.MAX_KG_PER_CAPTURE
+             for c in ('pid', 'smc'))
+  span = {c: sorted(curves[(c, 'realistic_target')][s][2] for s in (0.5, 1.0, 2.0, 4.0))
+          for c in ('pid', 'smc')}
+  assert (f'(PID {span["pid"][0]:.2f}-{span["pid"][-1]:.2f} kg, SMC {span["smc"][0]:.2f}-'
+          f'{span["smc"][-1]:.2f} kg)') in text
+  sensing = {c: curves[(c, 'realistic_sensing')][4.0][2] for c in ('pid', 'smc')}
+  assert (f'sensing alone rises to {sensing["pid"]:.2f} kg (PID) and {sensing["smc"]:.2f} kg '
+          '(SMC) at 4 times') in text
+
