@@ -508,7 +508,7 @@ def figure() -> bool:
   from matplotlib import pyplot
   guidances = sorted({key[0] for key in cells})
   figure_, axes = pyplot.subplots(2, len(guidances), figsize=(6 * len(guidances), 7.5),
-                                  squeeze=False, sharey='row', sharex=True)
+                                  squeeze=False, sharex=True)  # Each panel its own kg axis.
   for column, guidance in enumerate(guidances):
     perfect = perfect_world(guidance)
     for controller, style in (('pid', '-'), ('smc', '--')):
@@ -531,6 +531,9 @@ def figure() -> bool:
     axes[1][column].set_xlabel('times the realistic level (0: the perfect world)')
     for row in axes[:, column]:
       row.grid(alpha=0.3)
+  low = min(axis.get_ylim()[0] for axis in axes[0])
+  for axis in axes[0]:
+    axis.set_ylim(low, 101.0)  # The rates on one scale.
   axes[0][0].set_ylabel('captured %')
   axes[1][0].set_ylabel('propellant per capture, kg')
   axes[0][-1].legend(fontsize=7)
