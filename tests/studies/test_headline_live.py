@@ -144,9 +144,10 @@ def test_every_reproduce_check_reran_its_folder_bit_for_bit():
     assert f'| `{folder}` | {reran} | {reran} of {reran} |' in text, output
 
 
-def test_the_live_tumbling_paper_sentences_are_its_records():
+def _live_tumbling(live) -> tuple:
+  """(records, README text, (controller, net) -> distinct summary row) of a live tumbling
+  folder, after checking it holds the grid's 1176 records, all at 9a498a9, clean."""
   from debris_suite.evaluation import report, results  # pylint: disable=import-outside-toplevel
-  live = 'studies/headline/results/tumbling_paper'
   records = results.read(ROOT / live)
   assert len(records) == 1176
   assert {(r['versions']['commit'][:7], r['versions']['dirty']) for r in records} == {
@@ -154,6 +155,13 @@ def test_the_live_tumbling_paper_sentences_are_its_records():
   text = ' '.join((ROOT / 'studies/headline/README.md').read_text().split())
   rows = {(row['controller'], row['net']): row
           for row in report.summary(report.distinct(records))}
+  return records, text, rows
+
+
+def test_the_live_tumbling_paper_sentences_are_its_records():
+  from debris_suite.evaluation import report, results  # pylint: disable=import-outside-toplevel
+  live = 'studies/headline/results/tumbling_paper'
+  _, text, rows = _live_tumbling(live)
   assert sum(row['episodes'] for row in rows.values()) == 1050
   pid, smc = (' / '.join(f'{100 * rows[(c, n)]["captured"] / rows[(c, n)]["episodes"]:.1f}'
                          for n in ('edges', 'shell', 'elasticity')) for c in ('pid', 'smc'))
@@ -186,13 +194,7 @@ def test_the_live_tumbling_improved_sentences_are_its_records():
   from debris_suite.evaluation import compare, report, results, stats
   live = 'studies/headline/results/tumbling_improved'
   older = 'studies/tumbling/results/tumbling_improved'
-  records = results.read(ROOT / live)
-  assert len(records) == 1176
-  assert {(r['versions']['commit'][:7], r['versions']['dirty']) for r in records} == {
-      ('9a498a9', False)}
-  text = ' '.join((ROOT / 'studies/headline/README.md').read_text().split())
-  rows = {(row['controller'], row['net']): row
-          for row in report.summary(report.distinct(records))}
+  _, text, rows = _live_tumbling(live)
   nets = ('edges', 'shell', 'elasticity')
   rate = {c: ' / '.join(f'{rows[(c, n)]["capture_percent"]:.1f}' for n in nets)
           for c in ('pid', 'smc')}
