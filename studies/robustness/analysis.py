@@ -444,6 +444,57 @@ def judge_table() -> list:
   return lines
 
 
+ROBUST_PERFECT = 'static_sphere_robust'  # `robust` in the perfect world, 1200 episodes.
+
+
+def _sign_test(differences) -> str:
+  """'more in a / less in b of n [p]' of paired differences, by the exact sign test."""
+  more, less = sum(d > 0 for d in differences), sum(d < 0 for d in differences)
+  p_value = stats.mcnemar_exact(more, less)
+  return f'{more} / {less} of {len(differences)} [{stats.format_p(p_value)}]'
+
+
+def robust_perfect_table() -> list:
+  """What `robust`'s gentler gains cost where nothing is uncertain: `ROBUST_PERFECT` against
+  the headline's live `improved` static run on the same 1200 episodes, pair by pair: the
+  outcomes' flips, and among the episodes both capture, propellant and time to capture."""
+  folder, base_folder = RESULTS / ROBUST_PERFECT, HEADLINE_RESULTS / 'static_sphere_improved'
+  if not all((f / results.FILE_NAME).exists() for f in (folder, base_folder)):
+    return []
+  read = [{_static_key(r): r['metrics'] for r in results.read(f)}
+          for f in (base_folder, folder)]
+  improved, robust = read
+  lines = [f'## `robust` in the perfect world (`{ROBUST_PERFECT}` against the headline\'s '
+           '`static_sphere_improved`, the same episodes)', '',
+           '| controller | net | `improved` captured, kg per capture | `robust` captured, kg per '
+           'capture | flips to capture / to failure, exact McNemar | both capture: `robust` '
+           'spends more / less [sign test p] | time to capture, mean s: `improved` -> '
+           '`robust` | `robust` takes longer / shorter [sign test p] |', '|---' * 8 + '|']
+  for controller in ('pid', 'smc'):
+    for net in MATERIALS:
+      keys = sorted(k for k in robust if k[:2] == (controller, net) and k in improved)
+      if not keys:
+        continue
+      cells = []
+      for run in read:
+        cell = Cell()
+        for k in keys:
+          cell.episodes[k] = (bool(run[k]['captured']), run[k]['total_propellant_kg'])
+        cells.append(cell)
+      paired = stats.compare([improved[k]['captured'] for k in keys],
+                             [robust[k]['captured'] for k in keys])
+      both = [k for k in keys if improved[k]['captured'] and robust[k]['captured']]
+      kg = [robust[k]['total_propellant_kg'] - improved[k]['total_propellant_kg'] for k in both]
+      times = [[run[k]['time_to_capture_s'] for k in both] for run in read]
+      longer = [b - a for a, b in zip(*times)]
+      mean_s = ' -> '.join(f'{sum(t) / len(t):.0f}' for t in times) if both else '-'
+      lines.append(f'| {controller.upper()} | {net} | {_captured_and_kg(cells[0], keys)} | '
+                   f'{_captured_and_kg(cells[1], keys)} | {paired.flips}; '
+                   f'{"differs" if paired.differ else "no difference shown"} | '
+                   f'{_sign_test(kg)} | {mean_s} | {_sign_test(longer)} |')
+  return lines
+
+
 SCREEN = ROOT / 'tuning' / 'screen.json'  # The tuning screen behind `robust`.
 
 
@@ -484,7 +535,8 @@ def text() -> str:
            '(`results/`).', '']
   for table in (judge_table(), curves_table(), sources_table(), anatomy_table(),
                 continuous_table(),
-                fault_table(), tumbling_table(), tuning_table()):
+                fault_table(), tumbling_table(), robust_perfect_table(),
+                tuning_table()):
     lines += table + ([''] if table else [])
   if len(lines) == 4:
     lines.append('No run is in yet.')
