@@ -21,10 +21,12 @@ STATIC = {
     'paper': LIVE / 'static_sphere_paper',
     'paper, 1 um replicate': LIVE / 'static_sphere_paper_r1',
     'improved': LIVE / 'static_sphere_improved',
+    'robust': ROOT / 'robustness/results/static_sphere_robust',
     'improved, realistic': ROOT / 'robustness/results/static_sphere_realistic_improved',
     'robust, realistic': ROOT / 'robustness/results/static_sphere_realistic_robust',
 }
 TUMBLING = {'paper': LIVE / 'tumbling_paper', 'improved': LIVE / 'tumbling_improved',
+            'improved, realistic': ROOT / 'robustness/results/tumbling_grid_realistic_improved',
             'robust, realistic': ROOT / 'robustness/results/tumbling_grid_realistic_robust'}
 TEN_METRES = {'paper': LIVE / 'static_sphere_10m_paper',
               'improved': LIVE / 'static_sphere_10m_improved'}
@@ -204,8 +206,9 @@ def text() -> str:
       'run live at one clean commit, `studies/headline/`):', '', static_table(), '',
       _shortfall(), '',
       '**Tumbling** (spin 0-3 deg/s x alpha 0-90 deg x 4 beta; each distinct episode once; '
-      + ('`robust, realistic`: `robust` at the realistic preset; '
-         if _landed(TUMBLING['robust, realistic']) else '') +
+      + ''.join(f'`{name}`: `{name.split(",")[0]}` at the realistic preset; '
+                for name in ('improved, realistic', 'robust, realistic')
+                if _landed(TUMBLING[name])) +
       f'{_live_note(TUMBLING)}):', '',
       tumbling_table(), '',
       '**10 m start** (the 200 starts at 10 m x 3 nets x 2 controllers; '
