@@ -531,3 +531,23 @@ def test_the_readmes_scale_curve_figures_are_the_records():
   assert (f'sensing alone rises to {sensing["pid"]:.2f} kg (PID) and {sensing["smc"]:.2f} kg '
           '(SMC) at 4 times') in text
 
+
+
+def test_robust_in_the_perfect_world_is_paired_with_improved(tmp_path, monkeypatch):
+  monkeypatch.setattr(analysis, 'RESULTS', tmp_path / 'results')
+  monkeypatch.setattr(analysis, 'HEADLINE_RESULTS', tmp_path / 'headline')
+  assert analysis.robust_perfect_table() == []  # Until both are in.
+
+  def run(captured, kg, seconds):
+    records = [_record('pid', s, captured(s), kg(s)) for s in range(10)]
+    for record in records:
+      record['metrics']['time_to_capture_s'] = seconds(record['params']['start'])
+    return records
+
+  _write(tmp_path / 'headline' / 'static_sphere_improved',
+         run(lambda s: s != 0, lambda s: 0.8, lambda s: 60.0))
+  _write(tmp_path / 'results' / analysis.ROBUST_PERFECT,  # Loses 2 and 3, gains 0.
+         run(lambda s: s not in (2, 3), lambda s: 0.6 if s < 9 else 0.9, lambda s: 120.0))
+  rows = [line for line in analysis.robust_perfect_table() if line.startswith('| PID')]
+  assert rows == ['| PID | shell | 9/10, 0.80 | 8/10, 0.64 | 1 / 2, p = 1; no difference shown '
+                  '| 1 / 6 of 7 [p = 0.12] | 60 -> 120 | 7 / 0 of 7 [p = 0.016] |']
