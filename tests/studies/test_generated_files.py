@@ -34,3 +34,15 @@ def test_the_paper_screens_table_is_generated():
   module = scripts.load(STUDIES / 'paper_fidelity' / 'paper_screens.py', 'paper_screens')
   path = STUDIES / 'paper_fidelity' / 'results' / 'paper_screens' / 'screens.md'
   assert path.read_text() == module.text() + '\n', _stale(path)
+
+
+def test_the_record_ledger_is_generated():
+  module = scripts.load(STUDIES / 'headline.py', 'headline_ledger')
+  path = STUDIES / 'headline' / 'provenance.md'
+  text = path.read_text()
+  assert text == module.provenance_text() + '\n', _stale(path)
+  read = [line for line in text.splitlines() if line.endswith('| yes |')]
+  older = {str(folder.relative_to(STUDIES)) for folder in module.OLDER.values()}
+  for line in read:  # The headline reads a refused record only from a not-yet-live column.
+    folder, _, live = (cell.strip(' `') for cell in line.split('|')[1:4])
+    assert folder in older or live == line.split('|')[2].strip(), line
