@@ -66,17 +66,23 @@ def _leaf_differences(stored, now, neutral, prefix=''):
            None if now is _ABSENT else now)
 
 
+# The parameters that make a configuration: a sample covers each of their combinations (an
+# uncertainty source run beside the others is its own configuration).
+CONFIGURATION = ('controller', 'net', 'guidance', 'uncertainty', 'uncertainty_scale')
+
+
 def sample(records, captures: int = 1, failures: int = 1) -> list:
-  """Per (task, controller, net): the first `captures` captures and `failures` failures, in
-  the records' order (an unbiased pick). Episodes a user's agent ran are left out: the
-  agent, not the record, decides what they do (rerun them with `evaluate --agent`)."""
+  """Per configuration (the task and `CONFIGURATION`'s parameters): the first `captures`
+  captures and `failures` failures, in the records' order (an unbiased pick). Episodes a
+  user's agent ran are left out: the agent, not the record, decides what they do (rerun
+  them with `evaluate --agent`)."""
   taken = collections.defaultdict(lambda: {True: 0, False: 0})
   chosen = []
   for record in records:
     params = record['params']
     if params.get('agent'):
       continue
-    key = (record['task'], params.get('controller'), params.get('net'))
+    key = (record['task'], *(str(params.get(name)) for name in CONFIGURATION))
     captured = bool(record['metrics'].get('captured'))
     if taken[key][captured] < (captures if captured else failures):
       taken[key][captured] += 1

@@ -58,3 +58,14 @@ def test_an_edges_record_from_before_its_material_defaults_reruns_what_it_ran():
   assert reproduce.translated(new)['params'] == {**parameters.ADDED_LATER, **new['params']}
   today = dict(new, params=reproduce.translated(new)['params'])
   assert reproduce.translated(today)['params'] == today['params']
+
+
+def test_the_sample_covers_each_uncertainty_source_run_beside_the_others():
+  records = []
+  for source in ('realistic', 'realistic_sensing'):
+    for start in range(3):
+      record = copy.deepcopy(results.read(SCREEN)[0])
+      record['params'].update(uncertainty=source, start=start)
+      records.append(record)
+  chosen = reproduce.sample(records, captures=1, failures=1)
+  assert [r['params']['uncertainty'] for r in chosen] == ['realistic', 'realistic_sensing']
