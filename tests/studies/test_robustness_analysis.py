@@ -551,3 +551,17 @@ def test_robust_in_the_perfect_world_is_paired_with_improved(tmp_path, monkeypat
   rows = [line for line in analysis.robust_perfect_table() if line.startswith('| PID')]
   assert rows == ['| PID | shell | 9/10, 0.80 | 8/10, 0.64 | 1 / 2, p = 1; no difference shown '
                   '| 1 / 6 of 7 [p = 0.12] | 60 -> 120 | 7 / 0 of 7 [p = 0.016] |']
+
+
+@pytest.mark.parametrize('name', ['sources_improved_x2', 'sources_improved_x4'])
+def test_every_source_of_a_scale_curve_reran_bit_for_bit(name):
+  lines = (ROOT / 'studies/robustness/reproduce' / f'{name}.txt').read_text().splitlines()
+  reran = int(lines[0].split('rerunning ')[1].split(' of ')[0])
+  identical = [line for line in lines if line.startswith('  identical ')]
+  assert len(identical) == reran and lines[-1] == f'{reran} of {reran} episodes rerun bit for bit'
+  configurations = {(r['params']['controller'], r['params']['uncertainty'])
+                    for r in analysis.results.read(analysis.RESULTS / name)}
+  covered = {(controller, source) for controller, source in configurations
+             if any(f'uncertainty={source},' in line and
+                    ('controller=pid' in line) == (controller == 'pid') for line in identical)}
+  assert covered == configurations == {(c, s) for c in ('pid', 'smc') for s in analysis.SOURCES}
