@@ -419,14 +419,19 @@ def test_the_readmes_continuous_thruster_figures_are_the_records():
               '((', '(') in text
 
 
-def test_the_readmes_realistic_tumbling_figures_are_the_records():
+def _tumbling_rows(guidance) -> dict:
+  """controller -> the tumbling table's cells under `guidance` (both controllers in)."""
   rows = {}
   for line in analysis.tumbling_table():
     cells = [c.strip() for c in line.strip('|').split('|')]
-    if line.startswith('| improved |'):
+    if line.startswith(f'| {guidance} |'):
       rows[cells[1]] = cells
-  if set(rows) != {'pid', 'smc'} or 'not in yet' in rows['pid'][4]:
-    return
+  assert set(rows) == {'pid', 'smc'} and 'not in yet' not in rows['pid'][4]
+  return rows
+
+
+def test_the_readmes_realistic_tumbling_figures_are_the_records():
+  rows = _tumbling_rows('improved')
   text = ' '.join(README.read_text().split())
   (_, _, pid_rate, pid_kg, pid_perfect), (_, _, smc_rate, smc_kg, smc_perfect) = (
       rows['pid'], rows['smc'])
@@ -442,6 +447,24 @@ def test_the_readmes_realistic_tumbling_figures_are_the_records():
   assert (f'Per capture PID spends {kg(pid_kg)} kg ({perfect_kg(pid_perfect)} in the perfect '
           f'world) and SMC {kg(smc_kg)} kg ({perfect_kg(smc_perfect)}): SMC is over') in text
   assert float(kg(smc_kg)) > analysis.MAX_KG_PER_CAPTURE >= float(kg(pid_kg))
+
+
+def test_the_readmes_paper_tumbling_figures_are_the_records():
+  rows = _tumbling_rows('paper')
+  text = ' '.join(README.read_text().split())
+  (pid, smc) = (rows['pid'], rows['smc'])
+  captured = lambda perfect: perfect.split('/')[0]  # noqa: E731
+  flips = lambda perfect: perfect.split('; ')[1].split(',')[0]  # noqa: E731
+  assert (f'PID captures 20 of 21 ({pid[2]}) and SMC 21 of 21 ({smc[2]}); the perfect world '
+          f'captures {captured(pid[4])} and {captured(smc[4])}, and the flips, to capture / to '
+          f'failure, are {flips(pid[4])} and {flips(smc[4])} (no difference shown)') in text
+  assert pid[2].startswith('95.2 %') and smc[2].startswith('100.0 %')  # 20 and 21 of 21.
+  assert all('p = 1' in row[4] or 'p = 0.5' in row[4] for row in (pid, smc))
+  kg = lambda cell: cell.split(' / ')  # noqa: E731
+  perfect_kg = lambda perfect: perfect.split(', ')[1].split(';')[0]  # noqa: E731
+  assert (f'Per capture PID spends {kg(pid[3])[0]} kg ({perfect_kg(pid[4])} in the perfect '
+          f'world) and SMC {kg(smc[3])[0]} kg ({perfect_kg(smc[4])}); the costliest captures '
+          f'spend {kg(pid[3])[1]} and {kg(smc[3])[1]} kg') in text
 
 
 def test_the_readmes_anatomy_figures_are_the_records():
