@@ -63,8 +63,7 @@ def test_the_readmes_figures_are_the_records():
   text = ' '.join(README.read_text().split())
   cells = analysis.source_cells()
   x1 = {key[1:3]: cell for key, cell in cells.items() if key[0] == 'improved' and key[3] == 1}
-  if not x1:
-    return
+  assert x1, 'its records are committed'
   assert len(x1) == 8 and all(cell.captured == len(cell.episodes) == 40 for cell in x1.values())
   assert 'Every cell of `sources_improved_x1` captured 40 of 40 (100.0 % [91.2, 100.0])' in text
   together = [x1[(c, 'realistic')] for c in ('pid', 'smc')]
@@ -122,8 +121,7 @@ def _fault_kg(records, controller) -> str:
 def test_the_readmes_fault_figures_are_the_records():
   text = ' '.join(README.read_text().split())
   runs = analysis.fault_runs()
-  if not {'improved', 'improved_failed_corner'} <= set(runs):
-    return
+  assert {'improved', 'improved_failed_corner'} <= set(runs), 'its records are committed'
   base, other = runs['improved'], runs['improved_failed_corner']
   assert f'`improved` captures PID {_rate(base, "pid")}, SMC {_rate(base, "smc")}, ' in text
   assert f'Its {sum(not r["metrics"]["captured"] for r in base.values())} failures' in text
@@ -151,8 +149,7 @@ def test_the_readmes_fault_figures_are_the_records():
 def test_the_readmes_paper_fault_figures_are_the_records():
   text = ' '.join(README.read_text().split())
   runs = analysis.fault_runs()
-  if not {'paper', 'improved'} <= set(runs):
-    return
+  assert {'paper', 'improved'} <= set(runs), 'its records are committed'
   paper, improved = runs['paper'], runs['improved']
   failed = [r['metrics'] for r in paper.values() if not r['metrics']['captured']]
   capturing = sum(m['phase'] == 'capturing' for m in failed)
@@ -190,7 +187,8 @@ def test_the_judges_read_each_cell_against_the_rule(tmp_path, monkeypatch):
   for record, beta in zip(spun, (0.0, 45.0, 90.0, 135.0)):
     record['params'].update(spin_deg_s=1.0, alpha_deg=0.0, beta_deg=beta)  # One episode.
   _write(tmp_path / 'results' / 'tumbling_grid_realistic_improved', spun)
-  tumbling = [line for line in analysis.judge_table() if line.startswith('| `improved`, the tum')]
+  tumbling = [line for line in analysis.judge_table()
+              if line.startswith('| `improved`, the tum')]
   assert tumbling == ['| `improved`, the tumbling grid up to 3 deg/s, each distinct episode once '
                       '| pid | shell | 1 | 100.0 % [20.7, 100.0] | 0.50 / 0.50 | yes | not in yet |']
 
@@ -199,8 +197,7 @@ def test_the_readmes_paper_figures_are_the_records():
   text = ' '.join(README.read_text().split())
   cells = {key[1:3]: cell for key, cell in analysis.source_cells().items()
            if key[0] == 'paper' and key[3] == 1}
-  if len(cells) < 8:
-    return
+  assert len(cells) >= 8, 'its records are committed'
   perfect = analysis.perfect_world('paper')
   assert perfect, 'the paper column is read against the live paper run'
 
@@ -281,8 +278,7 @@ def _worst_kg(cells) -> dict:
 
 def test_the_readmes_judge_figures_are_the_records():
   judged = _judge('static_sphere_realistic_improved')
-  if judged is None:
-    return
+  assert judged is not None, 'its records are committed'
   text, cells = judged
   nets = analysis.MATERIALS
   assert all(cells[(c, n)].captured == len(cells[(c, n)].episodes) == 200
@@ -314,8 +310,7 @@ def _per_cell(cells, minimum_percent: float) -> tuple:
 
 def test_the_readmes_robust_judge_figures_are_the_records():
   judged = _judge('static_sphere_realistic_robust')
-  if judged is None:
-    return
+  assert judged is not None, 'its records are committed'
   text, cells = judged
   rate, kg, met = _per_cell(cells, 99.0)
   assert (f'`robust` captures PID {rate["pid"]} % and SMC {rate["smc"]} % (edges / shell / '
@@ -342,8 +337,7 @@ def test_the_readmes_robust_judge_figures_are_the_records():
 
 def test_the_readmes_robust_holdout_figures_are_the_records():
   judged = _judge('static_sphere_realistic_robust_holdout')
-  if judged is None:
-    return
+  assert judged is not None, 'its records are committed'
   text, cells = judged
   nets = analysis.MATERIALS
   captured = sum(cell.captured for cell in cells.values())
@@ -365,8 +359,7 @@ def test_the_readmes_robust_holdout_figures_are_the_records():
 def test_the_readmes_improved_holdout_figures_are_the_records():
   judged = _judge('static_sphere_realistic_improved_holdout')
   robust = _judge('static_sphere_realistic_robust_holdout')
-  if judged is None or robust is None:
-    return
+  assert judged is not None and robust is not None, 'its records are committed'
   text, cells = judged
   nets = analysis.MATERIALS
   captured = sum(cell.captured for cell in cells.values())
@@ -401,8 +394,7 @@ def test_the_readmes_continuous_thruster_figures_are_the_records():
     cells = [c.strip() for c in line.strip('|').split('|')]
     if line.startswith('| ') and cells[0] in ('pid', 'smc'):
       rows[cells[0]] = cells
-  if not rows:
-    return
+  assert rows, 'its records are committed'
   text = ' '.join(README.read_text().split())
   (_, pid_on, pid_cont, pid_flips, pid_less, pid_saved, pid_perfect, pid_removed) = rows['pid']
   (_, smc_on, smc_cont, smc_flips, smc_less, smc_saved, smc_perfect, smc_removed) = rows['smc']
@@ -470,8 +462,7 @@ def test_the_readmes_paper_tumbling_figures_are_the_records():
 def test_the_readmes_anatomy_figures_are_the_records():
   rows = [line for line in analysis.anatomy_table()
           if line.startswith('| paper | pid | realistic | 1 |')]
-  if not rows:
-    return
+  assert rows, 'its records are committed'
   cells = [c.strip() for c in rows[0].strip('|').split('|')]
   failures, ends, retries, touched, kg = cells[4:]
   text = ' '.join(README.read_text().split())
@@ -523,8 +514,7 @@ def test_the_records_before_the_mended_actuation_rerun_bit_for_bit_on_it():
 
 def test_the_readmes_scale_curve_figures_are_the_records():
   curves = {key[1:]: row for key, row in analysis.curves().items() if key[0] == 'improved'}
-  if not all(4.0 in row and 0.0 in row for row in curves.values()) or len(curves) != 8:
-    return
+  assert len(curves) == 8 and all(set(row) == {0.0, 0.5, 1.0, 2.0, 4.0} for row in curves.values())
   text = ' '.join(README.read_text().split())
   scaled = [row[s] for row in curves.values() for s in (0.5, 1.0, 2.0, 4.0)]
   captured, episodes = sum(c for c, _, _ in scaled), sum(n for _, n, _ in scaled)
@@ -553,7 +543,6 @@ def test_the_readmes_scale_curve_figures_are_the_records():
   sensing = {c: curves[(c, 'realistic_sensing')][4.0][2] for c in ('pid', 'smc')}
   assert (f'sensing alone rises to {sensing["pid"]:.2f} kg (PID) and {sensing["smc"]:.2f} kg '
           '(SMC) at 4 times') in text
-
 
 
 def test_robust_in_the_perfect_world_is_paired_with_improved(tmp_path, monkeypatch):
