@@ -190,7 +190,8 @@ def test_the_judges_read_each_cell_against_the_rule(tmp_path, monkeypatch):
   tumbling = [line for line in analysis.judge_table()
               if line.startswith('| `improved`, the tum')]
   assert tumbling == ['| `improved`, the tumbling grid up to 3 deg/s, each distinct episode once '
-                      '| pid | shell | 1 | 100.0 % [20.7, 100.0] | 0.50 / 0.50 | yes | not in yet |']
+                      '| pid | shell | 1 | 100.0 % [20.7, 100.0] | 0.50 / 0.50 | yes | '
+                      'not in yet |']
 
 
 def test_the_readmes_paper_figures_are_the_records():
