@@ -477,8 +477,7 @@ def test_the_readmes_anatomy_figures_are_the_records():
 
 def test_the_readmes_robust_tumbling_figures_are_the_records():
   judged = _judge('tumbling_grid_realistic_robust')
-  if judged is None:
-    pytest.skip('tumbling_grid_realistic_robust has not landed in results/ yet')
+  assert judged is not None, 'its records are committed'
   text, cells = judged
   captured = sum(cell.captured for cell in cells.values())
   episodes = sum(len(cell.episodes) for cell in cells.values())
