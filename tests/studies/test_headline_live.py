@@ -161,7 +161,7 @@ def _live_tumbling(live) -> tuple:
 def test_the_live_tumbling_paper_sentences_are_its_records():
   from debris_suite.evaluation import report, results  # pylint: disable=import-outside-toplevel
   live = 'studies/headline/results/tumbling_paper'
-  _, text, rows = _live_tumbling(live)
+  records, text, rows = _live_tumbling(live)
   assert sum(row['episodes'] for row in rows.values()) == 1050
   pid, smc = (' / '.join(f'{100 * rows[(c, n)]["captured"] / rows[(c, n)]["episodes"]:.1f}'
                          for n in ('edges', 'shell', 'elasticity')) for c in ('pid', 'smc'))
@@ -187,6 +187,28 @@ def test_the_live_tumbling_paper_sentences_are_its_records():
       results.read(ROOT / 'studies/tumbling/results/tumbling_paper')))}
   assert (f'on `edges` ({rows[("smc", "edges")]["capture_percent"]:.1f} % against '
           f'{older[("smc", "edges")]["capture_percent"]:.1f} %)') in stretch
+  distinct = report.distinct(records)
+  failed = [r for r in distinct if (r['params']['controller'], r['params']['net'], bool(
+      r['metrics']['captured'])) == ('smc', 'edges', False)]
+  metric = lambda name: sorted(r['metrics'][name] for r in failed)  # noqa: E731
+  assert {r['metrics']['phase'] for r in failed} == {'capturing'}
+  assert {r['steps'] * 0.01 for r in failed} == {600.0}  # To the limit, 10 ms steps.
+  contact, kg, retries = metric('first_contact_s'), metric('total_propellant_kg'), metric('retries')
+  def where(record) -> tuple:  # The episode: alpha 0 is one at any beta.
+    p = record['params']
+    alpha = float(p['alpha_deg'])
+    return (p['controller'], p['net'], float(p['spin_deg_s']), alpha,
+            None if alpha == 0.0 else float(p['beta_deg']))
+  before = {where(r): r['metrics'] for r in
+            results.read(ROOT / 'studies/tumbling/results/tumbling_paper')}
+  were = sorted(before[where(r)]['time_to_capture_s'] for r in failed
+                if before[where(r)]['captured'])
+  assert (f'Its {len(failed)} failures all end capturing: the net reached the target (first '
+          f'contact at {contact[0]:.0f}-{contact[-1]:.0f} s) and the capture condition was never '
+          f'met by the 600 s limit, after {retries[0]}-{retries[-1]} retries, spending '
+          f'{kg[0]:.1f}-{kg[-1]:.1f} kg; their edges stretch at most '
+          f'{max(metric("peak_edge_strain_pct")):.1f} %. The older run captured {len(were)} of '
+          f'those episodes, at {were[0]:.0f}-{were[-1]:.0f} s.') in stretch
 
 
 def test_the_live_tumbling_improved_sentences_are_its_records():
