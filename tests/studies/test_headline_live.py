@@ -209,6 +209,17 @@ def test_the_live_tumbling_paper_sentences_are_its_records():
           f'{kg[0]:.1f}-{kg[-1]:.1f} kg; their edges stretch at most '
           f'{max(metric("peak_edge_strain_pct")):.1f} %. The older run captured {len(were)} of '
           f'those episodes, at {were[0]:.0f}-{were[-1]:.0f} s.') in stretch
+  trace = (ROOT / 'studies/net_stretch/results/edges_tumbling_smc_failures.md').read_text()
+  traced = [[c.strip() for c in line.split('|')[1:-1]] for line in trace.splitlines()
+            if line.startswith('| ') and line.split('|')[2].strip() == 'edges']
+  assert len(traced) == 4 and f'tumbling_paper, traced (4 of {len(failed)})' in trace
+  column = lambda i: sorted(float(row[i].split(' / ')[0]) for row in traced)  # noqa: E731
+  assert {row[15] for row in traced} == {'False'} and {row[14] for row in traced} == {
+      'broadside'} and column(7) == [0.0] * 4  # Never within 8 m; every rerun fails again.
+  assert (f'in contact in {100 * column(6)[0]:.0f}-{100 * column(6)[-1]:.0f} % of the steps, '
+          f'the satellites press at {column(12)[0]:.1f}-{column(12)[-1]:.1f} N each, and they '
+          f'are never within the capture test\'s 8 m of each other (spread '
+          f'{column(9)[0]:.1f}-{column(9)[-1]:.1f} m), the net centred broadside') in stretch
 
 
 def test_the_live_tumbling_improved_sentences_are_its_records():
