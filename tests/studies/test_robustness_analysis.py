@@ -577,3 +577,46 @@ def test_every_source_of_a_scale_curve_reran_bit_for_bit(name):
              if any(f'uncertainty={source},' in line and
                     ('controller=pid' in line) == (controller == 'pid') for line in identical)}
   assert covered == configurations == {(c, s) for c in ('pid', 'smc') for s in analysis.SOURCES}
+
+
+def test_the_readmes_paper_scale_curve_figures_are_the_records():
+  curves = {key[1:]: row for key, row in analysis.curves().items() if key[0] == 'paper'}
+  assert len(curves) == 8 and all(set(row) == {0.0, 0.5, 1.0, 2.0, 4.0} for row in curves.values())
+  text = ' '.join(README.read_text().split())
+  scales = (0.0, 0.5, 1.0, 2.0, 4.0)
+  captured = {c: ' / '.join(str(curves[(c, 'realistic')][s][0]) for s in scales)
+              for c in ('pid', 'smc')}
+  assert (f'PID captures {captured["pid"]} of 40 and SMC {captured["smc"]} (0: the perfect '
+          'world)') in text
+  cells = analysis.source_cells()
+  perfect = analysis.perfect_world('paper')
+  differ = {}
+  for (guidance, controller, source, scale), cell in cells.items():
+    if guidance == 'paper':
+      keys = sorted(cell.episodes)
+      paired = analysis.stats.compare([perfect[k][0] for k in keys],
+                                      [cell.episodes[k][0] for k in keys])
+      if paired.differ:
+        differ[(controller, source, scale)] = paired.flips
+  assert len([key for key in cells if key[0] == 'paper']) == 32
+  assert set(differ) == {('pid', 'realistic_actuation', 2.0), ('pid', 'realistic_actuation', 4.0),
+                         ('pid', 'realistic', 1.0)}
+  assert 'Of the 32 `paper` cells, 3 differ from the perfect world' in text
+  two, four = (differ[('pid', 'realistic_actuation', scale)] for scale in (2.0, 4.0))
+  assert (f'({two.gained} / {two.lost} and {four.gained} / {four.lost} flips to capture / to '
+          f'failure, p = {two.p_value:.2g} and {four.p_value:.2g})') in text
+  kg = {c: ' / '.join(f'{curves[(c, "realistic")][s][2]:.2f}' for s in scales)
+        for c in ('pid', 'smc')}
+  assert f'PID spends {kg["pid"]} kg and SMC {kg["smc"]} kg' in text
+  span = {source: sorted(curves[('smc', source)][s][2] for s in scales[1:])
+          for source in ('realistic_sensing', 'realistic_target')}
+  assert (f'sensing costs it {span["realistic_sensing"][0]:.2f}-'
+          f'{span["realistic_sensing"][-1]:.2f} kg and the target\'s model '
+          f'{span["realistic_target"][0]:.2f}-{span["realistic_target"][-1]:.2f} kg') in text
+  anatomy = [[c.strip() for c in line.strip('|').split('|')] for line in analysis.anatomy_table()
+             if line.startswith('| paper | pid |')]
+  assert len(anatomy) == 3
+  assert all(row[7] == f'{row[4]} of {row[4]}' for row in anatomy)  # Every failure touched.
+  low = min(float(row[8].split(' / ')[0]) for row in anatomy)
+  high = max(float(row[8].split(' / ')[-1]) for row in anatomy)
+  assert f'each spent {low:.1f}-{high:.1f} kg' in text
