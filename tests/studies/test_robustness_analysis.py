@@ -1,6 +1,7 @@
 """studies/robustness/analysis.py: its committed table is what the records give, and its
 pairing reads each cell against the perfect world on the same starts."""
 
+import collections
 import json
 import pathlib
 
@@ -620,3 +621,25 @@ def test_the_readmes_paper_scale_curve_figures_are_the_records():
   low = min(float(row[8].split(' / ')[0]) for row in anatomy)
   high = max(float(row[8].split(' / ')[-1]) for row in anatomy)
   assert f'each spent {low:.1f}-{high:.1f} kg' in text
+
+
+def test_the_verdict_is_the_target_table():
+  text = ' '.join(README.read_text().split())
+  verdicts = collections.defaultdict(list)
+  for line in analysis.judge_table():
+    cells = [c.strip() for c in line.strip('|').split('|')]
+    if line.startswith('| `'):
+      verdicts[cells[0]].append((cells[1], cells[2], cells[6]))
+  robust = [v for judge, rows in verdicts.items() if judge.startswith('`robust`') for v in rows]
+  assert len(robust) == 18 and all(verdict == 'yes' for _, _, verdict in robust)
+  assert '**`robust` meets the target on every judge**' in text
+  static, holdout = (verdicts[judge] for judge in (
+      "`improved`, the paper's static experiment, 200 starts",
+      '`improved`, unseen random start directions 40..79'))
+  assert all(v == 'yes' or 'propellant' in v for _, _, v in static + holdout)
+  assert not any('rate' in v for _, _, v in static)
+  over = [[net for controller, net, v in rows if controller == 'pid' and 'propellant' in v]
+          for rows in (static, holdout)]
+  assert len(over[0]) == 2 and len(over[1]) == 3
+  assert ('PID spends more than 1 kg per capture in 2 of its 3 cells, and in all 3 on the '
+          'holdout') in text
