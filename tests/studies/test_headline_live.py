@@ -264,3 +264,24 @@ def test_the_live_tumbling_paper_findings_none_holds():
       (ROOT / 'studies/tumbling/README.md').read_text().split())
   assert '`../tumbling/controllers.md` (none holds)' in ' '.join(
       (ROOT / 'studies/headline/README.md').read_text().split())
+
+
+def test_the_live_ten_metre_improved_sentences_are_its_records():
+  from debris_suite.evaluation import report, results  # pylint: disable=import-outside-toplevel
+  live = 'studies/headline/results/static_sphere_10m_improved'
+  records = results.read(ROOT / live)
+  assert len(records) == 1200
+  assert {(r['versions']['commit'][:7], r['versions']['dirty']) for r in records} == {
+      ('9a498a9', False)}
+  rows = {(row['controller'], row['net']): row for row in report.summary(records)}
+  text = ' '.join((ROOT / 'studies/headline/README.md').read_text().split())
+  assert all(row['captured'] == row['episodes'] == 200 for row in rows.values())
+  kg = {c: ' / '.join(f'{rows[(c, n)]["mean_propellant_kg"]:.2f}'
+                      for n in ('edges', 'shell', 'elasticity')) for c in ('pid', 'smc')}
+  assert (f'Every cell captured 200 of 200 (100.0 % [98.1, 100.0]), at PID {kg["pid"]} kg and '
+          f'SMC {kg["smc"]} kg per capture') in text
+  flips = _cell_flips(live, 'studies/ten_metres/results/static_sphere_10m_improved')
+  moved = {cell: value for cell, value in flips.items() if value.gained or value.lost}
+  assert set(moved) == {('pid', 'elasticity')} and str(moved[('pid', 'elasticity')]) == (
+      '1 / 0, p = 1')
+  assert "no cell differs: the one flip is PID's membrane cell's, 1 / 0 (p = 1)" in text
