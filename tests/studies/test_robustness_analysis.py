@@ -589,6 +589,10 @@ def test_the_readmes_paper_scale_curve_figures_are_the_records():
               for c in ('pid', 'smc')}
   assert (f'PID captures {captured["pid"]} of 40 and SMC {captured["smc"]} (0: the perfect '
           'world)') in text
+  fmt = analysis.stats.format_rate
+  assert (f'30 of 40 is {fmt(30, 40)} and 39 of 40 is {fmt(39, 40)}; every cell\'s is in '
+          '`results.md`, "Each source"') in text
+  assert {30, 39} <= {row[s][0] for row in curves.values() for s in scales}
   cells = analysis.source_cells()
   perfect = analysis.perfect_world('paper')
   differ = {}
