@@ -77,3 +77,28 @@ def test_the_full_grid_pair_waits_for_both_runs():
   text = (STUDY / 'controllers.md').read_text()
   landed = all((folder / 'episodes.jsonl').exists() for folder in (base, other))
   assert ('Not in yet' in text) != landed
+
+
+def test_the_readings_67_percent_counts_are_the_screens_records():
+  """READINGS.md's per-reading "67 %" counts are `perfect_cells` on each screen's own
+  (spin, alpha) cells, and the base's on the same episodes."""
+  module = _module()
+  read = module._outcomes  # pylint: disable=protected-access
+  base, both = read(STUDY / 'results/tumbling_paper'), {}
+  for names in module.SCREENS.values():
+    for name in names:
+      screen = read(STUDY / f'results/tumbling_screen_{name}')
+      same = {c: {k: base[c][k] for k in screen[c]} for c in screen}
+      both[name] = (module.perfect_cells(screen), module.perfect_cells(same)['both'])
+  assert {counts['cells'] for name, (counts, _) in both.items() if '_b' not in name} == {12}
+  assert both['r3_b'][0]['cells'] == 9
+  first = {name: both[name][0]['both'] for name in module.SCREENS['first sample']}
+  readings = ' '.join((STUDY / 'READINGS.md').read_text().split())
+  assert (f'Both controllers perfect, first sample: base {both["r1"][1]} of 12 '
+          f'({100 * both["r1"][1] / 12:.0f} %), the 1 um replicate {first["replicate"]}, R1 '
+          f'{first["r1"]}, R2 {first["r2"]}, R3 {first["r3"]}, R7 {first["r7"]}; second '
+          f'sample: base {both["r3_b"][1]} of 9, replicate {both["replicate_b"][0]["both"]}, '
+          f'R3 {both["r3_b"][0]["both"]}') in readings
+  moved = {name for name, value in first.items() if value != both['r1'][1]}
+  assert moved == {'r2', 'r3'} and 'Only R2 (10) and R3 (9 of 12, 75 %) move' in readings
+  assert both['r3_b'][0]['both'] == both['r3_b'][1]
