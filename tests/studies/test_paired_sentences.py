@@ -57,3 +57,26 @@ def test_ten_metres_finds_one_cell_that_differs():
                      if line.startswith('| SMC |'))
   assert (round(smc_5m_kg[0], 1), round(smc_5m_kg[-1], 1)) == (2.2, 2.5)
   assert 'against 2.2-2.5 kg' in text
+
+
+def test_ten_metres_live_runs_differ_in_no_cell_between_the_distances():
+  """The live sections of `distance.md` (both distances at the headline's commit) are what
+  the ten-metre README says of them."""
+  table = (ROOT / 'studies/ten_metres/distance.md').read_text()
+  live = table.split('## `paper, live`')[1].split('## `improved, live`')
+  rows = [line for line in live[0].splitlines() if line.startswith(('| PID |', '| SMC |'))]
+  assert len(rows) == 6 and all('no difference shown' in row for row in rows)
+  assert min(float(row.split('p = ')[1].rstrip(') |')) for row in rows) == 0.13
+  assert '| PID | shell | 90.0 % [85.1, 93.4] | 90.5 % [85.6, 93.8] | 12 / 13 |' in live[0]
+  assert 'The 6 cells run at 10 m: 5 m 92.5 % [90.9, 93.9], 10 m 93.1 % [91.5, 94.4].' in (
+      live[0])
+  improved = [line for line in live[1].splitlines() if line.startswith(('| PID |', '| SMC |'))]
+  assert len(improved) == 6 and all('(exact McNemar p = 1) |' in row for row in improved)
+  smc_kg = [tuple(float(v) for v in row.split(' | ')[5].split(' / ')) for row in rows
+            if row.startswith('| SMC |')]
+  low, high = min(k[0] for k in smc_kg), max(k[0] for k in smc_kg)
+  far_low, far_high = min(k[1] for k in smc_kg), max(k[1] for k in smc_kg)
+  text = _readme('ten_metres')
+  assert (f'at 10 m ({far_low:.2f}-{far_high:.2f} against {low:.2f}-{high:.2f} kg)' in text and
+          'no cell differs between the distances (p >= 0.13)' in text and
+          '5 / 21, is not repeated (12 / 13 on the live runs, p = 1)' in text)
