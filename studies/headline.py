@@ -218,7 +218,8 @@ def text() -> str:
       tumbling_table(), '',
       '**10 m start** (the 200 starts at 10 m x 3 nets x 2 controllers; '
       'the paper: "the success rate drops to 93.5 %", no cell named; 5 m against 10 m per '
-      f'cell: `studies/ten_metres/distance.md`; {_live_note(TEN_METRES)}):', '',
+      f'cell: `studies/ten_metres/distance.md`, its `live` sections for these runs; '
+      f'{_live_note(TEN_METRES)}):', '',
       ten_metre_table(), '', versions_line()])
 
 

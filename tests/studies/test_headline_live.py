@@ -285,3 +285,46 @@ def test_the_live_ten_metre_improved_sentences_are_its_records():
   assert set(moved) == {('pid', 'elasticity')} and str(moved[('pid', 'elasticity')]) == (
       '1 / 0, p = 1')
   assert "no cell differs: the one flip is PID's membrane cell's, 1 / 0 (p = 1)" in text
+
+
+def test_the_live_ten_metre_paper_sentences_are_its_records():
+  # pylint: disable-next=import-outside-toplevel
+  from debris_suite.evaluation import compare, report, results, stats
+  live = 'studies/headline/results/static_sphere_10m_paper'
+  older = 'studies/ten_metres/results/static_sphere_10m_all_cells'
+  records = results.read(ROOT / live)
+  assert len(records) == 1200
+  assert {(r['versions']['commit'][:7], r['versions']['dirty']) for r in records} == {
+      ('9a498a9', False)}
+  rows = {(row['controller'], row['net']): row for row in report.summary(records)}
+  text = ' '.join((ROOT / 'studies/headline/README.md').read_text().split())
+  nets = ('edges', 'shell', 'elasticity')
+  rate = {c: ' / '.join(f'{rows[(c, n)]["capture_percent"]:.1f}' for n in nets)
+          for c in ('pid', 'smc')}
+  kg = {c: ' / '.join(f'{rows[(c, n)]["mean_propellant_kg"]:.2f}' for n in nets)
+        for c in ('pid', 'smc')}
+  captured = sum(bool(r['metrics']['captured']) for r in records)
+  assert (f'PID {rate["pid"]} %, SMC {rate["smc"]} %, at PID {kg["pid"]} kg and SMC '
+          f'{kg["smc"]} kg per capture; all six cells together '
+          f'{stats.format_rate(captured, 1200)}') in text
+  flips = _cell_flips(live, older)
+  assert all(value.p_value >= 0.05 for value in flips.values())
+  short = {c: ', '.join(str(flips[(c, n)]).split(',')[0] for n in nets) for c in ('pid', 'smc')}
+  assert (f'no cell differs: the flips are PID {short["pid"]} and SMC {short["smc"]} (edges / '
+          f'shell / membrane; the smallest p, SMC edges\', '
+          f'{min(v.p_value for v in flips.values()):.2g})') in text
+  assert min(flips, key=lambda cell: flips[cell].p_value) == ('smc', 'edges')
+  base_run, other_run = compare.load(ROOT / older), compare.load(ROOT / live)
+  for controller, words in (('smc', 'spends more in {} and less in {} of the {} episodes '
+                                    'both capture (sign test {})'),
+                            ('pid', 'shows no such shift ({} / {} of {}, {})')):
+    both = [k for k in set(base_run) & set(other_run) if k[:2] == (controller, 'edges') and
+            base_run[k]['metrics']['captured'] and other_run[k]['metrics']['captured']]
+    change = [other_run[k]['metrics']['total_propellant_kg'] -
+              base_run[k]['metrics']['total_propellant_kg'] for k in both]
+    more, less = sum(d > 0 for d in change), sum(d < 0 for d in change)
+    assert words.format(more, less, len(both),
+                        stats.format_p(stats.mcnemar_exact(more, less))) in text
+  assert 'The README\'s 10 m table now reads only live records' in text
+  readme = (ROOT / 'README.md').read_text()
+  assert '`paper`, older records' not in readme and 'not yet live' not in readme
