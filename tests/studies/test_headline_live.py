@@ -76,14 +76,39 @@ def test_the_live_replicate_sentences_are_its_records():
   assert 'no cell differs' in text and all(value.p_value >= 0.05 for value in flips.values())
 
 
-def test_the_live_improved_sentence_is_its_records():
+def _live_static(live) -> tuple:
+  """(records, README text, (controller, net) -> summary row) of a live static folder, after
+  checking it holds the protocol's 1200 records, all at 9a498a9, clean."""
   from debris_suite.evaluation import report, results  # pylint: disable=import-outside-toplevel
-  records = results.read(ROOT / 'studies/headline/results/static_sphere_improved')
+  records = results.read(ROOT / live)
   assert len(records) == 1200
   assert {(r['versions']['commit'][:7], r['versions']['dirty']) for r in records} == {
       ('9a498a9', False)}
-  rows = {(row['controller'], row['net']): row for row in report.summary(records)}
   text = ' '.join((ROOT / 'studies/headline/README.md').read_text().split())
+  return records, text, {(row['controller'], row['net']): row for row in report.summary(records)}
+
+
+def _per_net(rows, field: str, form: str) -> dict:
+  """controller -> 'edges / shell / membrane' values of one summary field."""
+  return {c: ' / '.join(format(rows[(c, n)][field], form) for n in ('edges', 'shell', 'elasticity'))
+          for c in ('pid', 'smc')}
+
+
+def _kg_sign_test(older, live, cell) -> tuple:
+  """(more, less, pairs, 'p = ...'): of the episodes of `cell` both runs capture, how many
+  the live run spends more and less propellant on, and the exact sign test."""
+  from debris_suite.evaluation import compare, stats  # pylint: disable=import-outside-toplevel
+  base_run, other_run = compare.load(ROOT / older), compare.load(ROOT / live)
+  both = [k for k in set(base_run) & set(other_run) if k[:2] == cell and
+          base_run[k]['metrics']['captured'] and other_run[k]['metrics']['captured']]
+  change = [other_run[k]['metrics']['total_propellant_kg'] -
+            base_run[k]['metrics']['total_propellant_kg'] for k in both]
+  more, less = sum(d > 0 for d in change), sum(d < 0 for d in change)
+  return more, less, len(both), stats.format_p(stats.mcnemar_exact(more, less))
+
+
+def test_the_live_improved_sentence_is_its_records():
+  _, text, rows = _live_static('studies/headline/results/static_sphere_improved')
   nets = ('edges', 'shell', 'elasticity')
   rate = {c: ' / '.join(f'{100 * rows[(c, n)]["captured"] / 200:.1f}' for n in nets)
           for c in ('pid', 'smc')}
@@ -223,34 +248,25 @@ def test_the_live_tumbling_paper_sentences_are_its_records():
 
 
 def test_the_live_tumbling_improved_sentences_are_its_records():
-  # pylint: disable-next=import-outside-toplevel
-  from debris_suite.evaluation import compare, report, results, stats
+  from debris_suite.evaluation import report, results  # pylint: disable=import-outside-toplevel
   live = 'studies/headline/results/tumbling_improved'
   older = 'studies/tumbling/results/tumbling_improved'
   _, text, rows = _live_tumbling(live)
   nets = ('edges', 'shell', 'elasticity')
-  rate = {c: ' / '.join(f'{rows[(c, n)]["capture_percent"]:.1f}' for n in nets)
-          for c in ('pid', 'smc')}
-  kg = {c: ' / '.join(f'{rows[(c, n)]["mean_propellant_kg"]:.2f}' for n in nets)
-        for c in ('pid', 'smc')}
+  rate, kg = _per_net(rows, 'capture_percent', '.1f'), _per_net(rows, 'mean_propellant_kg', '.2f')
   assert (f'Each distinct episode once (1050): PID {rate["pid"]} %, SMC {rate["smc"]} %, at '
           f'PID {kg["pid"]} kg and SMC {kg["smc"]} kg per capture') in text
   flips = _cell_flips(live, older)
   assert all(value.p_value >= 0.05 for value in flips.values()) and 'no cell differs' in text
   short = {c: ', '.join(str(flips[(c, n)]).split(',')[0] for n in nets) for c in ('pid', 'smc')}
   assert f'the flips are PID {short["pid"]} and SMC {short["smc"]} (edges / shell' in text
-  base_run, other_run = compare.load(ROOT / older), compare.load(ROOT / live)
-  both = [k for k in set(base_run) & set(other_run) if k[:2] == ('pid', 'edges') and
-          base_run[k]['metrics']['captured'] and other_run[k]['metrics']['captured']]
-  change = [other_run[k]['metrics']['total_propellant_kg'] -
-            base_run[k]['metrics']['total_propellant_kg'] for k in both]
-  more, less = sum(d > 0 for d in change), sum(d < 0 for d in change)
+  more, less, pairs, sign = _kg_sign_test(older, live, ('pid', 'edges'))
   old_kg = {(row['controller'], row['net']): row['mean_propellant_kg'] for row in
             report.summary(report.distinct(results.read(ROOT / older)))}[('pid', 'edges')]
   assert (f"PID's `edges` cell spends {rows[('pid', 'edges')]['mean_propellant_kg']:.2f} kg "
           f'per capture against the older {old_kg:.2f}, but pair by pair it spends more in '
-          f'{more} and less in {less} of the {len(both)} episodes both capture (sign test '
-          f'{stats.format_p(stats.mcnemar_exact(more, less))})') in text
+          f'{more} and less in {less} of the {pairs} episodes both capture (sign test '
+          f'{sign})') in text
 
 
 def test_the_live_tumbling_paper_findings_none_holds():
@@ -267,14 +283,8 @@ def test_the_live_tumbling_paper_findings_none_holds():
 
 
 def test_the_live_ten_metre_improved_sentences_are_its_records():
-  from debris_suite.evaluation import report, results  # pylint: disable=import-outside-toplevel
   live = 'studies/headline/results/static_sphere_10m_improved'
-  records = results.read(ROOT / live)
-  assert len(records) == 1200
-  assert {(r['versions']['commit'][:7], r['versions']['dirty']) for r in records} == {
-      ('9a498a9', False)}
-  rows = {(row['controller'], row['net']): row for row in report.summary(records)}
-  text = ' '.join((ROOT / 'studies/headline/README.md').read_text().split())
+  _, text, rows = _live_static(live)
   assert all(row['captured'] == row['episodes'] == 200 for row in rows.values())
   kg = {c: ' / '.join(f'{rows[(c, n)]["mean_propellant_kg"]:.2f}'
                       for n in ('edges', 'shell', 'elasticity')) for c in ('pid', 'smc')}
@@ -288,21 +298,12 @@ def test_the_live_ten_metre_improved_sentences_are_its_records():
 
 
 def test_the_live_ten_metre_paper_sentences_are_its_records():
-  # pylint: disable-next=import-outside-toplevel
-  from debris_suite.evaluation import compare, report, results, stats
+  from debris_suite.evaluation import stats  # pylint: disable=import-outside-toplevel
   live = 'studies/headline/results/static_sphere_10m_paper'
   older = 'studies/ten_metres/results/static_sphere_10m_all_cells'
-  records = results.read(ROOT / live)
-  assert len(records) == 1200
-  assert {(r['versions']['commit'][:7], r['versions']['dirty']) for r in records} == {
-      ('9a498a9', False)}
-  rows = {(row['controller'], row['net']): row for row in report.summary(records)}
-  text = ' '.join((ROOT / 'studies/headline/README.md').read_text().split())
+  records, text, rows = _live_static(live)
   nets = ('edges', 'shell', 'elasticity')
-  rate = {c: ' / '.join(f'{rows[(c, n)]["capture_percent"]:.1f}' for n in nets)
-          for c in ('pid', 'smc')}
-  kg = {c: ' / '.join(f'{rows[(c, n)]["mean_propellant_kg"]:.2f}' for n in nets)
-        for c in ('pid', 'smc')}
+  rate, kg = _per_net(rows, 'capture_percent', '.1f'), _per_net(rows, 'mean_propellant_kg', '.2f')
   captured = sum(bool(r['metrics']['captured']) for r in records)
   assert (f'PID {rate["pid"]} %, SMC {rate["smc"]} %, at PID {kg["pid"]} kg and SMC '
           f'{kg["smc"]} kg per capture; all six cells together '
@@ -314,17 +315,10 @@ def test_the_live_ten_metre_paper_sentences_are_its_records():
           f'shell / membrane; the smallest p, SMC edges\', '
           f'{min(v.p_value for v in flips.values()):.2g})') in text
   assert min(flips, key=lambda cell: flips[cell].p_value) == ('smc', 'edges')
-  base_run, other_run = compare.load(ROOT / older), compare.load(ROOT / live)
-  for controller, words in (('smc', 'spends more in {} and less in {} of the {} episodes '
-                                    'both capture (sign test {})'),
-                            ('pid', 'shows no such shift ({} / {} of {}, {})')):
-    both = [k for k in set(base_run) & set(other_run) if k[:2] == (controller, 'edges') and
-            base_run[k]['metrics']['captured'] and other_run[k]['metrics']['captured']]
-    change = [other_run[k]['metrics']['total_propellant_kg'] -
-              base_run[k]['metrics']['total_propellant_kg'] for k in both]
-    more, less = sum(d > 0 for d in change), sum(d < 0 for d in change)
-    assert words.format(more, less, len(both),
-                        stats.format_p(stats.mcnemar_exact(more, less))) in text
+  assert ('spends more in {} and less in {} of the {} episodes both capture (sign test '
+          '{})').format(*_kg_sign_test(older, live, ('smc', 'edges'))) in text
+  assert 'shows no such shift ({} / {} of {}, {})'.format(
+      *_kg_sign_test(older, live, ('pid', 'edges'))) in text
   assert 'The README\'s 10 m table now reads only live records' in text
   readme = (ROOT / 'README.md').read_text()
   assert '`paper`, older records' not in readme and 'not yet live' not in readme
