@@ -102,3 +102,44 @@ def test_the_readings_67_percent_counts_are_the_screens_records():
   moved = {name for name, value in first.items() if value != both['r1'][1]}
   assert moved == {'r2', 'r3'} and 'Only R2 (10) and R3 (9 of 12, 75 %) move' in readings
   assert both['r3_b'][0]['both'] == both['r3_b'][1]
+
+
+def test_r3_s_full_grid_outcome_is_its_records_and_its_rule():
+  """READINGS.md's outcome of R3 on the full grid: the findings under both readings, the
+  flips pair by pair, and the verdict the rule fixed before the run gives."""
+  module = _module()
+  base, other = module.PAIRED['tumbling_paper_r3']
+  read = module._outcomes  # pylint: disable=protected-access
+  was, now = module.findings(read(base)), module.findings(read(other))
+  assert [row[3] for row in was] == [row[3] for row in now] == [False] * 4
+  adopted = any(n[3] and not w[3] for w, n in zip(was, now)) and not any(
+      w[3] and not n[3] for w, n in zip(was, now))
+  assert not adopted
+  assert was[0][2] == now[0][2] == 'PID above at 2, SMC above at 0 of 7 rates'
+  text = ' '.join((STUDY / 'READINGS.md').read_text().split('## R3 on the full grid: outcome')[1]
+                  .split())
+  # The paired table (`compare.table`; controllers.md is checked against the records above).
+  table = (STUDY / 'controllers.md').read_text().split('`tumbling_paper_r3` against `paper`')[1]
+  cells = {tuple(line.split(' | ')[:2]): line.split(' | ')[5] for line in table.splitlines()
+           if line.startswith(('| pid |', '| smc |'))}
+  short = {c: ', '.join(cells[(f'| {c}', n)].split(',')[0] for n in ('edges', 'shell',
+                                                                     'elasticity'))
+           for c in ('pid', 'smc')}
+  assert f'PID {short["pid"]} and SMC {short["smc"]} (edges / shell / membrane' in text
+  smallest = min(float(v.split('p = ')[1]) for k, v in cells.items() if k[1] != 'all')
+  assert f'smallest p {smallest:.2g})' in text
+  assert (f'pooled PID {cells[("| pid", "all")].replace(", p", " (p")}), SMC '
+          f'{cells[("| smc", "all")].replace(", p", " (p")})') in text
+  per_rate = [line for line in table.splitlines() if line.startswith(('| PID |', '| SMC |'))]
+  smallest = min(float(line.split('p = ')[1].rstrip(' |')) for line in per_rate)
+  assert len(per_rate) == 14 and f'no controller differs (smallest p {smallest:.2g})' in text
+  held = module.perfect_cells(read(other))
+  assert f'both are perfect in {held["both"]} of the 49 (spin, alpha) cells' in text
+  assert 'it is not adopted' in text
+  readme = ' '.join((STUDY / 'README.md').read_text().split())
+  pooled = {c: cells[(f'| {c}', 'all')] for c in ('pid', 'smc')}
+  assert (f'pooled PID {pooled["pid"].replace(", p", " flips, p")}; SMC {pooled["smc"]}'
+          in readme)
+  paper_both = module.perfect_cells(read(base))['both']
+  assert (f'perfect in {held["both"]} of the 49 (spin, alpha) cells under R3 and {paper_both} '
+          'under `paper`') in readme and 'R3 is not adopted' in readme
