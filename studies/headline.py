@@ -211,6 +211,8 @@ def text() -> str:
       'run live at one clean commit, `studies/headline/`):', '', static_table(), '',
       _shortfall(), '',
       '**Tumbling** (spin 0-3 deg/s x alpha 0-90 deg x 4 beta; each distinct episode once; '
+      'the paper\'s four tumbling findings hold with the net 5 m neither from Envisat\'s '
+      'surface (ours) nor from its centre of mass, `studies/tumbling/READINGS.md`; '
       + ''.join(f'`{name}`: `{name.split(",")[0]}` at the realistic preset; '
                 for name in ('improved, realistic', 'robust, realistic')
                 if _landed(TUMBLING[name])) +

@@ -143,3 +143,5 @@ def test_r3_s_full_grid_outcome_is_its_records_and_its_rule():
   paper_both = module.perfect_cells(read(base))['both']
   assert (f'perfect in {held["both"]} of the 49 (spin, alpha) cells under R3 and {paper_both} '
           'under `paper`') in readme and 'R3 is not adopted' in readme
+  assert ("the paper's four tumbling findings hold with the net 5 m neither from Envisat's "
+          'surface (ours) nor from its centre of mass') in (STUDY.parents[1] / 'README.md').read_text()
