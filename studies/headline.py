@@ -174,7 +174,7 @@ def _live_note(runs: dict) -> str:
   """What the header says of a table's columns: live, or which still read older records."""
   older = [f'`{name}`' for name, folder in runs.items() if folder in OLDER and not _landed(folder)]
   if not older:
-    return 'every record run live at one clean commit, `studies/headline/`'
+    return 'every record run live, each column at one clean commit, `studies/headline/`'
   return (f'{" and ".join(older)} not yet live: older records, most of them reconstructed, '
           "until the headline's live runs land")
 
@@ -208,7 +208,7 @@ def text() -> str:
       'reading, the default; `improved`: ours, beyond the paper; `improved, realistic`: '
       '`improved` at the realistic uncertainty preset; `robust`: `improved` with gentler gains '
       'for it, `studies/robustness/`; every record '
-      'run live at one clean commit, `studies/headline/`):', '', static_table(), '',
+      'run live, each column at one clean commit, `studies/headline/`):', '', static_table(), '',
       _shortfall(), '',
       '**Tumbling** (spin 0-3 deg/s x alpha 0-90 deg x 4 beta; each distinct episode once; '
       'the paper\'s four tumbling findings hold with the net 5 m neither from Envisat\'s '

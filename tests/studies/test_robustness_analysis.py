@@ -647,3 +647,38 @@ def test_the_verdict_is_the_target_table():
   assert len(over[0]) == 2 and len(over[1]) == 3
   assert ('PID spends more than 1 kg per capture in 2 of its 3 cells, and in all 3 on the '
           'holdout') in text
+
+
+def test_the_readmes_robust_perfect_world_figures_are_the_records():
+  """The README's paragraph on `robust` in the perfect world, from `robust_perfect_table`
+  on the committed records (1200 at c86ca32, clean, paired with the headline's live
+  `improved` run)."""
+  records = analysis.results.read(analysis.RESULTS / analysis.ROBUST_PERFECT)
+  assert len(records) == 1200 and {(r['versions']['commit'][:7], r['versions']['dirty'])
+                                   for r in records} == {('c86ca32', False)}
+  rows = [line.split(' | ') for line in analysis.robust_perfect_table()
+          if line.startswith(('| PID', '| SMC'))]
+  assert len(rows) == 6
+  text = ' '.join(README.read_text().split())
+  captured = sum(int(row[3].split('/')[0]) for row in rows)
+  assert f'`robust` captures {captured} of 1200, and no cell differs from `improved`' in text
+  assert all(row[4].endswith('p = 1; no difference shown') for row in rows)
+  moved = [row[4].split(',')[0] for row in rows if not row[4].startswith('0 / 0')]
+  assert moved == ['0 / 1', '1 / 1'] and [row[1] for row in rows if not row[4].startswith(
+      '0 / 0')] == ['shell', 'elasticity']
+  kg = {side: {c: ' / '.join(row[side].split(', ')[1] for row in rows if row[0] == f'| {c}')
+               for c in ('PID', 'SMC')} for side in (2, 3)}
+  assert (f'{kg[3]["PID"]} kg per capture for PID against {kg[2]["PID"]}, and '
+          f'{kg[3]["SMC"]} for SMC against {kg[2]["SMC"]} (edges / shell / membrane)') in text
+  less = [(int(row[5].split(' / ')[1].split(' of ')[0]), int(row[5].split(' of ')[1].split()[0]),
+           float(row[5].split('p = ')[1].rstrip(']'))) for row in rows]
+  assert (f'spends less in at least {min(v[0] for v in less)} of each cell\'s '
+          f'{min(v[1] for v in less)}-{max(v[1] for v in less)} episodes both capture (sign '
+          f'test p <= {max(v[2] for v in less):.2g})') in text
+  times = [[float(t) for t in row[6].split(' -> ')] for row in rows]
+  longer = [(int(row[7].split(' / ')[0]), float(row[7].split('p = ')[1].rstrip('] |')))
+            for row in rows]
+  assert (f'{min(t[1] for t in times):.0f}-{max(t[1] for t in times):.0f} s mean time to '
+          f'capture against {min(t[0] for t in times):.0f}-{max(t[0] for t in times):.0f} s, '
+          f'longer in at least {min(v[0] for v in longer)} of each cell\'s pairs '
+          f'(p <= {max(v[1] for v in longer):.2g})') in text
