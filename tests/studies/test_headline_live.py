@@ -298,7 +298,7 @@ def test_the_live_ten_metre_improved_sentences_are_its_records():
 
 
 def test_the_live_ten_metre_paper_sentences_are_its_records():
-  from debris_suite.evaluation import stats  # pylint: disable=import-outside-toplevel
+  from debris_suite.evaluation import compare, stats  # pylint: disable=import-outside-toplevel
   live = 'studies/headline/results/static_sphere_10m_paper'
   older = 'studies/ten_metres/results/static_sphere_10m_all_cells'
   records, text, rows = _live_static(live)
@@ -319,6 +319,21 @@ def test_the_live_ten_metre_paper_sentences_are_its_records():
           '{})').format(*_kg_sign_test(older, live, ('smc', 'edges'))) in text
   assert 'shows no such shift ({} / {} of {}, {})'.format(
       *_kg_sign_test(older, live, ('pid', 'edges'))) in text
+  base_run, other_run = compare.load(ROOT / older), compare.load(ROOT / live)
+  both = [k for k in set(base_run) & set(other_run) if k[:2] == ('smc', 'edges') and
+          base_run[k]['metrics']['captured'] and other_run[k]['metrics']['captured']]
+  retries = {k: other_run[k]['metrics']['retries'] - base_run[k]['metrics']['retries']
+             for k in both}
+  kg = {k: other_run[k]['metrics']['total_propellant_kg'] -
+        base_run[k]['metrics']['total_propellant_kg'] for k in both}
+  more = [k for k in both if retries[k] > 0]
+  same = [kg[k] for k in both if retries[k] == 0]
+  up, down = sum(d > 0 for d in same), sum(d < 0 for d in same)
+  fewer, extra = sum(retries[k] < 0 for k in both), sum(kg[k] for k in more) / len(more)
+  sign = stats.format_p(stats.mcnemar_exact(up, down))
+  assert (f'retries more often in {len(more)} of those pairs and less in {fewer}, spending '
+          f'{extra:.2f} kg more on the {len(more)}; with the same retries it still spends more '
+          f'in {up} and less in {down} of {len(same)} ({sign})') in text
   assert 'The README\'s 10 m table now reads only live records' in text
   readme = (ROOT / 'README.md').read_text()
   assert '`paper`, older records' not in readme and 'not yet live' not in readme
