@@ -94,13 +94,20 @@ def _per_net(rows, field: str, form: str) -> dict:
           for c in ('pid', 'smc')}
 
 
+def _captured_pairs(older, live, cell) -> tuple:
+  """(older run, live run, the keys of `cell`'s episodes both runs capture)."""
+  from debris_suite.evaluation import compare  # pylint: disable=import-outside-toplevel
+  base_run, other_run = compare.load(ROOT / older), compare.load(ROOT / live)
+  return base_run, other_run, [k for k in set(base_run) & set(other_run) if k[:2] == cell and
+                               base_run[k]['metrics']['captured'] and
+                               other_run[k]['metrics']['captured']]
+
+
 def _kg_sign_test(older, live, cell) -> tuple:
   """(more, less, pairs, 'p = ...'): of the episodes of `cell` both runs capture, how many
   the live run spends more and less propellant on, and the exact sign test."""
-  from debris_suite.evaluation import compare, stats  # pylint: disable=import-outside-toplevel
-  base_run, other_run = compare.load(ROOT / older), compare.load(ROOT / live)
-  both = [k for k in set(base_run) & set(other_run) if k[:2] == cell and
-          base_run[k]['metrics']['captured'] and other_run[k]['metrics']['captured']]
+  from debris_suite.evaluation import stats  # pylint: disable=import-outside-toplevel
+  base_run, other_run, both = _captured_pairs(older, live, cell)
   change = [other_run[k]['metrics']['total_propellant_kg'] -
             base_run[k]['metrics']['total_propellant_kg'] for k in both]
   more, less = sum(d > 0 for d in change), sum(d < 0 for d in change)
@@ -298,7 +305,7 @@ def test_the_live_ten_metre_improved_sentences_are_its_records():
 
 
 def test_the_live_ten_metre_paper_sentences_are_its_records():
-  from debris_suite.evaluation import compare, stats  # pylint: disable=import-outside-toplevel
+  from debris_suite.evaluation import stats  # pylint: disable=import-outside-toplevel
   live = 'studies/headline/results/static_sphere_10m_paper'
   older = 'studies/ten_metres/results/static_sphere_10m_all_cells'
   records, text, rows = _live_static(live)
@@ -319,9 +326,7 @@ def test_the_live_ten_metre_paper_sentences_are_its_records():
           '{})').format(*_kg_sign_test(older, live, ('smc', 'edges'))) in text
   assert 'shows no such shift ({} / {} of {}, {})'.format(
       *_kg_sign_test(older, live, ('pid', 'edges'))) in text
-  base_run, other_run = compare.load(ROOT / older), compare.load(ROOT / live)
-  both = [k for k in set(base_run) & set(other_run) if k[:2] == ('smc', 'edges') and
-          base_run[k]['metrics']['captured'] and other_run[k]['metrics']['captured']]
+  base_run, other_run, both = _captured_pairs(older, live, ('smc', 'edges'))
   retries = {k: other_run[k]['metrics']['retries'] - base_run[k]['metrics']['retries']
              for k in both}
   kg = {k: other_run[k]['metrics']['total_propellant_kg'] -
